@@ -1,0 +1,31 @@
+# Two entry points for a fresh machine with only Python >= 3.11:
+#   make reproduce   -> creates .venv if missing, installs fosmc, runs the paper reproduction
+#   make test        -> creates .venv if missing, installs fosmc[test], runs the whole test suite
+PYTHON ?= python3
+VENV ?= .venv
+OUT ?= results/paper
+BIN := $(VENV)/bin
+
+.PHONY: reproduce test test-fast install install-test clean
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --upgrade pip
+
+install: $(BIN)/python
+	$(BIN)/python -m pip install -e .
+
+install-test: $(BIN)/python
+	$(BIN)/python -m pip install -e '.[test]'
+
+reproduce: install
+	$(BIN)/fosmc reproduce --out $(OUT)
+
+test: install-test
+	$(BIN)/python -m pytest
+
+test-fast: install-test
+	$(BIN)/python -m pytest -m "not slow"
+
+clean:
+	rm -rf $(VENV) results build src/*.egg-info

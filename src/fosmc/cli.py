@@ -1,0 +1,126 @@
+"""Command line: thin wrappers, each calling one library function."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import click
+
+from .errors import ConfigError, DivergenceError, FosmcError
+
+
+def _overrides(items: tuple[str, ...]) -> dict:
+    from .config import parse_override
+
+    return dict(parse_override(i) for i in items)
+
+
+def _fail(message: str, code: int = 2) -> None:
+    click.echo(f"error: {message}", err=True)
+    sys.exit(code)
+
+
+@click.group(epilog="\b\nExamples:\n  fosmc reproduce --out results/paper\n  fosmc run paper --set controller.beta=0.9 --out runs/beta09\n  fosmc config show paper")
+@click.version_option(package_name="fosmc")
+def main() -> None:
+    """Fractional-order fixed-time sliding-mode control of Euler-Lagrange systems.
+
+    Implements AFoIFxTSM / FoIFxTSM (Ahmed et al., Fractal Fract. 2023, 7(10), 712), the
+    AFTFOSMC baseline reconstruction, the paper's 2-DOF arm and its Section 5 simulations.
+    """
+
+
+@main.command(epilog="\b\nExamples:\n  fosmc run paper --out runs/paper\n  fosmc run paper --set controller.kind=aftfosmc --set 'plant.masses=[0.9, 2.7]' --out runs/b\n  fosmc run my.toml --out runs/mine --no-plots")
+@click.argument("config")
+@click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="Override a config key; VALUE is a TOML value.")
+@click.option("--out", "out", required=True, type=click.Path(file_okay=False), help="Output directory.")
+@click.option("--plots/--no-plots", default=True, help="Write the standard PNG plots (default: yes).")
+def run(config: str, sets: tuple[str, ...], out: str, plots: bool) -> None:
+    """Run one simulation of CONFIG (a TOML path or a built-in name such as 'paper').
+
+    Writes result.npz/result.json, config.toml, summary.json and plots into --out. A diverging
+    run saves what it computed and exits with status 1.
+    """
+    from .config import load_config
+    from .outputs import write_run
+    from .runner import run as run_config
+
+    try:
+        cfg = load_config(config, _overrides(sets))
+    except ConfigError as e:
+        _fail(str(e))
+    t0 = time.perf_counter()
+    with click.progressbar(length=100, label=f"simulating {cfg.name}", file=sys.stderr) as bar:
+        done = [0]
+
+        def progress(frac: float) -> None:
+            k = int(frac * 100)
+            bar.update(k - done[0])
+            done[0] = k
+
+        try:
+            result = run_config(cfg, progress=progress)
+        except DivergenceError as e:
+            write_run(e.result, cfg, out, with_plots=False)
+            _fail(f"{e}\npartial result saved in {out}", 1)
+    summary = write_run(result, cfg, out, with_plots=plots)
+    click.echo(f"wrote {out} in {time.perf_counter() - t0:.1f} s")
+    click.echo(json.dumps({k: summary[k] for k in ("e_rms", "sum_rms", "settling_time", "tau_peak", "xi_final")}))
+
+
+@main.command(epilog="\b\nExamples:\n  fosmc reproduce --out results/paper\n  fosmc reproduce --out /tmp/quick --t-final 1")
+@click.option("--out", "out", default="results/paper", show_default=True, type=click.Path(file_okay=False))
+@click.option("--t-final", type=float, default=None, help="Shorten every run (quick look only; Table 3 needs 10 s).")
+def reproduce(out: str, t_final: float | None) -> None:
+    """Reproduce Section 5: Table 3, Figures 3-8, sensitivity runs and report.md."""
+    from .experiments.paper import RUNS, reproduce as do_reproduce
+
+    with click.progressbar(length=len(RUNS) + 1, label="reproducing Section 5", file=sys.stderr,
+                           item_show_func=lambda s: s) as bar:
+        def progress(key: str, i: int, total: int) -> None:
+            bar.current_item = key
+            bar.update(i - bar.pos)
+
+        try:
+            res = do_reproduce(out, progress=progress, t_final=t_final)
+        except FosmcError as e:
+            _fail(str(e), 1)
+        bar.update(bar.length - bar.pos)
+    click.echo((Path(out) / "table3.md").read_text())
+    for key, msg in res["failures"].items():
+        click.echo(f"run {key} failed: {msg}", err=True)
+    click.echo(f"wrote {out}/report.md in {res['wall_time']:.1f} s")
+
+
+@main.group(epilog="\b\nExamples:\n  fosmc config list\n  fosmc config show paper\n  fosmc config show paper --set controller.beta=0.9 > my.toml")
+def config() -> None:
+    """Inspect built-in and user configs."""
+
+
+@config.command("show", epilog="\b\nExample:\n  fosmc config show paper --set sim.dt=5e-5")
+@click.argument("name")
+@click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="Override a key before printing.")
+def config_show(name: str, sets: tuple[str, ...]) -> None:
+    """Print the validated config NAME (built-in name or TOML path) as TOML."""
+    from .config import load_config
+
+    try:
+        click.echo(load_config(name, _overrides(sets)).to_toml(), nl=False)
+    except ConfigError as e:
+        _fail(str(e))
+
+
+@config.command("list", epilog="\b\nExample:\n  fosmc config list")
+def config_list() -> None:
+    """List the built-in configs."""
+    from .config import builtin_names, load_config
+
+    for name in builtin_names():
+        click.echo(f"{name:12s} {load_config(name).description}")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,1 @@
+"""Built-in configurations (TOML files), addressed by name: ``fosmc run paper``."""

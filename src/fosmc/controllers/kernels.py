@@ -1,0 +1,150 @@
+"""Compiled one-step control laws. They take the nominal model already evaluated at the
+measured state (M0 and b0 = C0 qd + G0), so the same kernel serves compiled and Python plants.
+
+Since N = -M0^-1 b0 - qdd_d, every law of the form tau = -M0 [N + w] is computed as
+tau = b0 - M0 (w - qdd_d): no matrix inverse is needed.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..fractional.kernels import frac_step
+from ..signed_power import abs_pow_times, sig, switch
+
+
+@njit(cache=True)
+def _robust_gain(xi, q, dq):
+    nq = 0.0
+    ndq2 = 0.0
+    for i in range(q.shape[0]):
+        nq += q[i] * q[i]
+        ndq2 += dq[i] * dq[i]
+    nq = math.sqrt(nq)
+    return xi[0] + xi[1] * nq + xi[2] * ndq2, nq, ndq2
+
+
+@njit(cache=True)
+def _adapt(adaptive, eta, h, xi, s, nq, ndq2):
+    if adaptive:
+        ns = 0.0
+        for i in range(s.shape[0]):
+            ns += s[i] * s[i]
+        ns = math.sqrt(ns)
+        xi[0] += h * eta[0] * ns
+        xi[1] += h * eta[1] * ns * nq
+        xi[2] += h * eta[2] * ns * ndq2
+
+
+@njit(cache=True)
+def _apply_mass(M0, b0, w, tau):
+    n = b0.shape[0]
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += M0[i, j] * w[j]
+        tau[i] = b0[i] - acc
+
+
+@njit(cache=True)
+def integral_surface_step(
+    g, eta, adaptive, sw_code, sw_width, h, caputo,
+    code, fp, fstate, fstate_c, z, g_prev, xi, x0, counter,
+    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out, e2_out, xi_out,
+):
+    """FoIFxTSM (12)-(14) / AFoIFxTSM (25)-(27) with the surface (9), one control step.
+
+    g = [sigma1, sigma2, sigma3, alpha1, alpha2, beta, mu1, mu2, mu11, mu22, sigma4, sigma5, gamma1, gamma2].
+    The integrals of e2^[alpha] use the trapezoid rule; xi is advanced by explicit Euler after use.
+    """
+    n = q.shape[0]
+    sigma1, sigma2, sigma3 = g[0], g[1], g[2]
+    alpha1, alpha2 = g[3], g[4]
+    mu1, mu2, mu11, mu22 = g[6], g[7], g[8], g[9]
+    sigma4, sigma5, gamma1, gamma2 = g[10], g[11], g[12], g[13]
+    e1 = np.empty(n)
+    de1 = np.empty(n)
+    e2 = np.empty(n)
+    for i in range(n):
+        e1[i] = q[i] - qd[i]
+        de1[i] = dq[i] - dqd[i]
+        e2[i] = de1[i] + mu1 * sig(e1[i], mu11) + mu2 * sig(e1[i], mu22)
+    frac_i = np.empty(n)
+    frac_d = np.empty(n)
+    frac_step(code, fp, fstate, e2, frac_i, frac_d)
+    if caputo:
+        if counter[0] == 0.0:
+            for i in range(n):
+                x0[i] = e2[i]
+        shifted = e2 - x0
+        tmp_i = np.empty(n)
+        frac_step(code, fp, fstate_c, shifted, tmp_i, frac_d)
+    rho, nq, ndq2 = _robust_gain(xi, q, dq)
+    w = np.empty(n)
+    for i in range(n):
+        g1 = sig(e2[i], alpha1)
+        g2 = sig(e2[i], alpha2)
+        if counter[0] > 0.0:
+            z[0, i] += 0.5 * h * (g_prev[0, i] + g1)
+            z[1, i] += 0.5 * h * (g_prev[1, i] + g2)
+        g_prev[0, i] = g1
+        g_prev[1, i] = g2
+        si = e2[i] + sigma1 * z[0, i] + sigma2 * z[1, i] + sigma3 * frac_i[i]
+        s_out[i] = si
+        e2_out[i] = e2[i]
+        w[i] = (
+            sigma1 * g1 + sigma2 * g2 + sigma3 * frac_d[i]
+            + mu1 * mu11 * abs_pow_times(e1[i], mu11 - 1.0, de1[i])
+            + mu2 * mu22 * abs_pow_times(e1[i], mu22 - 1.0, de1[i])
+            - ddqd[i]
+            + rho * switch(si, sw_code, sw_width) + sigma4 * sig(si, gamma1) + sigma5 * sig(si, gamma2)
+        )
+    _apply_mass(M0, b0, w, tau)
+    for k in range(3):
+        xi_out[k] = xi[k]
+    _adapt(adaptive, eta, h, xi, s_out, nq, ndq2)
+    counter[0] += 1.0
+
+
+@njit(cache=True)
+def aftfosmc_step(
+    g, eta, sw_code, sw_width, h, caputo,
+    code, fp, fstate, fstate_c, xi, x0, counter,
+    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out, e2_out, xi_out,
+):
+    """Baseline R-B: s = e1' + lam I^{1-alpha}[e1^[gamma]],
+    tau = -M0 [N + lam D^alpha[e1^[gamma]] + rho_hat sign(s) + k2 s^[rho] + k1 s], adaptive law (27).
+
+    g = [lam, gamma, alpha, k2, rho, k1]. e2 does not exist for this law and is logged as NaN.
+    """
+    n = q.shape[0]
+    lam, gam, k2, rho_e, k1 = g[0], g[1], g[3], g[4], g[5]
+    de1 = np.empty(n)
+    y = np.empty(n)
+    for i in range(n):
+        de1[i] = dq[i] - dqd[i]
+        y[i] = sig(q[i] - qd[i], gam)
+    frac_i = np.empty(n)
+    frac_d = np.empty(n)
+    frac_step(code, fp, fstate, y, frac_i, frac_d)
+    if caputo:
+        if counter[0] == 0.0:
+            for i in range(n):
+                x0[i] = y[i]
+        tmp_i = np.empty(n)
+        frac_step(code, fp, fstate_c, y - x0, tmp_i, frac_d)
+    rho, nq, ndq2 = _robust_gain(xi, q, dq)
+    w = np.empty(n)
+    for i in range(n):
+        si = de1[i] + lam * frac_i[i]
+        s_out[i] = si
+        e2_out[i] = np.nan
+        w[i] = lam * frac_d[i] - ddqd[i] + rho * switch(si, sw_code, sw_width) + k2 * sig(si, rho_e) + k1 * si
+    _apply_mass(M0, b0, w, tau)
+    for k in range(3):
+        xi_out[k] = xi[k]
+    _adapt(True, eta, h, xi, s_out, nq, ndq2)
+    counter[0] += 1.0

@@ -1,0 +1,54 @@
+"""Exception tree of fosmc: every error the library raises on purpose derives from FosmcError."""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class FosmcError(Exception):
+    """Root of all fosmc errors."""
+
+
+class ConfigError(FosmcError, ValueError):
+    """A configuration key is unknown, missing or out of its allowed range.
+
+    The message always starts with the dotted key, e.g. ``controller.beta``.
+    """
+
+
+class GainError(FosmcError, ValueError):
+    """A controller gain is outside the range the paper's stability proof needs."""
+
+    def __init__(self, name: str, value: float, allowed: str):
+        self.name = name
+        self.value = value
+        self.allowed = allowed
+        super().__init__(f"gain {name} = {value!r} is out of range: must satisfy {allowed}")
+
+
+class ShapeError(FosmcError, ValueError):
+    """An array has the wrong shape for the number of joints or samples."""
+
+
+class DivergenceError(FosmcError, RuntimeError):
+    """A simulation left the finite or user-bounded region.
+
+    Attributes
+    ----------
+    time : float
+        Simulation time of the first offending sample.
+    signal : str
+        Name of the offending signal, e.g. ``"q[1]"`` or ``"tau[0]"``.
+    result : fosmc.result.Result
+        Everything computed up to (and including) the offending step.
+    """
+
+    def __init__(self, message: str, *, time: float, signal: str, result: Any):
+        self.time = time
+        self.signal = signal
+        self.result = result
+        super().__init__(message)
+
+
+class StepSizeWarning(UserWarning):
+    """The configured control step is in the region where the sampled loop rings or diverges."""

@@ -1,0 +1,1 @@
+"""Recipes built from configs: the paper's Section 5."""

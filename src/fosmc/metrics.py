@@ -1,0 +1,85 @@
+"""Scalar measures of a run.
+
+* ``rms``: per joint, sqrt(mean over all K samples of e^2) on the uniform grid of [0, T]
+  (Table 3's definition, transient included);
+* ``settling_time``: first sample time after which |e| stays <= threshold to the end
+  (None if it never does);
+* ``chattering_index``: total variation of tau per second after ``transient`` seconds,
+  sum_k |tau_{k+1} - tau_k| / (t_end - transient), per joint;
+* ``t1_bound`` comes from the controller (eq. 23).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from .result import Result
+
+
+def rms(e: np.ndarray) -> np.ndarray:
+    e = np.asarray(e, dtype=float)
+    return np.sqrt(np.mean(e**2, axis=0))
+
+
+def settling_time(t: np.ndarray, e: np.ndarray, threshold: float) -> list[float | None]:
+    """Per column: the earliest t_k with |e_j| <= threshold for all j >= k."""
+    if not threshold > 0:
+        raise ValueError(f"metrics.settle_threshold = {threshold!r} is out of range: must be > 0")
+    e = np.abs(np.asarray(e, dtype=float).reshape(len(t), -1))
+    out: list[float | None] = []
+    for col in e.T:
+        outside = np.nonzero(~(col <= threshold))[0]
+        if outside.size == 0:
+            out.append(float(t[0]))
+        elif outside[-1] == len(t) - 1:
+            out.append(None)
+        else:
+            out.append(float(t[outside[-1] + 1]))
+    return out
+
+
+def chattering_index(t: np.ndarray, tau: np.ndarray, transient: float) -> np.ndarray:
+    tau = np.asarray(tau, dtype=float).reshape(len(t), -1)
+    keep = t >= transient
+    if keep.sum() < 2:
+        return np.full(tau.shape[1], np.nan)
+    seg_t = t[keep]
+    tv = np.abs(np.diff(tau[keep], axis=0)).sum(axis=0)
+    return tv / (seg_t[-1] - seg_t[0])
+
+
+def summary(result: Result, *, settle_threshold: float = 1e-3, transient: float = 1.0,
+            t1: float | None = None) -> dict[str, Any]:
+    """The metrics written to summary.json."""
+    e_rms = rms(result.e1)
+    tau = result.tau
+    out = {
+        "label": result.label,
+        "status": result.status,
+        "t_final": float(result.t[-1]),
+        "e_rms": e_rms.tolist(),
+        "sum_rms": float(e_rms.sum()),
+        "settle_threshold": settle_threshold,
+        "settling_time": settling_time(result.t, result.e1, settle_threshold),
+        "tau_peak": np.max(np.abs(tau), axis=0).tolist(),
+        "tau_rms": rms(tau).tolist(),
+        "transient": transient,
+        "chattering": chattering_index(result.t, tau, transient).tolist(),
+        "e_final": result.e1[-1].tolist(),
+        "xi_final": result.xi[-1].tolist(),
+        "t1_bound": t1,
+    }
+    return _nan_to_none(out)
+
+
+def _nan_to_none(obj: Any) -> Any:
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, list):
+        return [_nan_to_none(v) for v in obj]
+    if isinstance(obj, dict):
+        return {k: _nan_to_none(v) for k, v in obj.items()}
+    return obj

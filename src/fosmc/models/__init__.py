@@ -1,0 +1,6 @@
+"""Euler-Lagrange models: the protocol and the paper's two-link arm."""
+
+from .base import RigidBodyModel, forward_dynamics, inverse_dynamics
+from .two_link import TwoLinkArm
+
+__all__ = ["RigidBodyModel", "TwoLinkArm", "forward_dynamics", "inverse_dynamics"]

@@ -1,0 +1,43 @@
+"""The Euler-Lagrange model protocol: M(q) qdd + C(q, qd) qd + G(q) = tau (+ tau_d).
+
+A model is immutable. ``mass_matrix``, ``coriolis_matrix`` (the matrix C, not the vector C qd),
+``gravity`` and ``bias`` (= C qd + G) are evaluated at one state; forward and inverse dynamics
+follow from them.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from ..errors import ShapeError
+
+
+@runtime_checkable
+class RigidBodyModel(Protocol):
+    n: int
+    joint_names: tuple[str, ...]
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray: ...
+    def coriolis_matrix(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray: ...
+    def gravity(self, q: np.ndarray) -> np.ndarray: ...
+    def bias(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray: ...
+    def mass_and_bias(self, q: np.ndarray, dq: np.ndarray, M_out: np.ndarray, b_out: np.ndarray) -> None: ...
+
+
+def check_vector(name: str, x: np.ndarray, n: int) -> np.ndarray:
+    x = np.asarray(x, dtype=float)
+    if x.shape != (n,):
+        raise ShapeError(f"{name} must have shape ({n},) for a {n}-joint model, got {x.shape}")
+    return x
+
+
+def forward_dynamics(model: RigidBodyModel, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """qdd = M(q)^-1 (tau - C(q, qd) qd - G(q))."""
+    return np.linalg.solve(model.mass_matrix(q), tau - model.bias(q, dq))
+
+
+def inverse_dynamics(model: RigidBodyModel, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+    """tau = M(q) qdd + C(q, qd) qd + G(q)."""
+    return model.mass_matrix(q) @ ddq + model.bias(q, dq)

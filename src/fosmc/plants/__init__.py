@@ -1,0 +1,5 @@
+"""Plants advance the true dynamics over one control step with the torque held (zero-order hold)."""
+
+from .rk4 import CompiledTwoLinkPlant, RK4Plant, make_plant
+
+__all__ = ["RK4Plant", "CompiledTwoLinkPlant", "make_plant"]

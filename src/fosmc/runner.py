@@ -1,0 +1,90 @@
+"""From a Config to the objects of one run, and the run itself."""
+
+from __future__ import annotations
+
+import platform
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from . import __version__
+from .config import Config, ControllerConfig
+from .controllers import (
+    AFTFOSMC, AblationController, AblationGains, Adaptation, AFoIFxTSM, AFTFOSMCGains,
+    ControllerOptions, FoIFxTSM, KnownBounds, SurfaceGains,
+)
+from .disturbances import make_disturbance
+from .models import TwoLinkArm
+from .plants import make_plant
+from .references import make_reference
+from .result import Result
+from .simulate import simulate
+
+
+def controller_parts(c: ControllerConfig) -> tuple[Any, Any, ControllerOptions]:
+    """The (gains, adaptation-or-bounds, options) of ``c.kind``; raises GainError on bad ranges."""
+    options = ControllerOptions(c.switching, c.boundary_layer, c.fractional_method, c.caputo, c.soe_tolerance)
+    adaptation = Adaptation(c.eta1, c.eta2, c.eta3, tuple(c.xi0))
+    if c.kind in ("afoifxtsm", "foifxtsm"):
+        gains = SurfaceGains(
+            c.sigma1, c.sigma2, c.sigma3, c.alpha1, c.alpha2, c.beta, c.mu1, c.mu2, c.mu11, c.mu22,
+            c.sigma4, c.sigma5, c.gamma1, c.gamma2,
+        )
+        robust = adaptation if c.kind == "afoifxtsm" else KnownBounds(*c.xi)
+    elif c.kind == "aftfosmc":
+        gains = AFTFOSMCGains(lam=c.mu1, gamma=c.mu11, alpha=c.beta, k1=c.sigma5, k2=c.sigma4, rho=c.gamma1)
+        robust = adaptation
+    else:
+        gains = AblationGains(c.sigma3, c.beta, c.mu1, c.mu11, c.sigma4, c.sigma5, c.gamma1)
+        robust = adaptation
+    return gains, robust, options
+
+
+_CLASSES = {"afoifxtsm": AFoIFxTSM, "foifxtsm": FoIFxTSM, "aftfosmc": AFTFOSMC, "ablation": AblationController}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything one run needs, built from a Config."""
+
+    config: Config
+    true_model: Any
+    plant: Any
+    controller: Any
+    reference: Any
+    disturbance: Any
+
+
+def build_scenario(cfg: Config) -> Scenario:
+    p = cfg.plant
+    true_model = TwoLinkArm(tuple(p.masses), p.l1, p.r1, p.r2, p.J1, p.J2, p.g, p.m11)
+    nominal = true_model.with_masses(tuple(cfg.controller.nominal_masses))
+    gains, robust, options = controller_parts(cfg.controller)
+    controller = _CLASSES[cfg.controller.kind](nominal, gains, robust, options, dt=cfg.sim.dt, horizon=cfg.sim.t_final)
+    n = true_model.n
+    r, d = cfg.reference, cfg.disturbance
+    reference = make_reference(r.kind, n, **r.model_dump(exclude={"kind"}))
+    disturbance = make_disturbance(d.kind, n, **d.model_dump(exclude={"kind"}))
+    return Scenario(cfg, true_model, make_plant(true_model), controller, reference, disturbance)
+
+
+def versions() -> dict[str, str]:
+    import numba
+    import scipy
+
+    return {"fosmc": __version__, "numpy": np.__version__, "scipy": scipy.__version__,
+            "numba": numba.__version__, "python": platform.python_version()}
+
+
+def run(cfg: Config, *, progress: Callable[[float], None] | None = None) -> Result:
+    """Simulate one config. Raises DivergenceError (with the partial result) if it diverges."""
+    sc = build_scenario(cfg)
+    meta = {"config": cfg.to_dict(), "seed": cfg.seed, "versions": versions(),
+            "label": sc.controller.label, "t1_bound": sc.controller.t1_bound()}
+    return simulate(
+        sc.plant, sc.controller, sc.reference, sc.disturbance,
+        dt=cfg.sim.dt, t_final=cfg.sim.t_final, q0=cfg.initial.q0, dq0=cfg.initial.dq0,
+        max_abs_state=cfg.sim.max_abs_state, max_abs_torque=cfg.sim.max_abs_torque,
+        metadata=meta, progress=progress,
+    )

@@ -1,0 +1,55 @@
+"""The signed power ``x^[a] = |x|^a sign(x)`` (element-wise) and the switching functions.
+
+These are the only definitions of the paper's ``x^y`` notation in fosmc; every controller
+imports them from here. ``sign(0) = 0`` everywhere.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+SWITCHING_CODES = {"sign": 0, "sat": 1, "tanh": 2}
+
+
+@njit(cache=True, inline="always")
+def sig(x: float, a: float) -> float:
+    """Signed power |x|^a sign(x) of a scalar; 0 at x = 0."""
+    if x > 0.0:
+        return x**a
+    if x < 0.0:
+        return -((-x) ** a)
+    return 0.0
+
+
+@njit(cache=True, inline="always")
+def abs_pow_times(x: float, a: float, v: float) -> float:
+    """|x|^a * v with the paper's rule that the product is 0 at x = 0 (used for a < 0)."""
+    if x == 0.0:
+        return 0.0
+    return abs(x) ** a * v
+
+
+@njit(cache=True, inline="always")
+def switch(s: float, code: int, width: float) -> float:
+    """Switching function: 0 sign(s), 1 sat(s/width), 2 tanh(s/width)."""
+    if code == 0:
+        if s > 0.0:
+            return 1.0
+        if s < 0.0:
+            return -1.0
+        return 0.0
+    if code == 1:
+        r = s / width
+        if r > 1.0:
+            return 1.0
+        if r < -1.0:
+            return -1.0
+        return r
+    return np.tanh(s / width)
+
+
+def sig_array(x: np.ndarray, a: float) -> np.ndarray:
+    """Vectorised signed power for analysis and plotting code."""
+    x = np.asarray(x, dtype=float)
+    return np.abs(x) ** a * np.sign(x)

@@ -1,0 +1,114 @@
+"""The one fixed-step sampled-data loop (SPEC 8.2).
+
+At every sample t_k = k dt the controller reads (q_k, dq_k) and the reference, computes tau_k,
+and the plant advances over [t_k, t_k + dt] by RK4 with tau_k held (zero-order hold) and
+tau_d(t) evaluated at the RK4 stage times. The controller also runs at the last sample so that
+every signal has K = N + 1 samples.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import Any, Callable
+
+import numpy as np
+from numba import njit
+
+from .errors import DivergenceError, ShapeError, StepSizeWarning
+from .result import Result
+
+
+@njit(cache=True)
+def _first_bad(x, bound):
+    for i in range(x.shape[0]):
+        if not abs(x[i]) <= bound:
+            return i
+    return -1
+
+
+def simulate(
+    plant,
+    controller,
+    reference,
+    disturbance,
+    *,
+    dt: float,
+    t_final: float,
+    q0,
+    dq0,
+    max_abs_state: float = 1e4,
+    max_abs_torque: float = 1e9,
+    metadata: dict[str, Any] | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> Result:
+    """Run one closed loop and return its :class:`Result`.
+
+    Raises :class:`DivergenceError` (with ``.result`` holding everything computed so far) when
+    q, dq, tau or s becomes non-finite or |q|, |dq| exceed ``max_abs_state`` or |tau| exceeds
+    ``max_abs_torque``. Warns (:class:`StepSizeWarning`) when ``dt`` is in the region where the
+    controller's sampled loop is known to ring or diverge. ``progress`` is called with the
+    completed fraction about every 2 % of the run.
+    """
+    if not (dt > 0 and math.isfinite(dt)):
+        raise ValueError(f"sim.dt = {dt!r} is out of range: must be > 0")
+    if not (t_final > 0 and math.isfinite(t_final)):
+        raise ValueError(f"sim.t_final = {t_final!r} is out of range: must be > 0")
+    n = controller.n
+    N = int(round(t_final / dt))
+    q0 = np.asarray(q0, dtype=float)
+    dq0 = np.asarray(dq0, dtype=float)
+    for name, v in (("initial.q0", q0), ("initial.dq0", dq0)):
+        if v.shape != (n,):
+            raise ShapeError(f"{name} must have shape ({n},), got {v.shape}")
+    if message := controller.step_size_check(dt):
+        warnings.warn(message, StepSizeWarning, stacklevel=2)
+
+    t = np.arange(N + 1) * dt
+    qd, dqd, ddqd = (np.ascontiguousarray(a) for a in reference.evaluate(t))
+    stage_t = np.arange(2 * N + 1) * (dt / 2)
+    td_all = np.ascontiguousarray(disturbance.evaluate(stage_t))
+    if qd.shape != (N + 1, n) or td_all.shape != (2 * N + 1, n):
+        raise ShapeError(f"reference and disturbance must have {n} joints, like the controller")
+
+    q = np.empty((N + 1, n))
+    dq = np.empty((N + 1, n))
+    tau = np.zeros((N + 1, n))
+    s = np.zeros((N + 1, n))
+    e2 = np.zeros((N + 1, n))
+    xi = np.zeros((N + 1, 3))
+    q[0], dq[0] = q0, dq0
+    state = controller.init_state()
+    meta = dict(metadata or {})
+    meta.setdefault("label", controller.label)
+    meta.update(dt=dt, t_final=N * dt, n_joints=n, status="ok", message="")
+
+    def build(k_end: int) -> Result:
+        return Result(t[:k_end], q[:k_end], dq[:k_end], qd[:k_end], dqd[:k_end], q[:k_end] - qd[:k_end],
+                      tau[:k_end], td_all[: 2 * k_end - 1 : 2], s[:k_end], e2[:k_end], xi[:k_end], meta)
+
+    def fail(k: int, signal: str, i: int, value: float, bound: float, k_end: int):
+        reason = "is not finite" if not math.isfinite(value) else f"= {value:.4g} exceeds the bound {bound:g}"
+        msg = f"simulation diverged at t = {t[k]:.6g} s (step {k}): {signal}[{i}] {reason}"
+        meta.update(status="diverged", message=msg)
+        raise DivergenceError(msg, time=float(t[k]), signal=f"{signal}[{i}]", result=build(k_end))
+
+    every = max(N // 50, 1)
+    step_plant = plant.step
+    step_ctrl = controller.step_into
+    for k in range(N + 1):
+        step_ctrl(state, q[k], dq[k], qd[k], dqd[k], ddqd[k], tau[k], s[k], e2[k], xi[k])
+        for name, arr, bound in (("tau", tau[k], max_abs_torque), ("s", s[k], math.inf)):
+            if (i := _first_bad(arr, bound)) >= 0:
+                fail(k, name, i, arr[i], bound, k + 1)
+        if k == N:
+            break
+        step_plant(q[k], dq[k], tau[k], td_all[2 * k : 2 * k + 3], dt, q[k + 1], dq[k + 1])
+        for name, arr in (("q", q[k + 1]), ("dq", dq[k + 1])):
+            if (i := _first_bad(arr, max_abs_state)) >= 0:
+                fail(k + 1, name, i, arr[i], max_abs_state, k + 2)
+        if progress is not None and k % every == 0:
+            progress(k / N)
+    if progress is not None:
+        progress(1.0)
+    return build(N + 1)
