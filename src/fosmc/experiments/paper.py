@@ -118,11 +118,11 @@ def _fig3_numbers(results: dict[str, Result]) -> list[dict[str, Any]]:
     rows = []
     for key, beta in (("beta_0.8", 0.8), ("beta_0.9", 0.9), ("proposed", 0.99)):
         r = results[key]
-        late = r.t >= 5.0
+        late = r.t >= 0.5 * r.t[-1]
         rows.append({
             "beta": beta,
             "e_rms": metrics.rms(r.e1).tolist(),
-            "max_abs_e_after_5s": np.max(np.abs(r.e1[late]), axis=0).tolist(),
+            "max_abs_e_second_half": np.max(np.abs(r.e1[late]), axis=0).tolist(),
             "e_final": r.e1[-1].tolist(),
             "settling_time_1e-3": metrics.settling_time(r.t, r.e1, 1e-3),
         })
@@ -147,15 +147,15 @@ def _report(out: Path, rows, summaries, fig3, failures, wall, t1) -> None:
           f"* Analytic reaching-time bound T1 of eq. (23): {t1:.4f} s (not printed in the paper).", ""]
     L += ["## Fig. 3: the beta claim (SPEC section 9, row 16)", "",
           "The paper says beta = 0.8 and 0.9 do not reach zero tracking error. Measured here:", "",
-          "| beta | e RMS | max abs e after 5 s | settling time (1e-3 rad) |", "|---|---|---|---|"]
+          "| beta | e RMS | max abs e, second half of the run | settling time (1e-3 rad) |", "|---|---|---|---|"]
     for r in fig3:
-        L.append(f"| {r['beta']} | {_fmt_list(r['e_rms'], '{:.5f}')} | {_fmt_list(r['max_abs_e_after_5s'], '{:.2e}')} "
+        L.append(f"| {r['beta']} | {_fmt_list(r['e_rms'], '{:.5f}')} | {_fmt_list(r['max_abs_e_second_half'], '{:.2e}')} "
                  f"| {_fmt_list(r['settling_time_1e-3'], '{:.3f}')} |")
-    converged = all(max(r["max_abs_e_after_5s"]) < 1e-4 for r in fig3)
+    converged = all(max(r["max_abs_e_second_half"]) < 1e-4 for r in fig3)
     L += ["", ("**Discrepancy, not reproduced:** all three orders converge to near-zero error with nearly equal RMS. "
                "The effect in the paper's figure is probably an artefact of its fractional-order block or of using "
                "beta inconsistently between the surface (9) and the law (13); it is reported, not tuned for."
-               if converged else "At least one of beta = 0.8, 0.9 keeps an error above 1e-4 rad after 5 s here."), ""]
+               if converged else "At least one of beta = 0.8, 0.9 keeps an error above 1e-4 rad in the second half of the run here."), ""]
     L += ["## All runs", "", "| run | purpose | e RMS | settling (s) | peak tau | chattering (N m/s, t > 1 s) | xi final | status |",
           "|---|---|---|---|---|---|---|---|"]
     for spec in RUNS:

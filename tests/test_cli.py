@@ -1,0 +1,59 @@
+import json
+
+import pytest
+from click.testing import CliRunner
+
+from fosmc.cli import main
+from fosmc.result import Result
+
+COMMANDS = [[], ["run"], ["reproduce"], ["config"], ["config", "show"], ["config", "list"]]
+
+
+@pytest.mark.parametrize("cmd", COMMANDS, ids=lambda c: " ".join(c) or "fosmc")
+def test_every_command_has_help_with_an_example(cmd):
+    res = CliRunner().invoke(main, [*cmd, "--help"])
+    assert res.exit_code == 0
+    assert "Example" in res.output and "fosmc " in res.output.split("Example")[1]
+
+
+def test_run_writes_result_summary_and_plots(tmp_path):
+    out = tmp_path / "run"
+    res = CliRunner().invoke(main, ["run", "paper", "--set", "sim.t_final=0.3", "--set", "controller.kind=aftfosmc",
+                                    "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    s = json.loads((out / "summary.json").read_text())
+    for key in ("e_rms", "sum_rms", "settling_time", "tau_peak", "tau_rms", "chattering", "xi_final", "t1_bound"):
+        assert key in s
+    assert len(s["e_rms"]) == 2 and s["t1_bound"] is None
+    assert (out / "errors.png").stat().st_size > 10_000 and (out / "torque_1.png").exists()
+    r = Result.load(out)
+    assert r.metadata["config"]["controller"]["kind"] == "aftfosmc"
+    assert "kind = \"aftfosmc\"" in (out / "config.toml").read_text()
+
+
+def test_run_with_a_bad_key_fails_clearly(tmp_path):
+    res = CliRunner().invoke(main, ["run", "paper", "--set", "controller.sigma9=1", "--out", str(tmp_path / "x")])
+    assert res.exit_code == 2
+    assert "controller.sigma9: unknown key" in res.output
+
+
+@pytest.mark.filterwarnings("ignore::fosmc.errors.StepSizeWarning")
+def test_diverging_run_saves_the_partial_result(tmp_path):
+    out = tmp_path / "div"
+    res = CliRunner().invoke(main, ["run", "paper", "--set", "sim.dt=1e-3", "--set", "sim.max_abs_torque=1e7",
+                                    "--set", "sim.t_final=1.0", "--out", str(out)])
+    assert res.exit_code == 1
+    assert "simulation diverged at t =" in res.output and "partial result saved" in res.output
+    r = Result.load(out)
+    assert r.status == "diverged" and r.t[-1] < 1.0
+    assert json.loads((out / "summary.json").read_text())["status"] == "diverged"
+
+
+def test_config_show_and_list():
+    runner = CliRunner()
+    res = runner.invoke(main, ["config", "show", "paper", "--set", "controller.beta=0.9"])
+    assert res.exit_code == 0 and "beta = 0.9" in res.output and "[controller]" in res.output
+    res = runner.invoke(main, ["config", "list"])
+    assert res.exit_code == 0 and res.output.startswith("paper")
+    res = runner.invoke(main, ["config", "show", "nope"])
+    assert res.exit_code == 2 and "neither a file nor a built-in config" in res.output

@@ -1,0 +1,49 @@
+import numpy as np
+import pytest
+
+from fosmc import metrics
+from fosmc.result import Result
+
+
+def test_rms_of_sinusoids_over_whole_periods():
+    t = np.linspace(0, 2 * np.pi, 100_001)[:-1]
+    e = np.column_stack([np.sin(t), 3 * np.cos(2 * t), np.full_like(t, 0.5)])
+    np.testing.assert_allclose(metrics.rms(e), [1 / np.sqrt(2), 3 / np.sqrt(2), 0.5], rtol=1e-9)
+
+
+def test_settling_time_uses_stay_inside_rule():
+    t = np.linspace(0, 10, 10_001)
+    decay = np.exp(-t)
+    bump = decay.copy()
+    bump[(t > 5) & (t < 5.5)] = 0.1  # re-leaves the band: settles only after the bump
+    never = np.full_like(t, 1.0)
+    ts = metrics.settling_time(t, np.column_stack([decay, bump, never]), 1e-2)
+    assert ts[0] == pytest.approx(np.log(100), abs=1e-3)
+    assert ts[1] == pytest.approx(5.5, abs=1e-3)
+    assert ts[2] is None
+    with pytest.raises(ValueError, match="settle_threshold"):
+        metrics.settling_time(t, decay, 0.0)
+
+
+def test_chattering_index_is_total_variation_per_second():
+    t = np.linspace(0, 2, 2001)
+    square = np.where(np.arange(t.size) % 2 == 0, 1.0, -1.0)  # jumps of 2 at every step
+    smooth = np.sin(2 * np.pi * t)  # TV over one period = 4
+    c = metrics.chattering_index(t, np.column_stack([square, smooth]), transient=1.0)
+    assert c[0] == pytest.approx(2 * 1000 / 1.0)
+    assert c[1] == pytest.approx(4.0, rel=1e-4)
+
+
+def test_summary_keys_and_values():
+    t = np.linspace(0, 1, 1001)
+    n = t.size
+    e = np.column_stack([np.exp(-10 * t), -np.exp(-5 * t)])
+    z = np.zeros((n, 2))
+    tau = np.column_stack([np.full(n, 2.0), np.full(n, -3.0)])
+    xi = np.tile([0.1, 0.2, 0.3], (n, 1))
+    r = Result(t, e, z, z, z, e, tau, z, e, e, xi, {"label": "x"})
+    s = metrics.summary(r, settle_threshold=1e-2, transient=0.5, t1=0.3)
+    assert set(s) >= {"e_rms", "sum_rms", "settling_time", "tau_peak", "tau_rms", "chattering", "xi_final", "t1_bound"}
+    assert s["sum_rms"] == pytest.approx(sum(s["e_rms"]))
+    assert s["tau_peak"] == [2.0, 3.0] and s["tau_rms"] == [2.0, 3.0]
+    assert s["chattering"] == [0.0, 0.0] and s["xi_final"] == [0.1, 0.2, 0.3] and s["t1_bound"] == 0.3

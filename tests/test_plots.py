@@ -1,0 +1,26 @@
+import numpy as np
+from matplotlib.figure import Figure
+
+from fosmc import plots
+from fosmc.config import load_config
+from fosmc.runner import run
+
+
+def test_envelope_keeps_extremes():
+    t = np.linspace(0, 1, 100_001)
+    y = np.sin(2 * np.pi * 50 * t)
+    tt, yy = plots.envelope(t, y, 2000)
+    assert tt.size == 2000 and np.all(np.diff(tt) >= 0)
+    assert yy.max() > 0.999 and yy.min() < -0.999
+
+
+def test_all_paper_figures_build(tmp_path):
+    a = run(load_config("paper", {"sim.t_final": 0.2}))
+    b = run(load_config("paper", {"sim.t_final": 0.2, "controller.kind": "aftfosmc"}))
+    pair = {"A": a, "B": b}
+    figs = [plots.fig3_beta(pair), plots.fig4_positions(pair), plots.fig5_errors(pair), plots.fig6_torque(pair, 0),
+            plots.fig6_torque(pair, 1), plots.fig7_surfaces(pair), plots.fig8_estimates(pair)]
+    for i, fig in enumerate(figs):
+        assert isinstance(fig, Figure) and len(fig.axes) >= 2
+        paths = plots.save_figure(fig, tmp_path / f"f{i}", ("png", "pdf"))
+        assert all((tmp_path / p).stat().st_size > 1000 for p in paths)
