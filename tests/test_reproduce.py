@@ -4,7 +4,7 @@ import pytest
 
 from fosmc.experiments.paper import RUNS, reproduce
 
-EXPECTED_FILES = ["table3.md", "table3.csv", "table3.json", "report.md", "fig3.json"] + [
+EXPECTED_FILES = ["table3.md", "table3.csv", "table3.json", "report.md", "fig3.json", "chattering.json"] + [
     f"{f}.{ext}" for f in ("fig3", "fig4", "fig5", "fig6a", "fig6b", "fig7", "fig8") for ext in ("png", "pdf")
 ]
 

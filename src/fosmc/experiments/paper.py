@@ -129,11 +129,23 @@ def _fig3_numbers(results: dict[str, Result]) -> list[dict[str, Any]]:
     return rows
 
 
+def _chattering_windows(r: Result, start: float = 1.0) -> dict[str, Any]:
+    """Total variation of tau in each whole second after ``start``: median and worst window."""
+    edges = np.arange(start, r.t[-1] + 1e-9, 1.0)
+    tv = [np.abs(np.diff(r.tau[(r.t >= a) & (r.t < a + 1.0)], axis=0)).sum(0) for a in edges[:-1]]
+    if not tv:
+        return {"median": [None] * r.tau.shape[1], "worst": [None] * r.tau.shape[1], "worst_window": None}
+    tv = np.array(tv)
+    worst = int(np.argmax(tv.sum(1)))
+    return {"median": np.median(tv, 0).tolist(), "worst": tv[worst].tolist(),
+            "worst_window": [float(edges[worst]), float(edges[worst] + 1.0)]}
+
+
 def _fmt_list(v, fmt="{:.3g}") -> str:
     return "(" + ", ".join("-" if x is None else fmt.format(x) for x in v) + ")"
 
 
-def _report(out: Path, rows, summaries, fig3, failures, wall, t1) -> None:
+def _report(out: Path, rows, summaries, fig3, failures, wall, t1, chatter) -> None:
     p, b = rows["AFoIFxTSM"], rows["AFTFOSMC"]
     within = all(abs(p[f"{k}_rel_dev"]) <= 0.10 for k in ("e11_rms", "e12_rms"))
     worse = b["e11_rms"] > p["e11_rms"] and b["e12_rms"] > p["e12_rms"]
@@ -145,6 +157,15 @@ def _report(out: Path, rows, summaries, fig3, failures, wall, t1) -> None:
           f"* RMS over [0, 9] s instead of [0, 10] s: {_fmt_list(summaries['proposed']['e_rms_9s'], '{:.5f}')} "
           "(the printed values sit between the two horizons).",
           f"* Analytic reaching-time bound T1 of eq. (23): {t1:.4f} s (not printed in the paper).", ""]
+    L += ["## Fig. 6: is the control input chatter-free?", "",
+          "Total variation of the torque in each whole second after t = 1 s (N m per second):", "",
+          "| method | median window | worst window | worst window at |", "|---|---|---|---|"]
+    for name, c in chatter.items():
+        at = "-" if c["worst_window"] is None else f"[{c['worst_window'][0]:g}, {c['worst_window'][1]:g}) s"
+        L.append(f"| {name} | {_fmt_list(c['median'])} | {_fmt_list(c['worst'])} | {at} |")
+    L += ["", "A median of a few N m per second is the smooth tracking torque; a worst window orders of magnitude "
+          "above the median is a burst of sampled-loop chattering (sign and s^[gamma1] switching at every step, "
+          "amplified by the sigma3 D^beta feedthrough).", ""]
     L += ["## Fig. 3: the beta claim (SPEC section 9, row 16)", "",
           "The paper says beta = 0.8 and 0.9 do not reach zero tracking error. Measured here:", "",
           "| beta | e RMS | max abs e, second half of the run | settling time (1e-3 rad) |", "|---|---|---|---|"]
@@ -228,5 +249,8 @@ def reproduce(out: str | Path, *, progress: Callable[[str, int, int], None] | No
     fig3 = _fig3_numbers(results)
     (out / "fig3.json").write_text(json.dumps(fig3, indent=2))
     wall = time.perf_counter() - start
-    _report(out, rows, summaries, fig3, failures, wall, results["proposed"].metadata["t1_bound"])
-    return {"table3": rows, "fig3": fig3, "failures": failures, "wall_time": wall}
+    chatter = {"AFoIFxTSM": _chattering_windows(results["proposed"]),
+               "AFTFOSMC (R-B)": _chattering_windows(results["aftfosmc"])}
+    (out / "chattering.json").write_text(json.dumps(chatter, indent=2))
+    _report(out, rows, summaries, fig3, failures, wall, results["proposed"].metadata["t1_bound"], chatter)
+    return {"table3": rows, "fig3": fig3, "chattering": chatter, "failures": failures, "wall_time": wall}
