@@ -76,19 +76,18 @@ def run(config: str, sets: tuple[str, ...], out: str, plots: bool) -> None:
 @click.option("--t-final", type=float, default=None, help="Shorten every run (quick look only; Table 3 needs 10 s).")
 def reproduce(out: str, t_final: float | None) -> None:
     """Reproduce Section 5: Table 3, Figures 3-8, sensitivity runs and report.md."""
-    from .experiments.paper import RUNS, reproduce as do_reproduce
+    from .experiments.paper import reproduce as do_reproduce
 
-    with click.progressbar(length=len(RUNS) + 1, label="reproducing Section 5", file=sys.stderr,
-                           item_show_func=lambda s: s) as bar:
-        def progress(key: str, i: int, total: int) -> None:
-            bar.current_item = key
-            bar.update(i - bar.pos)
+    t0 = time.perf_counter()
 
-        try:
-            res = do_reproduce(out, progress=progress, t_final=t_final)
-        except FosmcError as e:
-            _fail(str(e), 1)
-        bar.update(bar.length - bar.pos)
+    def progress(key: str, i: int, total: int) -> None:
+        # plain lines, so progress is visible in logs and CI as well as in a terminal
+        click.echo(f"[{i + 1}/{total + 1}] {key:16s} {time.perf_counter() - t0:6.1f} s", err=True)
+
+    try:
+        res = do_reproduce(out, progress=progress, t_final=t_final)
+    except FosmcError as e:
+        _fail(str(e), 1)
     click.echo((Path(out) / "table3.md").read_text())
     for key, msg in res["failures"].items():
         click.echo(f"run {key} failed: {msg}", err=True)

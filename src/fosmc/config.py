@@ -19,7 +19,11 @@ from typing import Any, Literal
 import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from .controllers.gains import Adaptation, KnownBounds, SurfaceGains
 from .errors import ConfigError, GainError
+from .models.two_link import TwoLinkArm
+
+_G, _A, _B, _ARM = SurfaceGains(), Adaptation(), KnownBounds(), TwoLinkArm()
 
 
 
@@ -36,37 +40,37 @@ class SimConfig(_Strict):
 
 class PlantConfig(_Strict):
     kind: Literal["two_link"] = "two_link"
-    masses: tuple[float, float] = (0.5, 1.5)
-    l1: float = 1.0
-    r1: float = 0.5
-    r2: float = 0.85
-    J1: float = 5.0
-    J2: float = 5.0
-    g: float = 9.8
+    masses: tuple[float, float] = _ARM.masses
+    l1: float = _ARM.l1
+    r1: float = _ARM.r1
+    r2: float = _ARM.r2
+    J1: float = _ARM.J1
+    J2: float = _ARM.J2
+    g: float = _ARM.g
     m11: Literal["corrected", "printed"] = "corrected"
 
 
 class ControllerConfig(_Strict):
     kind: Literal["afoifxtsm", "foifxtsm", "aftfosmc", "ablation"] = "afoifxtsm"
-    sigma1: float = 5.0
-    sigma2: float = 25.0
-    sigma3: float = 1.0
-    alpha1: float = 0.9
-    alpha2: float = 1.1
-    beta: float = 0.99
-    mu1: float = 10.0
-    mu2: float = 10.0
-    mu11: float = 0.9
-    mu22: float = 1.01
-    sigma4: float = 10.0
-    sigma5: float = 100.0
-    gamma1: float = 0.5
-    gamma2: float = 1.1
-    eta1: float = 0.1
-    eta2: float = 0.1
-    eta3: float = 0.1
-    xi0: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    xi: tuple[float, float, float] = (1.0, 0.1, 0.1)
+    sigma1: float = _G.sigma1
+    sigma2: float = _G.sigma2
+    sigma3: float = _G.sigma3
+    alpha1: float = _G.alpha1
+    alpha2: float = _G.alpha2
+    beta: float = _G.beta
+    mu1: float = _G.mu1
+    mu2: float = _G.mu2
+    mu11: float = _G.mu11
+    mu22: float = _G.mu22
+    sigma4: float = _G.sigma4
+    sigma5: float = _G.sigma5
+    gamma1: float = _G.gamma1
+    gamma2: float = _G.gamma2
+    eta1: float = _A.eta1
+    eta2: float = _A.eta2
+    eta3: float = _A.eta3
+    xi0: tuple[float, float, float] = _A.xi0
+    xi: tuple[float, float, float] = (_B.xi1, _B.xi2, _B.xi3)
     switching: Literal["sign", "sat", "tanh"] = "sign"
     boundary_layer: float = 0.0
     fractional_method: Literal["soe", "gl", "gl-direct", "pi-direct", "oustaloup"] = "soe"

@@ -67,6 +67,10 @@ class _IntegralSurfaceController(ControllerBase):
             q, dq, qd, dqd, ddqd, st.M0, st.b0, tau, s, e2, xi,
         )
 
+    def t1_bound(self) -> float | None:
+        g = self.gains
+        return t1_bound(g.sigma4, g.sigma5, g.gamma1, g.gamma2, self.n)
+
     def step_size_check(self, dt: float) -> str | None:
         g = self._g
         sigma3, beta, sigma5, gamma2 = g[2], g[5], g[11], g[13]
@@ -91,10 +95,6 @@ class AFoIFxTSM(_IntegralSurfaceController):
                  options: ControllerOptions | None = None, *, dt: float, horizon: float):
         super().__init__(nominal, gains, adaptation, options, dt=dt, horizon=horizon)
 
-    def t1_bound(self) -> float:
-        g = self.gains
-        return t1_bound(g.sigma4, g.sigma5, g.gamma1, g.gamma2, self.n)
-
 
 class FoIFxTSM(_IntegralSurfaceController):
     """Known-bound fixed-time fractional-order integral sliding mode controller, eqs. (12)-(14)."""
@@ -114,10 +114,6 @@ class FoIFxTSM(_IntegralSurfaceController):
     def _initial_xi(self) -> np.ndarray:
         return self.bounds.values()
 
-    def t1_bound(self) -> float:
-        g = self.gains
-        return t1_bound(g.sigma4, g.sigma5, g.gamma1, g.gamma2, self.n)
-
 
 class AblationController(_IntegralSurfaceController):
     """R-A: AFoIFxTSM without its integral and fixed-time terms (a reconstruction of the baseline)."""
@@ -128,6 +124,9 @@ class AblationController(_IntegralSurfaceController):
     def __init__(self, nominal, gains: AblationGains = AblationGains(), adaptation: Adaptation = Adaptation(),
                  options: ControllerOptions | None = None, *, dt: float, horizon: float):
         super().__init__(nominal, gains, adaptation, options, dt=dt, horizon=horizon)
+
+    def t1_bound(self) -> None:
+        return None  # gamma2 = 1: no fixed-time reaching bound
 
     def step_size_check(self, dt: float) -> str | None:
         return None if self.gains.sigma5 == 0 else super().step_size_check(dt)

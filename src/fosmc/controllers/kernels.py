@@ -40,6 +40,16 @@ def _adapt(adaptive, eta, h, xi, s, nq, ndq2):
 
 
 @njit(cache=True)
+def _caputo_derivative(code, fp, fstate_c, x, x0, counter, out_d):
+    """Overwrite out_d with the RL derivative of x - x(0) (the Caputo derivative of x)."""
+    if counter[0] == 0.0:
+        for i in range(x.shape[0]):
+            x0[i] = x[i]
+    tmp_i = np.empty(x.shape[0])
+    frac_step(code, fp, fstate_c, x - x0, tmp_i, out_d)
+
+
+@njit(cache=True)
 def _apply_mass(M0, b0, w, tau):
     n = b0.shape[0]
     for i in range(n):
@@ -76,12 +86,7 @@ def integral_surface_step(
     frac_d = np.empty(n)
     frac_step(code, fp, fstate, e2, frac_i, frac_d)
     if caputo:
-        if counter[0] == 0.0:
-            for i in range(n):
-                x0[i] = e2[i]
-        shifted = e2 - x0
-        tmp_i = np.empty(n)
-        frac_step(code, fp, fstate_c, shifted, tmp_i, frac_d)
+        _caputo_derivative(code, fp, fstate_c, e2, x0, counter, frac_d)
     rho, nq, ndq2 = _robust_gain(xi, q, dq)
     w = np.empty(n)
     for i in range(n):
@@ -131,11 +136,7 @@ def aftfosmc_step(
     frac_d = np.empty(n)
     frac_step(code, fp, fstate, y, frac_i, frac_d)
     if caputo:
-        if counter[0] == 0.0:
-            for i in range(n):
-                x0[i] = y[i]
-        tmp_i = np.empty(n)
-        frac_step(code, fp, fstate_c, y - x0, tmp_i, frac_d)
+        _caputo_derivative(code, fp, fstate_c, y, x0, counter, frac_d)
     rho, nq, ndq2 = _robust_gain(xi, q, dq)
     w = np.empty(n)
     for i in range(n):

@@ -68,6 +68,8 @@ ASSUMPTIONS = (
     ("15", "AFTFOSMC is the reconstruction R-B with gains mapped from the proposed method (not tuned)."),
     ("17", "Fig. 3 uses the adaptive law with the Table 1 gains."),
     ("18", "Plain sign(s), no boundary layer."),
+    ("19", "The Theta_i of eq. (38) are not needed: T4 is state-dependent and is not evaluated."),
+    ("20", "The torque peak at t = 0 depends on the operator's step-0 value; it is reported, not matched."),
 )
 
 

@@ -84,6 +84,26 @@ def _mclean(sigma: float, dx: float, x_lo: float, x_hi: float) -> tuple[np.ndarr
     return np.exp(log_s), log_s, (1.0 + np.exp(-x)) * dx
 
 
+def _fit(points: np.ndarray, exact: np.ndarray, quad_for, sigma: float, x_hi: float, b: float,
+         tolerance: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """Trapezoid nodes and weights under McLean's substitution, dx shrunk until ``tolerance`` holds.
+
+    ``quad_for(nodes, log_nodes, jac)`` returns the quadrature weights of the integrand.
+    """
+    factor = 0.9
+    while True:
+        dx = factor * math.pi**2 / math.log(1.0 / tolerance)
+        nodes, log_nodes, jac = _mclean(sigma, dx, _x_lo(b, tolerance), x_hi)
+        quad = quad_for(nodes, log_nodes, jac)
+        lo, hi, err = _trim(np.exp(-np.outer(points, nodes)), quad, exact, tolerance)
+        if err <= tolerance or factor < 0.3:
+            break
+        factor -= 0.05
+    if err > tolerance:
+        raise ValueError(f"SOE design failed to reach tolerance {tolerance} (got {err:.2e})")
+    return nodes[lo:hi].copy(), quad[lo:hi].copy(), err
+
+
 def kernel_soe(b: float, h: float, horizon: float, tolerance: float = 1e-8) -> KernelSOE:
     """Design the SOE of t^{-b}/Gamma(1-b) on [h, horizon] to a relative tolerance."""
     if not 0.0 < b < 1.0:
@@ -93,21 +113,10 @@ def kernel_soe(b: float, h: float, horizon: float, tolerance: float = 1e-8) -> K
     exact = t ** (-b) / gamma(1.0 - b)
     sigma = 1.0 / horizon
     s_max = (math.log(1.0 / tolerance) + 10.0) / h
-    x_hi = math.log(s_max / sigma) + 1.0
-    factor = 0.9
-    while True:
-        dx = factor * math.pi**2 / math.log(1.0 / tolerance)
-        s, log_s, jac = _mclean(sigma, dx, _x_lo(b, tolerance), x_hi)
-        # s^(b-1) ds = s^b jac, evaluated in logs because s underflows for small b
-        quad = math.sin(math.pi * b) / math.pi * np.exp(b * log_s) * jac
-        basis = np.exp(-np.outer(t, s))
-        lo, hi, e = _trim(basis, quad, exact, tolerance)
-        if e <= tolerance or factor < 0.3:
-            break
-        factor -= 0.05
-    if e > tolerance:
-        raise ValueError(f"SOE design failed to reach tolerance {tolerance} (got {e:.2e})")
-    return KernelSOE(b, h, horizon, tolerance, s[lo:hi].copy(), quad[lo:hi].copy(), e)
+    # s^(b-1) ds = s^b jac, evaluated in logs because s underflows for small b
+    weights = lambda s, log_s, jac: math.sin(math.pi * b) / math.pi * np.exp(b * log_s) * jac  # noqa: E731
+    nodes, quad, err = _fit(t, exact, weights, sigma, math.log(s_max / sigma) + 1.0, b, tolerance)
+    return KernelSOE(b, h, horizon, tolerance, nodes, quad, err)
 
 
 def gl_weights(order: float, n: int) -> np.ndarray:
@@ -132,19 +141,11 @@ def gl_weights_soe(b: float, n_max: int, tolerance: float = 1e-8) -> GLWeightsSO
     exact = gl_weights(-a, n_max + 1)[k]
     sigma = 1.0 / n_max
     u_max = math.log(1.0 / tolerance) + 10.0
-    x_hi = math.log(u_max / sigma) + 1.0
-    factor = 0.9
-    while True:
-        dx = factor * math.pi**2 / math.log(1.0 / tolerance)
-        u, log_u, jac = _mclean(sigma, dx, _x_lo(b, tolerance), x_hi)
+
+    def weights(u, log_u, jac):
         # (1 - e^-u)^(-a) du = exp(log u - a log(1 - e^-u)) jac, in logs for tiny u
         log_1m = np.where(u < 1e-12, log_u, np.log(-np.expm1(-np.maximum(u, 1e-300))))
-        quad = math.sin(math.pi * a) / math.pi * np.exp(-u * a + log_u - a * log_1m) * jac
-        basis = np.exp(-np.outer(k.astype(float), u))
-        lo, hi, e = _trim(basis, quad, exact, tolerance)
-        if e <= tolerance or factor < 0.3:
-            break
-        factor -= 0.05
-    if e > tolerance:
-        raise ValueError(f"GL-SOE design failed to reach tolerance {tolerance} (got {e:.2e})")
-    return GLWeightsSOE(b, n_max, tolerance, np.exp(-u[lo:hi]), quad[lo:hi].copy(), e)
+        return math.sin(math.pi * a) / math.pi * np.exp(-u * a + log_u - a * log_1m) * jac
+
+    u, quad, err = _fit(k.astype(float), exact, weights, sigma, math.log(u_max / sigma) + 1.0, b, tolerance)
+    return GLWeightsSOE(b, n_max, tolerance, np.exp(-u), quad, err)
