@@ -13,18 +13,19 @@ import warnings
 from typing import Any, Callable
 
 import numpy as np
-from numba import njit
 
 from .errors import DivergenceError, ShapeError, StepSizeWarning
+from .loop import SIGNAL_NAMES, _first_bad, two_link_loop
+from .models.two_link import TwoLinkArm
+from .plants.rk4 import CompiledTwoLinkPlant
 from .result import Result
 
+ENGINES = ("auto", "compiled", "python")
 
-@njit(cache=True)
-def _first_bad(x, bound):
-    for i in range(x.shape[0]):
-        if not abs(x[i]) <= bound:
-            return i
-    return -1
+
+def compiled_available(plant, controller) -> bool:
+    """True when plant and nominal model can run inside the compiled loop."""
+    return isinstance(plant, CompiledTwoLinkPlant) and isinstance(controller.nominal, TwoLinkArm)
 
 
 def simulate(
@@ -41,6 +42,7 @@ def simulate(
     max_abs_torque: float = 1e9,
     metadata: dict[str, Any] | None = None,
     progress: Callable[[float], None] | None = None,
+    engine: str = "auto",
 ) -> Result:
     """Run one closed loop and return its :class:`Result`.
 
@@ -49,7 +51,16 @@ def simulate(
     ``max_abs_torque``. Warns (:class:`StepSizeWarning`) when ``dt`` is in the region where the
     controller's sampled loop is known to ring or diverge. ``progress`` is called with the
     completed fraction about every 2 % of the run.
+
+    ``engine``: ``compiled`` runs the whole loop in one compiled function (two-link arm with a
+    two-link nominal model), ``python`` steps plant and controller from Python (any plant),
+    ``auto`` picks ``compiled`` where it is available. Both give the same numbers.
     """
+    if engine not in ENGINES:
+        raise ValueError(f"engine = {engine!r} is not one of {ENGINES}")
+    use_compiled = compiled_available(plant, controller) if engine == "auto" else engine == "compiled"
+    if use_compiled and not compiled_available(plant, controller):
+        raise ValueError("engine = 'compiled' needs a CompiledTwoLinkPlant and a TwoLinkArm nominal model")
     if not (dt > 0 and math.isfinite(dt)):
         raise ValueError(f"sim.dt = {dt!r} is out of range: must be > 0")
     if not (t_final > 0 and math.isfinite(t_final)):
@@ -94,6 +105,30 @@ def simulate(
         raise DivergenceError(msg, time=float(t[k]), signal=f"{signal}[{i}]", result=build(k_end))
 
     every = max(N // 50, 1)
+    if use_compiled:
+        rk_work, rk_M = plant.new_scratch()
+        st = state
+        status = np.zeros(4, dtype=np.int64)
+        if progress is not None:
+            progress(0.0)
+        for k0 in range(0, N + 1, every):
+            two_link_loop(
+                k0, min(k0 + every, N + 1), plant.model.packed, controller.nominal.packed, *controller.kernel_args(),
+                st.frac, st.frac_caputo, st.z, st.g_prev, st.xi, st.x0, st.counter, st.work, st.M0, st.b0,
+                rk_work, rk_M, qd, dqd, ddqd, td_all, q, dq, tau, s, e2, xi, float(max_abs_state),
+                float(max_abs_torque), status,
+            )
+            if status[0]:
+                k, sig_code, i = int(status[1]), int(status[2]), int(status[3])
+                name = SIGNAL_NAMES[sig_code]
+                arr = {"tau": tau, "s": s, "q": q, "dq": dq}[name][k]
+                bound = {"tau": max_abs_torque, "s": math.inf}.get(name, max_abs_state)
+                fail(k, name, i, arr[i], bound, k + 1)
+            if progress is not None:
+                progress(min(k0 + every, N + 1) / (N + 1))
+        meta["engine"] = "compiled"
+        return build(N + 1)
+    meta["engine"] = "python"
     step_plant = plant.step
     step_ctrl = controller.step_into
     for k in range(N + 1):

@@ -11,12 +11,13 @@ import numpy as np
 
 from .base import ControllerBase, ControllerOptions
 from .gains import Adaptation, AFTFOSMCGains
-from .kernels import aftfosmc_step
+from .kernels import AFTFOSMC_LAW
 
 
 class AFTFOSMC(ControllerBase):
     kind = "aftfosmc"
     label = "AFTFOSMC (R-B)"
+    law = AFTFOSMC_LAW
 
     def __init__(self, nominal, gains: AFTFOSMCGains = AFTFOSMCGains(), adaptation: Adaptation = Adaptation(),
                  options: ControllerOptions | None = None, *, dt: float, horizon: float):
@@ -26,14 +27,7 @@ class AFTFOSMC(ControllerBase):
         self.adaptation = adaptation
         self._g = gains.packed()
         self._eta = adaptation.rates()
+        self._args = self.kernel_args()
 
     def _initial_xi(self) -> np.ndarray:
         return np.array(self.adaptation.xi0, dtype=float)
-
-    def _kernel(self, st, q, dq, qd, dqd, ddqd, tau, s, e2, xi) -> None:
-        o, op = self.options, self.operator
-        aftfosmc_step(
-            self._g, self._eta, o.switching_code, o.boundary_layer, self.dt, o.caputo,
-            op.code, op.params, st.frac, st.frac_caputo, st.xi, st.x0, st.counter,
-            q, dq, qd, dqd, ddqd, st.M0, st.b0, tau, s, e2, xi,
-        )

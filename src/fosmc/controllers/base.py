@@ -15,6 +15,7 @@ import numpy as np
 from ..errors import GainError
 from ..fractional.operator import METHODS, FractionalOperator, design
 from ..signed_power import SWITCHING_CODES
+from .kernels import WORK_ROWS, control_step
 
 
 @dataclass(frozen=True)
@@ -58,6 +59,7 @@ class ControllerState:
     xi: np.ndarray
     x0: np.ndarray
     counter: np.ndarray
+    work: np.ndarray = field(repr=False)
     M0: np.ndarray = field(repr=False)
     b0: np.ndarray = field(repr=False)
 
@@ -78,6 +80,10 @@ class ControllerBase:
 
     kind: str = ""
     label: str = ""
+    law: int = 0  # kernels.INTEGRAL_SURFACE or kernels.AFTFOSMC_LAW
+    adaptive: bool = True
+    _g: np.ndarray
+    _eta: np.ndarray
 
     def __init__(self, nominal, options: ControllerOptions, *, order: float, dt: float, horizon: float):
         if not (dt > 0 and math.isfinite(dt)):
@@ -104,17 +110,23 @@ class ControllerBase:
             xi=self._initial_xi(),
             x0=np.zeros(n),
             counter=np.zeros(1),
+            work=np.zeros((WORK_ROWS, n)),
             M0=np.zeros((n, n)),
             b0=np.zeros(n),
         )
 
-    def _kernel(self, state, q, dq, qd, dqd, ddqd, tau, s, e2, xi) -> None:
-        raise NotImplementedError
+    def kernel_args(self) -> tuple:
+        """The fixed leading arguments of kernels.control_step for this controller."""
+        o, op = self.options, self.operator
+        return (self.law, self._g, self._eta, self.adaptive, o.switching_code, o.boundary_layer, self.dt,
+                o.caputo, op.code, op.params)
 
     def step_into(self, state: ControllerState, q, dq, qd, dqd, ddqd, tau, s, e2, xi) -> None:
         """One control step writing tau, s, e2 and the estimates used (xi) into the given arrays."""
-        self.nominal.mass_and_bias(q, dq, state.M0, state.b0)
-        self._kernel(state, q, dq, qd, dqd, ddqd, tau, s, e2, xi)
+        st = state
+        self.nominal.mass_and_bias(q, dq, st.M0, st.b0)
+        control_step(*self._args, st.frac, st.frac_caputo, st.z, st.g_prev, st.xi, st.x0, st.counter, st.work,
+                     q, dq, qd, dqd, ddqd, st.M0, st.b0, tau, s, e2, xi)
 
     def step(self, state: ControllerState, q, dq, qd, dqd, ddqd) -> StepOutput:
         """One control step at the measured (q, dq) and the reference sample (qd, dqd, ddqd)."""

@@ -17,7 +17,7 @@ from scipy.special import gamma as gamma_fn
 
 from .base import ControllerBase, ControllerOptions
 from .gains import AblationGains, Adaptation, KnownBounds, SurfaceGains
-from .kernels import integral_surface_step
+from .kernels import INTEGRAL_SURFACE
 
 
 def t1_bound(sigma4: float, sigma5: float, gamma1: float, gamma2: float, n: int) -> float:
@@ -44,6 +44,7 @@ DIVERGENCE_RATIO = 1.0
 
 class _IntegralSurfaceController(ControllerBase):
     adaptive = True
+    law = INTEGRAL_SURFACE
 
     def __init__(self, nominal, gains, xi_or_eta, options: ControllerOptions | None = None, *, dt: float, horizon: float):
         options = options or ControllerOptions()
@@ -51,6 +52,7 @@ class _IntegralSurfaceController(ControllerBase):
         self.gains = gains
         self._g = gains.packed()
         self._set_robust(xi_or_eta)
+        self._args = self.kernel_args()
 
     def _set_robust(self, obj) -> None:
         self.adaptation = obj
@@ -58,14 +60,6 @@ class _IntegralSurfaceController(ControllerBase):
 
     def _initial_xi(self) -> np.ndarray:
         return np.array(self.adaptation.xi0, dtype=float)
-
-    def _kernel(self, st, q, dq, qd, dqd, ddqd, tau, s, e2, xi) -> None:
-        o, op = self.options, self.operator
-        integral_surface_step(
-            self._g, self._eta, self.adaptive, o.switching_code, o.boundary_layer, self.dt, o.caputo,
-            op.code, op.params, st.frac, st.frac_caputo, st.z, st.g_prev, st.xi, st.x0, st.counter,
-            q, dq, qd, dqd, ddqd, st.M0, st.b0, tau, s, e2, xi,
-        )
 
     def t1_bound(self) -> float | None:
         g = self.gains

@@ -3,20 +3,26 @@ measured state (M0 and b0 = C0 qd + G0), so the same kernel serves compiled and 
 
 Since N = -M0^-1 b0 - qdd_d, every law of the form tau = -M0 [N + w] is computed as
 tau = b0 - M0 (w - qdd_d): no matrix inverse is needed.
+
+All laws share one signature (``control_step``) and write into caller-owned arrays; the
+scratch matrix ``work`` (WORK_ROWS x n) removes every allocation from the step.
 """
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from ..fractional.kernels import frac_step
 from ..signed_power import abs_pow_times, sig, switch
 
+INTEGRAL_SURFACE, AFTFOSMC_LAW = 0, 1
+WORK_ROWS = 8
+_E1, _DE1, _E2, _FI, _FD, _W, _TMP, _SHIFT = range(WORK_ROWS)
 
-@njit(cache=True)
+
+@njit(cache=True, nogil=True)
 def _robust_gain(xi, q, dq):
     nq = 0.0
     ndq2 = 0.0
@@ -27,7 +33,7 @@ def _robust_gain(xi, q, dq):
     return xi[0] + xi[1] * nq + xi[2] * ndq2, nq, ndq2
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _adapt(adaptive, eta, h, xi, s, nq, ndq2):
     if adaptive:
         ns = 0.0
@@ -39,17 +45,21 @@ def _adapt(adaptive, eta, h, xi, s, nq, ndq2):
         xi[2] += h * eta[2] * ns * ndq2
 
 
-@njit(cache=True)
-def _caputo_derivative(code, fp, fstate_c, x, x0, counter, out_d):
-    """Overwrite out_d with the RL derivative of x - x(0) (the Caputo derivative of x)."""
-    if counter[0] == 0.0:
-        for i in range(x.shape[0]):
-            x0[i] = x[i]
-    tmp_i = np.empty(x.shape[0])
-    frac_step(code, fp, fstate_c, x - x0, tmp_i, out_d)
+@njit(cache=True, nogil=True)
+def _fractional_pair(code, fp, fstate, fstate_c, caputo, x0, counter, work, x_row):
+    """I and D of work[x_row] into work[_FI], work[_FD]; with caputo, D of x - x(0)."""
+    n = work.shape[1]
+    frac_step(code, fp, fstate, work[x_row], work[_FI], work[_FD])
+    if caputo:
+        if counter[0] == 0.0:
+            for i in range(n):
+                x0[i] = work[x_row, i]
+        for i in range(n):
+            work[_SHIFT, i] = work[x_row, i] - x0[i]
+        frac_step(code, fp, fstate_c, work[_SHIFT], work[_TMP], work[_FD])
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _apply_mass(M0, b0, w, tau):
     n = b0.shape[0]
     for i in range(n):
@@ -59,10 +69,10 @@ def _apply_mass(M0, b0, w, tau):
         tau[i] = b0[i] - acc
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def integral_surface_step(
     g, eta, adaptive, sw_code, sw_width, h, caputo,
-    code, fp, fstate, fstate_c, z, g_prev, xi, x0, counter,
+    code, fp, fstate, fstate_c, z, g_prev, xi, x0, counter, work,
     q, dq, qd, dqd, ddqd, M0, b0, tau, s_out, e2_out, xi_out,
 ):
     """FoIFxTSM (12)-(14) / AFoIFxTSM (25)-(27) with the surface (9), one control step.
@@ -75,20 +85,14 @@ def integral_surface_step(
     alpha1, alpha2 = g[3], g[4]
     mu1, mu2, mu11, mu22 = g[6], g[7], g[8], g[9]
     sigma4, sigma5, gamma1, gamma2 = g[10], g[11], g[12], g[13]
-    e1 = np.empty(n)
-    de1 = np.empty(n)
-    e2 = np.empty(n)
+    e1, de1, e2 = work[_E1], work[_DE1], work[_E2]
     for i in range(n):
         e1[i] = q[i] - qd[i]
         de1[i] = dq[i] - dqd[i]
         e2[i] = de1[i] + mu1 * sig(e1[i], mu11) + mu2 * sig(e1[i], mu22)
-    frac_i = np.empty(n)
-    frac_d = np.empty(n)
-    frac_step(code, fp, fstate, e2, frac_i, frac_d)
-    if caputo:
-        _caputo_derivative(code, fp, fstate_c, e2, x0, counter, frac_d)
+    _fractional_pair(code, fp, fstate, fstate_c, caputo, x0, counter, work, _E2)
+    frac_i, frac_d, w = work[_FI], work[_FD], work[_W]
     rho, nq, ndq2 = _robust_gain(xi, q, dq)
-    w = np.empty(n)
     for i in range(n):
         g1 = sig(e2[i], alpha1)
         g2 = sig(e2[i], alpha2)
@@ -114,38 +118,49 @@ def integral_surface_step(
     counter[0] += 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def aftfosmc_step(
-    g, eta, sw_code, sw_width, h, caputo,
-    code, fp, fstate, fstate_c, xi, x0, counter,
+    g, eta, adaptive, sw_code, sw_width, h, caputo,
+    code, fp, fstate, fstate_c, z, g_prev, xi, x0, counter, work,
     q, dq, qd, dqd, ddqd, M0, b0, tau, s_out, e2_out, xi_out,
 ):
     """Baseline R-B: s = e1' + lam I^{1-alpha}[e1^[gamma]],
     tau = -M0 [N + lam D^alpha[e1^[gamma]] + rho_hat sign(s) + k2 s^[rho] + k1 s], adaptive law (27).
 
-    g = [lam, gamma, alpha, k2, rho, k1]. e2 does not exist for this law and is logged as NaN.
+    g = [lam, gamma, alpha, k2, rho, k1]. e2 does not exist for this law and is logged as NaN;
+    z and g_prev are unused (same signature as integral_surface_step).
     """
     n = q.shape[0]
     lam, gam, k2, rho_e, k1 = g[0], g[1], g[3], g[4], g[5]
-    de1 = np.empty(n)
-    y = np.empty(n)
+    de1, y = work[_DE1], work[_E2]
     for i in range(n):
         de1[i] = dq[i] - dqd[i]
         y[i] = sig(q[i] - qd[i], gam)
-    frac_i = np.empty(n)
-    frac_d = np.empty(n)
-    frac_step(code, fp, fstate, y, frac_i, frac_d)
-    if caputo:
-        _caputo_derivative(code, fp, fstate_c, y, x0, counter, frac_d)
+    _fractional_pair(code, fp, fstate, fstate_c, caputo, x0, counter, work, _E2)
+    frac_i, frac_d, w = work[_FI], work[_FD], work[_W]
     rho, nq, ndq2 = _robust_gain(xi, q, dq)
-    w = np.empty(n)
     for i in range(n):
         si = de1[i] + lam * frac_i[i]
         s_out[i] = si
-        e2_out[i] = np.nan
+        e2_out[i] = math.nan
         w[i] = lam * frac_d[i] - ddqd[i] + rho * switch(si, sw_code, sw_width) + k2 * sig(si, rho_e) + k1 * si
     _apply_mass(M0, b0, w, tau)
     for k in range(3):
         xi_out[k] = xi[k]
-    _adapt(True, eta, h, xi, s_out, nq, ndq2)
+    _adapt(adaptive, eta, h, xi, s_out, nq, ndq2)
     counter[0] += 1.0
+
+
+@njit(cache=True, nogil=True)
+def control_step(
+    law, g, eta, adaptive, sw_code, sw_width, h, caputo,
+    code, fp, fstate, fstate_c, z, g_prev, xi, x0, counter, work,
+    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out, e2_out, xi_out,
+):
+    """Dispatch on ``law`` (INTEGRAL_SURFACE or AFTFOSMC_LAW) with the shared signature."""
+    if law == INTEGRAL_SURFACE:
+        integral_surface_step(g, eta, adaptive, sw_code, sw_width, h, caputo, code, fp, fstate, fstate_c, z,
+                              g_prev, xi, x0, counter, work, q, dq, qd, dqd, ddqd, M0, b0, tau, s_out, e2_out, xi_out)
+    else:
+        aftfosmc_step(g, eta, adaptive, sw_code, sw_width, h, caputo, code, fp, fstate, fstate_c, z,
+                      g_prev, xi, x0, counter, work, q, dq, qd, dqd, ddqd, M0, b0, tau, s_out, e2_out, xi_out)

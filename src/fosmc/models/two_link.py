@@ -21,7 +21,7 @@ from ..errors import ConfigError
 M11_VARIANTS = ("corrected", "printed")
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def two_link_mass_bias(p, q, dq, M, b):
     """Fill M (2x2) and b = C dq + G for packed parameters p (see TwoLinkArm.packed)."""
     m1, m2, l1, r1, r2, J1, J2, g, printed = p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8]
@@ -41,10 +41,12 @@ def two_link_mass_bias(p, q, dq, M, b):
     b[1] = h * dq[0] * dq[0] + m2 * r2 * g * c12
 
 
-@njit(cache=True)
-def _accel(p, q, dq, tau, out):
-    M = np.empty((2, 2))
-    b = np.empty(2)
+RK4_ROWS = 12  # scratch rows of two_link_rk4
+_U, _K1A, _K2A, _K3A, _K4A, _QS, _VS, _K2V, _K3V, _K4V, _B = range(11)
+
+
+@njit(cache=True, nogil=True)
+def _accel(p, q, dq, tau, out, M, b):
     two_link_mass_bias(p, q, dq, M, b)
     r0 = tau[0] - b[0]
     r1 = tau[1] - b[1]
@@ -53,36 +55,30 @@ def _accel(p, q, dq, tau, out):
     out[1] = (M[0, 0] * r1 - M[1, 0] * r0) / det
 
 
-@njit(cache=True)
-def two_link_rk4(p, q, dq, tau, td, h, q_out, dq_out):
-    """One classical RK4 step of length h with tau held and tau_d = td[0], td[1], td[2] at t, t+h/2, t+h."""
-    u = np.empty(2)
-    k1a = np.empty(2)
-    k2a = np.empty(2)
-    k3a = np.empty(2)
-    k4a = np.empty(2)
-    qs = np.empty(2)
-    vs = np.empty(2)
+@njit(cache=True, nogil=True)
+def two_link_rk4(p, q, dq, tau, td, h, q_out, dq_out, w, M):
+    """One classical RK4 step of length h with tau held and tau_d = td[0], td[1], td[2] at
+    t, t+h/2, t+h. ``w`` (RK4_ROWS x 2) and ``M`` (2 x 2) are scratch."""
+    u, b = w[_U], w[_B]
+    k1a, k2a, k3a, k4a = w[_K1A], w[_K2A], w[_K3A], w[_K4A]
+    qs, vs, k2v, k3v, k4v = w[_QS], w[_VS], w[_K2V], w[_K3V], w[_K4V]
     for i in range(2):
         u[i] = tau[i] + td[0, i]
-    _accel(p, q, dq, u, k1a)
+    _accel(p, q, dq, u, k1a, M, b)
     for i in range(2):
         qs[i] = q[i] + 0.5 * h * dq[i]
-        vs[i] = dq[i] + 0.5 * h * k1a[i]
+        k2v[i] = dq[i] + 0.5 * h * k1a[i]
         u[i] = tau[i] + td[1, i]
-    k2v = vs.copy()
-    _accel(p, qs, vs, u, k2a)
+    _accel(p, qs, k2v, u, k2a, M, b)
     for i in range(2):
         qs[i] = q[i] + 0.5 * h * k2v[i]
-        vs[i] = dq[i] + 0.5 * h * k2a[i]
-    k3v = vs.copy()
-    _accel(p, qs, vs, u, k3a)
+        k3v[i] = dq[i] + 0.5 * h * k2a[i]
+    _accel(p, qs, k3v, u, k3a, M, b)
     for i in range(2):
         qs[i] = q[i] + h * k3v[i]
-        vs[i] = dq[i] + h * k3a[i]
+        k4v[i] = dq[i] + h * k3a[i]
         u[i] = tau[i] + td[2, i]
-    k4v = vs.copy()
-    _accel(p, qs, vs, u, k4a)
+    _accel(p, qs, k4v, u, k4a, M, b)
     for i in range(2):
         q_out[i] = q[i] + h / 6.0 * (dq[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i])
         dq_out[i] = dq[i] + h / 6.0 * (k1a[i] + 2.0 * k2a[i] + 2.0 * k3a[i] + k4a[i])

@@ -1,0 +1,50 @@
+"""The compiled closed loop against the Python path (same kernels, same order of operations)."""
+
+import numpy as np
+import pytest
+
+from fosmc.config import load_config
+from fosmc.errors import DivergenceError
+from fosmc.plants import RK4Plant
+from fosmc.result import SIGNALS
+from fosmc.runner import build_scenario
+from fosmc.simulate import simulate
+
+
+def _run(overrides, engine, plant=None, **kw):
+    cfg = load_config("paper", {"sim.t_final": 0.3, **overrides})
+    sc = build_scenario(cfg)
+    return simulate(plant or sc.plant, sc.controller, sc.reference, sc.disturbance, dt=cfg.sim.dt,
+                    t_final=cfg.sim.t_final, q0=cfg.initial.q0, dq0=cfg.initial.dq0, engine=engine, **kw)
+
+
+@pytest.mark.parametrize("overrides", [
+    {}, {"controller.kind": "aftfosmc"}, {"controller.kind": "foifxtsm"}, {"controller.kind": "ablation"},
+    {"controller.fractional_method": "gl"}, {"controller.fractional_method": "oustaloup"},
+    {"controller.caputo": True}, {"controller.switching": "tanh", "controller.boundary_layer": 0.01},
+], ids=["afoifxtsm", "aftfosmc", "foifxtsm", "ablation", "gl", "oustaloup", "caputo", "tanh"])
+def test_compiled_loop_equals_python_loop(overrides):
+    a = _run(overrides, "compiled")
+    b = _run(overrides, "python")
+    assert a.metadata["engine"] == "compiled" and b.metadata["engine"] == "python"
+    for name in SIGNALS:
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-12, atol=1e-12, err_msg=name)
+
+
+def test_compiled_loop_divergence_matches_python_loop():
+    kw = {"max_abs_state": 1.9}
+    errs = []
+    for engine in ("compiled", "python"):
+        with pytest.raises(DivergenceError) as info:
+            _run({}, engine, **kw)
+        errs.append(info.value)
+    assert str(errs[0]) == str(errs[1])
+    np.testing.assert_array_equal(errs[0].result.q, errs[1].result.q)
+
+
+def test_compiled_engine_needs_a_compiled_plant():
+    sc = build_scenario(load_config("paper"))
+    with pytest.raises(ValueError, match="engine = 'compiled' needs a CompiledTwoLinkPlant"):
+        _run({}, "compiled", plant=RK4Plant(sc.true_model))
+    with pytest.raises(ValueError, match="engine = 'jit' is not one of"):
+        _run({}, "jit")
