@@ -25,9 +25,13 @@ class SinusoidalDisturbance:
         return self.offset.size
 
     def evaluate(self, t):
-        t = np.atleast_1d(np.asarray(t, dtype=float))[:, None, None]
-        terms = self.amplitudes[None] * np.sin(self.frequencies[None] * t + self.phases[None])
-        return self.offset[None] + terms.sum(-1)
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        out = np.broadcast_to(self.offset, (t.size, self.n)).copy()
+        for i in range(self.n):
+            for k in range(self.amplitudes.shape[1]):
+                if self.amplitudes[i, k] != 0.0:
+                    out[:, i] += self.amplitudes[i, k] * np.sin(self.frequencies[i, k] * t + self.phases[i, k])
+        return out
 
 
 def paper_disturbance() -> SinusoidalDisturbance:

@@ -21,7 +21,7 @@ from .models.two_link import two_link_mass_bias, two_link_rk4
 SIGNAL_NAMES = ("tau", "s", "q", "dq")
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _first_bad(x, bound):
     for i in range(x.shape[0]):
         if not abs(x[i]) <= bound:

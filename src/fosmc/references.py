@@ -35,13 +35,16 @@ class ExponentialReference:
         return self.offset.size
 
     def evaluate(self, t):
-        t = np.atleast_1d(np.asarray(t, dtype=float))[:, None, None]
-        e = np.exp(-self.rates[None, None, :] * t)
-        A = self.amplitudes[None]
-        r = self.rates[None, None, :]
-        q = self.offset[None] + (A * e).sum(-1)
-        dq = (-r * A * e).sum(-1)
-        ddq = (r * r * A * e).sum(-1)
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        q = np.broadcast_to(self.offset, (t.size, self.n)).copy()
+        dq = np.zeros((t.size, self.n))
+        ddq = np.zeros((t.size, self.n))
+        for k, rate in enumerate(self.rates):  # one exp per rate, shared by the joints
+            e = np.exp(-rate * t)[:, None]
+            A = self.amplitudes[:, k][None, :]
+            q += A * e
+            dq -= rate * A * e
+            ddq += rate * rate * A * e
         return q, dq, ddq
 
 

@@ -23,6 +23,20 @@ def sig(x: float, a: float) -> float:
 
 
 @njit(cache=True, inline="always")
+def sig_pair(x: float, a: float, b: float) -> tuple[float, float]:
+    """(x^[a], x^[b]) from one logarithm: the reaching and surface terms use two powers of one signal."""
+    if x == 0.0:
+        return 0.0, 0.0
+    ax = abs(x)
+    la = np.log(ax)
+    pa = np.exp(a * la)
+    pb = np.exp(b * la)
+    if x < 0.0:
+        return -pa, -pb
+    return pa, pb
+
+
+@njit(cache=True, inline="always")
 def abs_pow_times(x: float, a: float, v: float) -> float:
     """|x|^a * v with the paper's rule that the product is 0 at x = 0 (used for a < 0)."""
     if x == 0.0:

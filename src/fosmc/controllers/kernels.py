@@ -15,14 +15,14 @@ import math
 from numba import njit
 
 from ..fractional.kernels import frac_step
-from ..signed_power import abs_pow_times, sig, switch
+from ..signed_power import sig, sig_pair, switch
 
 INTEGRAL_SURFACE, AFTFOSMC_LAW = 0, 1
-WORK_ROWS = 8
-_E1, _DE1, _E2, _FI, _FD, _W, _TMP, _SHIFT = range(WORK_ROWS)
+WORK_ROWS = 9
+_E1, _DE1, _E2, _FI, _FD, _W, _TMP, _SHIFT, _SHIFT2 = range(WORK_ROWS)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _robust_gain(xi, q, dq):
     nq = 0.0
     ndq2 = 0.0
@@ -33,7 +33,7 @@ def _robust_gain(xi, q, dq):
     return xi[0] + xi[1] * nq + xi[2] * ndq2, nq, ndq2
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _adapt(adaptive, eta, h, xi, s, nq, ndq2):
     if adaptive:
         ns = 0.0
@@ -45,7 +45,7 @@ def _adapt(adaptive, eta, h, xi, s, nq, ndq2):
         xi[2] += h * eta[2] * ns * ndq2
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _fractional_pair(code, fp, fstate, fstate_c, caputo, x0, counter, work, x_row):
     """I and D of work[x_row] into work[_FI], work[_FD]; with caputo, D of x - x(0)."""
     n = work.shape[1]
@@ -59,7 +59,7 @@ def _fractional_pair(code, fp, fstate, fstate_c, caputo, x0, counter, work, x_ro
         frac_step(code, fp, fstate_c, work[_SHIFT], work[_TMP], work[_FD])
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _apply_mass(M0, b0, w, tau):
     n = b0.shape[0]
     for i in range(n):
@@ -69,7 +69,7 @@ def _apply_mass(M0, b0, w, tau):
         tau[i] = b0[i] - acc
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def integral_surface_step(
     g, eta, adaptive, sw_code, sw_width, h, caputo,
     code, fp, fstate, fstate_c, z, g_prev, xi, x0, counter, work,
@@ -86,16 +86,19 @@ def integral_surface_step(
     mu1, mu2, mu11, mu22 = g[6], g[7], g[8], g[9]
     sigma4, sigma5, gamma1, gamma2 = g[10], g[11], g[12], g[13]
     e1, de1, e2 = work[_E1], work[_DE1], work[_E2]
+    dterm = work[_SHIFT2]
     for i in range(n):
         e1[i] = q[i] - qd[i]
         de1[i] = dq[i] - dqd[i]
-        e2[i] = de1[i] + mu1 * sig(e1[i], mu11) + mu2 * sig(e1[i], mu22)
+        p11, p22 = sig_pair(e1[i], mu11, mu22)
+        e2[i] = de1[i] + mu1 * p11 + mu2 * p22
+        # mu1 mu11 |e1|^(mu11-1) e1' + mu2 mu22 |e1|^(mu22-1) e1' = (...)/|e1|; 0 at e1 = 0 (paper's rule)
+        dterm[i] = 0.0 if e1[i] == 0.0 else (mu1 * mu11 * p11 + mu2 * mu22 * p22) / e1[i] * de1[i]
     _fractional_pair(code, fp, fstate, fstate_c, caputo, x0, counter, work, _E2)
     frac_i, frac_d, w = work[_FI], work[_FD], work[_W]
     rho, nq, ndq2 = _robust_gain(xi, q, dq)
     for i in range(n):
-        g1 = sig(e2[i], alpha1)
-        g2 = sig(e2[i], alpha2)
+        g1, g2 = sig_pair(e2[i], alpha1, alpha2)
         if counter[0] > 0.0:
             z[0, i] += 0.5 * h * (g_prev[0, i] + g1)
             z[1, i] += 0.5 * h * (g_prev[1, i] + g2)
@@ -104,12 +107,10 @@ def integral_surface_step(
         si = e2[i] + sigma1 * z[0, i] + sigma2 * z[1, i] + sigma3 * frac_i[i]
         s_out[i] = si
         e2_out[i] = e2[i]
+        r1, r2 = sig_pair(si, gamma1, gamma2)
         w[i] = (
-            sigma1 * g1 + sigma2 * g2 + sigma3 * frac_d[i]
-            + mu1 * mu11 * abs_pow_times(e1[i], mu11 - 1.0, de1[i])
-            + mu2 * mu22 * abs_pow_times(e1[i], mu22 - 1.0, de1[i])
-            - ddqd[i]
-            + rho * switch(si, sw_code, sw_width) + sigma4 * sig(si, gamma1) + sigma5 * sig(si, gamma2)
+            sigma1 * g1 + sigma2 * g2 + sigma3 * frac_d[i] + dterm[i] - ddqd[i]
+            + rho * switch(si, sw_code, sw_width) + sigma4 * r1 + sigma5 * r2
         )
     _apply_mass(M0, b0, w, tau)
     for k in range(3):
@@ -118,7 +119,7 @@ def integral_surface_step(
     counter[0] += 1.0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def aftfosmc_step(
     g, eta, adaptive, sw_code, sw_width, h, caputo,
     code, fp, fstate, fstate_c, z, g_prev, xi, x0, counter, work,
@@ -151,7 +152,7 @@ def aftfosmc_step(
     counter[0] += 1.0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def control_step(
     law, g, eta, adaptive, sw_code, sw_width, h, caputo,
     code, fp, fstate, fstate_c, z, g_prev, xi, x0, counter, work,

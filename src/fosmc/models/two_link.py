@@ -21,7 +21,7 @@ from ..errors import ConfigError
 M11_VARIANTS = ("corrected", "printed")
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def two_link_mass_bias(p, q, dq, M, b):
     """Fill M (2x2) and b = C dq + G for packed parameters p (see TwoLinkArm.packed)."""
     m1, m2, l1, r1, r2, J1, J2, g, printed = p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8]
@@ -41,47 +41,50 @@ def two_link_mass_bias(p, q, dq, M, b):
     b[1] = h * dq[0] * dq[0] + m2 * r2 * g * c12
 
 
-RK4_ROWS = 12  # scratch rows of two_link_rk4
-_U, _K1A, _K2A, _K3A, _K4A, _QS, _VS, _K2V, _K3V, _K4V, _B = range(11)
+RK4_ROWS = 1  # scratch kept in the signature for engines with array state; unused here
 
 
-@njit(cache=True, nogil=True)
-def _accel(p, q, dq, tau, out, M, b):
-    two_link_mass_bias(p, q, dq, M, b)
-    r0 = tau[0] - b[0]
-    r1 = tau[1] - b[1]
-    det = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
-    out[0] = (M[1, 1] * r0 - M[0, 1] * r1) / det
-    out[1] = (M[0, 0] * r1 - M[1, 0] * r0) / det
+@njit(cache=True, nogil=True, inline="always")
+def _accel(p, q0, q1, v0, v1, u0, u1):
+    """Joint accelerations M^-1 (u - C v - G) at (q, v), as scalars (2-DOF closed form)."""
+    m1, m2, l1, r1, r2, J1, J2, g, printed = p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8]
+    c2 = np.cos(q1)
+    s2 = np.sin(q1)
+    if printed != 0.0:
+        m11_const = m1 * r1 * r1 + m1 * (r1 * r1 + l1 * l1)
+    else:
+        m11_const = m1 * r1 * r1 + m2 * (l1 * l1 + r2 * r2)
+    M00 = m11_const + 2.0 * m2 * l1 * r2 * c2 + J1 + J2
+    M01 = m2 * r2 * r2 + m2 * l1 * r2 * c2 + J2
+    M11 = m2 * r2 * r2 + J2
+    h = m2 * l1 * r2 * s2
+    g12 = m2 * r2 * g * np.cos(q0 + q1)
+    r0 = u0 - (-h * (2.0 * v0 * v1 + v1 * v1) + (m1 * r1 + m2 * l1) * g * np.cos(q0) + g12)
+    r1_ = u1 - (h * v0 * v0 + g12)
+    det = M00 * M11 - M01 * M01
+    return (M11 * r0 - M01 * r1_) / det, (M00 * r1_ - M01 * r0) / det
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def two_link_rk4(p, q, dq, tau, td, h, q_out, dq_out, w, M):
     """One classical RK4 step of length h with tau held and tau_d = td[0], td[1], td[2] at
-    t, t+h/2, t+h. ``w`` (RK4_ROWS x 2) and ``M`` (2 x 2) are scratch."""
-    u, b = w[_U], w[_B]
-    k1a, k2a, k3a, k4a = w[_K1A], w[_K2A], w[_K3A], w[_K4A]
-    qs, vs, k2v, k3v, k4v = w[_QS], w[_VS], w[_K2V], w[_K3V], w[_K4V]
-    for i in range(2):
-        u[i] = tau[i] + td[0, i]
-    _accel(p, q, dq, u, k1a, M, b)
-    for i in range(2):
-        qs[i] = q[i] + 0.5 * h * dq[i]
-        k2v[i] = dq[i] + 0.5 * h * k1a[i]
-        u[i] = tau[i] + td[1, i]
-    _accel(p, qs, k2v, u, k2a, M, b)
-    for i in range(2):
-        qs[i] = q[i] + 0.5 * h * k2v[i]
-        k3v[i] = dq[i] + 0.5 * h * k2a[i]
-    _accel(p, qs, k3v, u, k3a, M, b)
-    for i in range(2):
-        qs[i] = q[i] + h * k3v[i]
-        k4v[i] = dq[i] + h * k3a[i]
-        u[i] = tau[i] + td[2, i]
-    _accel(p, qs, k4v, u, k4a, M, b)
-    for i in range(2):
-        q_out[i] = q[i] + h / 6.0 * (dq[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i])
-        dq_out[i] = dq[i] + h / 6.0 * (k1a[i] + 2.0 * k2a[i] + 2.0 * k3a[i] + k4a[i])
+    t, t+h/2, t+h. ``w`` and ``M`` are unused scratch (kept for a uniform plant signature)."""
+    q0, q1, v0, v1 = q[0], q[1], dq[0], dq[1]
+    ua0, ua1 = tau[0] + td[0, 0], tau[1] + td[0, 1]
+    ub0, ub1 = tau[0] + td[1, 0], tau[1] + td[1, 1]
+    uc0, uc1 = tau[0] + td[2, 0], tau[1] + td[2, 1]
+    hh = 0.5 * h
+    a10, a11 = _accel(p, q0, q1, v0, v1, ua0, ua1)
+    v20, v21 = v0 + hh * a10, v1 + hh * a11
+    a20, a21 = _accel(p, q0 + hh * v0, q1 + hh * v1, v20, v21, ub0, ub1)
+    v30, v31 = v0 + hh * a20, v1 + hh * a21
+    a30, a31 = _accel(p, q0 + hh * v20, q1 + hh * v21, v30, v31, ub0, ub1)
+    v40, v41 = v0 + h * a30, v1 + h * a31
+    a40, a41 = _accel(p, q0 + h * v30, q1 + h * v31, v40, v41, uc0, uc1)
+    q_out[0] = q0 + h / 6.0 * (v0 + 2.0 * v20 + 2.0 * v30 + v40)
+    q_out[1] = q1 + h / 6.0 * (v1 + 2.0 * v21 + 2.0 * v31 + v41)
+    dq_out[0] = v0 + h / 6.0 * (a10 + 2.0 * a20 + 2.0 * a30 + a40)
+    dq_out[1] = v1 + h / 6.0 * (a11 + 2.0 * a21 + 2.0 * a31 + a41)
 
 
 @dataclass(frozen=True)
