@@ -14,3 +14,7 @@ config), :func:`fosmc.experiments.paper.reproduce` (Section 5).
 """
 
 __version__ = "0.1.0"
+
+from ._cache_guard import ensure_fresh_cache as _ensure_fresh_cache
+
+_ensure_fresh_cache()
