@@ -6,7 +6,7 @@ VENV ?= .venv
 OUT ?= results/paper
 BIN := $(VENV)/bin
 
-.PHONY: reproduce test test-fast install install-test clean
+.PHONY: reproduce test test-fast bench install install-test clean clean-cache
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -27,5 +27,11 @@ test: install-test
 test-fast: install-test
 	$(BIN)/python -m pytest -m "not slow"
 
+bench: install
+	$(BIN)/python benchmarks/run_all.py
+
+clean-cache:
+	find src -name '*.nbi' -delete -o -name '*.nbc' -delete
+
 clean:
-	rm -rf $(VENV) results build src/*.egg-info
+	rm -rf $(VENV) results build src/*.egg-info benchmarks/out

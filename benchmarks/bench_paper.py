@@ -1,0 +1,64 @@
+"""Paper scenario (AFoIFxTSM, h = 1e-4 s, T = 10 s, 100,001 samples): compiled loop vs the
+Python-driven loop and vs full-memory Grunwald-Letnikov, all measured in this run.
+
+    python benchmarks/bench_paper.py [--skip-slow]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from common import best_of, write
+from fosmc.config import load_config
+from fosmc.plants import RK4Plant
+from fosmc.runner import build_scenario
+from fosmc.simulate import simulate
+
+
+def timed(overrides: dict, engine: str, plant_kind: str = "compiled", repeat: int = 5):
+    cfg = load_config("paper", overrides)
+    sc = build_scenario(cfg)
+    plant = sc.plant if plant_kind == "compiled" else RK4Plant(sc.true_model)
+    kw = dict(dt=cfg.sim.dt, t_final=cfg.sim.t_final, q0=cfg.initial.q0, dq0=cfg.initial.dq0, engine=engine)
+    out = {}
+
+    def go():
+        out["r"] = simulate(plant, sc.controller, sc.reference, sc.disturbance, **kw)
+
+    t_min, t_med = best_of(go, repeat)
+    return t_min, t_med, out["r"]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--skip-slow", action="store_true", help="skip the numpy-RK4 and gl-direct runs")
+    args = ap.parse_args()
+    steps = 100_001
+    rows = {}
+    t_min, t_med, ref = timed({}, "compiled")
+    rows["compiled"] = {"wall_s": t_min, "median_s": t_med, "ns_per_step": t_min / steps * 1e9}
+    t_min, t_med, py = timed({}, "python", repeat=2)
+    rows["python_loop"] = {"wall_s": t_min, "median_s": t_med, "ns_per_step": t_min / steps * 1e9,
+                           "max_abs_diff_vs_compiled": float(np.max(np.abs(py.tau - ref.tau)))}
+    if not args.skip_slow:
+        t_min, t_med, _ = timed({}, "python", plant_kind="numpy", repeat=1)
+        rows["python_loop_numpy_rk4"] = {"wall_s": t_min, "ns_per_step": t_min / steps * 1e9}
+        t0 = time.perf_counter()
+        t_min, t_med, gl = timed({"controller.fractional_method": "gl-direct"}, "compiled", repeat=1)
+        rows["compiled_full_memory_gl"] = {"wall_s": t_min, "ns_per_step": t_min / steps * 1e9,
+                                           "rms_diff_vs_soe": float(np.max(np.abs(
+                                               np.sqrt(np.mean(gl.e1**2, 0)) - np.sqrt(np.mean(ref.e1**2, 0)))))}
+    base = rows["compiled"]["wall_s"]
+    for name, row in rows.items():
+        row["ratio_vs_compiled"] = row["wall_s"] / base
+    print(f"{'path':28s} {'wall (s)':>10s} {'ns/step':>10s} {'x compiled':>11s}")
+    for name, row in rows.items():
+        print(f"{name:28s} {row['wall_s']:10.4f} {row['ns_per_step']:10.0f} {row['ratio_vs_compiled']:11.1f}")
+    write("paper", {"steps": steps, "rows": rows, "targets": {"compiled_wall_s": 0.05, "speedup_vs_python": 100}})
+
+
+if __name__ == "__main__":
+    main()
