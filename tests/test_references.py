@@ -74,3 +74,15 @@ def test_constant_and_sinusoid_disturbances():
 def test_bad_reference_and_disturbance(call, match):
     with pytest.raises(ConfigError, match=match):
         call()
+
+
+@pytest.mark.parametrize("ref", refs(), ids=["paper", "constant", "sinusoid", "quintic"])
+def test_compiled_reference_equals_numpy(ref):
+    from fosmc.references import reference_eval
+
+    kind, rp = ref.packed()
+    q, dq, ddq = ref.evaluate(T)
+    out = np.empty((3, ref.n))
+    for k in range(0, T.size, 37):
+        reference_eval(kind, rp, T[k], out[0], out[1], out[2])
+        np.testing.assert_allclose(out, [q[k], dq[k], ddq[k]], rtol=1e-13, atol=1e-13)

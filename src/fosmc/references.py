@@ -9,8 +9,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from .errors import ConfigError
+
+EXPONENTIAL, CONSTANT, SINUSOID, QUINTIC = 0, 1, 2, 3
 
 
 def _vec(name: str, x, n: int | None = None) -> np.ndarray:
@@ -33,6 +36,10 @@ class ExponentialReference:
     @property
     def n(self) -> int:
         return self.offset.size
+
+    def packed(self) -> tuple[int, np.ndarray]:
+        m = self.rates.size
+        return EXPONENTIAL, np.concatenate([[self.n, m], self.offset, self.amplitudes.ravel(), self.rates])
 
     def evaluate(self, t):
         t = np.atleast_1d(np.asarray(t, dtype=float))
@@ -63,6 +70,9 @@ class ConstantReference:
     def n(self) -> int:
         return self.value.size
 
+    def packed(self) -> tuple[int, np.ndarray]:
+        return CONSTANT, np.concatenate([[self.n], self.value])
+
     def evaluate(self, t):
         T = np.atleast_1d(t).size
         z = np.zeros((T, self.n))
@@ -81,6 +91,9 @@ class SinusoidReference:
     @property
     def n(self) -> int:
         return self.offset.size
+
+    def packed(self) -> tuple[int, np.ndarray]:
+        return SINUSOID, np.concatenate([[self.n], self.offset, self.amplitude, self.frequency, self.phase])
 
     def evaluate(self, t):
         t = np.atleast_1d(np.asarray(t, dtype=float))[:, None]
@@ -102,6 +115,9 @@ class QuinticReference:
     def n(self) -> int:
         return self.start.size
 
+    def packed(self) -> tuple[int, np.ndarray]:
+        return QUINTIC, np.concatenate([[self.n, self.t0, self.duration], self.start, self.goal])
+
     def evaluate(self, t):
         t = np.atleast_1d(np.asarray(t, dtype=float))
         tau = np.clip((t - self.t0) / self.duration, 0.0, 1.0)[:, None]
@@ -111,6 +127,69 @@ class QuinticReference:
         dp = (30 * tau**2 - 60 * tau**3 + 30 * tau**4) / self.duration * inside
         ddp = (60 * tau - 180 * tau**2 + 120 * tau**3) / self.duration**2 * inside
         return self.start + d * p, d * dp, d * ddp
+
+
+@njit(cache=True, nogil=True)
+def reference_eval(kind, rp, t, qd, dqd, ddqd):
+    """Compiled q_d, q_d', q_d'' at one time t for a reference packed by ``packed()``."""
+    n = int(rp[0])
+    if kind == EXPONENTIAL:
+        m = int(rp[1])
+        off, amp, rates = 2, 2 + n, 2 + n + n * m
+        for i in range(n):
+            qd[i] = rp[off + i]
+            dqd[i] = 0.0
+            ddqd[i] = 0.0
+        for k in range(m):
+            r = rp[rates + k]
+            e = np.exp(-r * t)
+            for i in range(n):
+                a = rp[amp + i * m + k] * e
+                qd[i] += a
+                dqd[i] -= r * a
+                ddqd[i] += r * r * a
+    elif kind == CONSTANT:
+        for i in range(n):
+            qd[i] = rp[1 + i]
+            dqd[i] = 0.0
+            ddqd[i] = 0.0
+    elif kind == SINUSOID:
+        for i in range(n):
+            A, w = rp[1 + n + i], rp[1 + 2 * n + i]
+            arg = w * t + rp[1 + 3 * n + i]
+            sn, cs = np.sin(arg), np.cos(arg)
+            qd[i] = rp[1 + i] + A * sn
+            dqd[i] = A * w * cs
+            ddqd[i] = -A * w * w * sn
+    else:
+        t0, dur = rp[1], rp[2]
+        tau = min(max((t - t0) / dur, 0.0), 1.0)
+        inside = 1.0 if t0 <= t <= t0 + dur else 0.0
+        p = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
+        dp = (30 * tau**2 - 60 * tau**3 + 30 * tau**4) / dur * inside
+        ddp = (60 * tau - 180 * tau**2 + 120 * tau**3) / dur**2 * inside
+        for i in range(n):
+            d = rp[3 + n + i] - rp[3 + i]
+            qd[i] = rp[3 + i] + d * p
+            dqd[i] = d * dp
+            ddqd[i] = d * ddp
+
+
+@njit(cache=True, nogil=True)
+def _sample_compiled(kind, rp, t, qd, dqd, ddqd):
+    for k in range(t.shape[0]):
+        reference_eval(kind, rp, t[k], qd[k], dqd[k], ddqd[k])
+
+
+def sample(reference, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """q_d, q_d', q_d'' on the grid t, through the compiled evaluator where the reference has one,
+    so that every engine (and the real-time controller) sees bit-identical reference samples."""
+    if not hasattr(reference, "packed"):
+        return tuple(np.ascontiguousarray(a) for a in reference.evaluate(t))
+    kind, rp = reference.packed()
+    out = np.empty((3, t.size, reference.n))
+    _sample_compiled(kind, rp, np.ascontiguousarray(t, dtype=float), out[0], out[1], out[2])
+    return out[0], out[1], out[2]
 
 
 def make_reference(kind: str, n: int, **params) -> object:

@@ -17,6 +17,7 @@ import numpy as np
 from .errors import DivergenceError, ShapeError, StepSizeWarning
 from .loop import SIGNAL_NAMES, _first_bad, two_link_loop
 from .models.two_link import TwoLinkArm
+from .references import sample as sample_reference
 from .plants.rk4 import CompiledTwoLinkPlant
 from .result import Result
 
@@ -76,7 +77,7 @@ def simulate(
         warnings.warn(message, StepSizeWarning, stacklevel=2)
 
     t = np.arange(N + 1) * dt
-    qd, dqd, ddqd = (np.ascontiguousarray(a) for a in reference.evaluate(t))
+    qd, dqd, ddqd = sample_reference(reference, t)
     stage_t = np.arange(2 * N + 1) * (dt / 2)
     td_all = np.ascontiguousarray(disturbance.evaluate(stage_t))
     if qd.shape != (N + 1, n) or td_all.shape != (2 * N + 1, n):

@@ -1,0 +1,86 @@
+import tracemalloc
+
+import numpy as np
+import pytest
+
+from fosmc.config import load_config
+from fosmc.models import TwoLinkArm
+from fosmc.realtime import RealTimeController
+from fosmc.runner import build_scenario, run
+
+
+def _closed_loop(rt, sc, cfg, steps):
+    """Drive the compiled plant from Python with the real-time controller."""
+    h = cfg.sim.dt
+    q, dq = np.array(cfg.initial.q0), np.array(cfg.initial.dq0)
+    td = sc.disturbance.evaluate(np.arange(2 * steps + 1) * (h / 2))
+    taus = []
+    for k in range(steps):
+        tau = rt.step(k * h, q, dq).copy()
+        taus.append(tau)
+        qn, dqn = np.empty(2), np.empty(2)
+        sc.plant.step(q, dq, tau, td[2 * k : 2 * k + 3], h, qn, dqn)
+        q, dq = qn, dqn
+    return np.array(taus)
+
+
+@pytest.mark.parametrize("overrides", [{}, {"controller.kind": "aftfosmc"}, {"controller.caputo": True},
+                                       {"reference.kind": "quintic", "reference.start": [0.5, 2.0],
+                                        "reference.goal": [1.0, 1.0], "reference.duration": 0.1}])
+def test_realtime_loop_equals_simulate(overrides):
+    cfg = load_config("paper", {"sim.t_final": 0.2, **overrides})
+    sc = build_scenario(cfg)
+    taus = _closed_loop(RealTimeController(sc.controller, sc.reference), sc, cfg, 2000)
+    ref = run(cfg)
+    np.testing.assert_allclose(taus, ref.tau[:2000], rtol=1e-12, atol=1e-12)
+
+
+def test_save_restore_and_reset():
+    cfg = load_config("paper", {"sim.t_final": 0.1})
+    sc = build_scenario(cfg)
+    rt = RealTimeController(sc.controller, sc.reference)
+    q, dq = np.array([0.5, 2.0]), np.array([0.1, -0.2])
+    first = [rt.step(k * 1e-4, q, dq).copy() for k in range(100)]
+    snap = rt.save()
+    a = [rt.step(k * 1e-4, q, dq).copy() for k in range(100, 150)]
+    rt.restore(snap)
+    b = [rt.step(k * 1e-4, q, dq).copy() for k in range(100, 150)]
+    np.testing.assert_array_equal(a, b)
+    assert rt.steps == 150
+    rt.reset()
+    again = [rt.step(k * 1e-4, q, dq).copy() for k in range(100)]
+    np.testing.assert_array_equal(first, again)
+    with pytest.raises(ValueError, match="snapshot must have shape"):
+        rt.restore(snap[:-1])
+
+
+def test_step_allocates_no_arrays():
+    sc = build_scenario(load_config("paper"))
+    rt = RealTimeController(sc.controller, sc.reference)
+    q, dq = np.array([0.5, 2.0]), np.zeros(2)
+    out = rt.step(0.0, q, dq)
+    tracemalloc.start()
+    base = tracemalloc.get_traced_memory()[0]
+    for k in range(1, 2001):
+        assert rt.step(k * 1e-4, q, dq) is out
+    current, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert current - base < 1024 and peak - base < 4096
+
+
+def test_needs_compiled_parts():
+    class PyModel(TwoLinkArm):
+        pass
+
+    sc = build_scenario(load_config("paper"))
+
+    class NoPack:
+        def evaluate(self, t):
+            raise AssertionError
+
+    with pytest.raises(TypeError, match="needs a compiled reference"):
+        RealTimeController(sc.controller, NoPack())
+    sc.controller.nominal.__class__  # TwoLinkArm: accepted
+    bad = type("C", (), {"nominal": object()})()
+    with pytest.raises(TypeError, match="needs a compiled nominal model"):
+        RealTimeController(bad, sc.reference)
