@@ -5,6 +5,7 @@
 
 from __future__ import annotations
 
+import resource
 import shutil
 import statistics
 import subprocess
@@ -32,7 +33,9 @@ def main() -> None:
     shutil.rmtree(out)
     print(f"fosmc run paper --no-plots, new process, warm cache: min {min(times):.2f} s, "
           f"median {statistics.median(times):.2f} s (python -c 'import fosmc.runner': {import_s:.2f} s)")
+    child_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
     write("coldstart", {"command": " ".join(cmd[1:]), "wall_s": times, "min_s": min(times), "import_s": import_s,
+                        "child_peak_rss_mb": child_mb,
                         "targets": {"wall_s": 3.0}})
 
 
