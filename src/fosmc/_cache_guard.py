@@ -20,6 +20,9 @@ _KERNEL_FILES = (
     "models/two_link.py",
     "loop.py",
     "simulate.py",
+    "realtime.py",
+    "references.py",
+    "_jit.py",
 )
 
 

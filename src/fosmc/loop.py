@@ -13,7 +13,7 @@ path: ``two_link_mass_bias`` for the nominal model, ``control_step`` for the law
 
 from __future__ import annotations
 
-from numba import njit
+from ._jit import kernel
 
 from .controllers.kernels import control_step
 from .models.two_link import two_link_mass_bias, two_link_rk4
@@ -21,7 +21,7 @@ from .models.two_link import two_link_mass_bias, two_link_rk4
 SIGNAL_NAMES = ("tau", "s", "q", "dq")
 
 
-@njit(cache=True, nogil=True, inline="always")
+@kernel(inline=True)
 def _first_bad(x, bound):
     for i in range(x.shape[0]):
         if not abs(x[i]) <= bound:
@@ -29,7 +29,7 @@ def _first_bad(x, bound):
     return -1
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def two_link_loop(
     k_start, k_end, p_true, p_nom,
     law, g, eta, adaptive, sw_code, sw_width, h, caputo, code, fp,

@@ -17,7 +17,7 @@ returns to t = 0. Needs a compiled nominal model (the two-link arm) and a compil
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from ._jit import kernel
 
 from .controllers.kernels import WORK_ROWS, control_step
 from .models.two_link import TwoLinkArm, two_link_mass_bias
@@ -31,7 +31,7 @@ _P0 = 9
 _S0 = _P0 + 2 * len(_P_SEGS)
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def rt_step(P, L, S, t, q, dq, tau):
     n, fsz = L[_N], L[_FSZ]
     g = P[L[_P0] : L[_P0 + 1]]

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from ._jit import kernel
 
 from .errors import ConfigError
 
@@ -129,7 +129,7 @@ class QuinticReference:
         return self.start + d * p, d * dp, d * ddp
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def reference_eval(kind, rp, t, qd, dqd, ddqd):
     """Compiled q_d, q_d', q_d'' at one time t for a reference packed by ``packed()``."""
     n = int(rp[0])
@@ -175,7 +175,7 @@ def reference_eval(kind, rp, t, qd, dqd, ddqd):
             ddqd[i] = d * ddp
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def _sample_compiled(kind, rp, t, qd, dqd, ddqd):
     for k in range(t.shape[0]):
         reference_eval(kind, rp, t[k], qd[k], dqd[k], ddqd[k])

@@ -7,12 +7,12 @@ imports them from here. ``sign(0) = 0`` everywhere.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from ._jit import kernel
 
 SWITCHING_CODES = {"sign": 0, "sat": 1, "tanh": 2}
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def sig(x: float, a: float) -> float:
     """Signed power |x|^a sign(x) of a scalar; 0 at x = 0."""
     if x > 0.0:
@@ -22,7 +22,7 @@ def sig(x: float, a: float) -> float:
     return 0.0
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def sig_pair(x: float, a: float, b: float) -> tuple[float, float]:
     """(x^[a], x^[b]) from one logarithm: the reaching and surface terms use two powers of one signal."""
     if x == 0.0:
@@ -36,7 +36,7 @@ def sig_pair(x: float, a: float, b: float) -> tuple[float, float]:
     return pa, pb
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def abs_pow_times(x: float, a: float, v: float) -> float:
     """|x|^a * v with the paper's rule that the product is 0 at x = 0 (used for a < 0)."""
     if x == 0.0:
@@ -44,7 +44,7 @@ def abs_pow_times(x: float, a: float, v: float) -> float:
     return abs(x) ** a * v
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def switch(s: float, code: int, width: float) -> float:
     """Switching function: 0 sign(s), 1 sat(s/width), 2 tanh(s/width)."""
     if code == 0:

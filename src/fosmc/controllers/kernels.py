@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from .._jit import kernel
 
 from ..fractional.kernels import frac_step
 from ..signed_power import sig, sig_pair, switch
@@ -22,7 +22,7 @@ WORK_ROWS = 9
 _E1, _DE1, _E2, _FI, _FD, _W, _TMP, _SHIFT, _SHIFT2 = range(WORK_ROWS)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@kernel(inline=True)
 def _robust_gain(xi, q, dq):
     nq = 0.0
     ndq2 = 0.0
@@ -33,7 +33,7 @@ def _robust_gain(xi, q, dq):
     return xi[0] + xi[1] * nq + xi[2] * ndq2, nq, ndq2
 
 
-@njit(cache=True, nogil=True, inline="always")
+@kernel(inline=True)
 def _adapt(adaptive, eta, h, xi, s, nq, ndq2):
     if adaptive:
         ns = 0.0
@@ -45,7 +45,7 @@ def _adapt(adaptive, eta, h, xi, s, nq, ndq2):
         xi[2] += h * eta[2] * ns * ndq2
 
 
-@njit(cache=True, nogil=True, inline="always")
+@kernel(inline=True)
 def _fractional_pair(code, fp, fstate, fstate_c, caputo, x0, counter, work, x_row):
     """I and D of work[x_row] into work[_FI], work[_FD]; with caputo, D of x - x(0)."""
     n = work.shape[1]
@@ -59,7 +59,7 @@ def _fractional_pair(code, fp, fstate, fstate_c, caputo, x0, counter, work, x_ro
         frac_step(code, fp, fstate_c, work[_SHIFT], work[_TMP], work[_FD])
 
 
-@njit(cache=True, nogil=True, inline="always")
+@kernel(inline=True)
 def _apply_mass(M0, b0, w, tau):
     n = b0.shape[0]
     for i in range(n):
@@ -69,7 +69,7 @@ def _apply_mass(M0, b0, w, tau):
         tau[i] = b0[i] - acc
 
 
-@njit(cache=True, nogil=True, inline="always")
+@kernel(inline=True)
 def integral_surface_step(
     g, eta, adaptive, sw_code, sw_width, h, caputo,
     code, fp, fstate, fstate_c, z, g_prev, xi, x0, counter, work,
@@ -119,7 +119,7 @@ def integral_surface_step(
     counter[0] += 1.0
 
 
-@njit(cache=True, nogil=True, inline="always")
+@kernel(inline=True)
 def aftfosmc_step(
     g, eta, adaptive, sw_code, sw_width, h, caputo,
     code, fp, fstate, fstate_c, z, g_prev, xi, x0, counter, work,
@@ -152,7 +152,7 @@ def aftfosmc_step(
     counter[0] += 1.0
 
 
-@njit(cache=True, nogil=True, inline="always")
+@kernel(inline=True)
 def control_step(
     law, g, eta, adaptive, sw_code, sw_width, h, caputo,
     code, fp, fstate, fstate_c, z, g_prev, xi, x0, counter, work,

@@ -12,7 +12,7 @@ product-integration family (``soe``, ``pi-direct``: the integral over an empty i
 
 from __future__ import annotations
 
-from numba import njit
+from .._jit import kernel
 
 SOE, GL, GL_DIRECT, PI_DIRECT, OUSTALOUP = 0, 1, 2, 3, 4
 
@@ -22,7 +22,7 @@ SOE_HEADER = 8
 SOE_STATE_HEADER = 3
 
 
-@njit(cache=True, nogil=True, inline="always")
+@kernel(fast=True)
 def _soe_step(p, state, x, out_i, out_d):
     b, h, K = p[0], p[1], int(p[2])
     c_i0, c_i1, c_d0, c_k, d0 = p[3], p[4], p[5], p[6], p[7]
@@ -66,7 +66,7 @@ def _soe_step(p, state, x, out_i, out_d):
 GL_HEADER = 5
 
 
-@njit(cache=True, nogil=True, inline="always")
+@kernel(fast=True)
 def _gl_step(p, state, x, out_i, out_d):
     h, K, h_a, c_sum = p[1], int(p[2]), p[3], p[4]
     c0, r0 = GL_HEADER, GL_HEADER + K
@@ -88,7 +88,7 @@ def _gl_step(p, state, x, out_i, out_d):
 DIRECT_HEADER = 6
 
 
-@njit(cache=True, nogil=True, inline="always")
+@kernel(inline=True)
 def _gl_direct_step(p, state, x, out_i, out_d):
     N, h_a, h_b = int(p[2]), p[3], p[4]
     n = int(state[0, 0])
@@ -108,7 +108,7 @@ def _gl_direct_step(p, state, x, out_i, out_d):
         state[c, 0] = n + 1.0
 
 
-@njit(cache=True, nogil=True, inline="always")
+@kernel(inline=True)
 def _pi_direct_step(p, state, x, out_i, out_d):
     b, h, N, c_pre, c_k, d0 = p[0], p[1], int(p[2]), p[3], p[4], p[5]
     n = int(state[0, 0])
@@ -137,7 +137,7 @@ def _pi_direct_step(p, state, x, out_i, out_d):
 OUS_HEADER = 5
 
 
-@njit(cache=True, nogil=True, inline="always")
+@kernel(inline=True)
 def _cascade(p, off, S, state, c, soff, u):
     for k in range(S):
         a, g0, g1 = p[off + 3 * k], p[off + 3 * k + 1], p[off + 3 * k + 2]
@@ -148,7 +148,7 @@ def _cascade(p, off, S, state, c, soff, u):
     return u
 
 
-@njit(cache=True, nogil=True, inline="always")
+@kernel(inline=True)
 def _oustaloup_step(p, state, x, out_i, out_d):
     S, g_i, g_d = int(p[2]), p[3], p[4]
     for c in range(x.shape[0]):
@@ -156,7 +156,7 @@ def _oustaloup_step(p, state, x, out_i, out_d):
         out_d[c] = g_d * _cascade(p, OUS_HEADER + 3 * S, S, state, c, 2 * S, x[c])
 
 
-@njit(cache=True, nogil=True, inline="always")
+@kernel(inline=True)
 def frac_step(code, p, state, x, out_i, out_d):
     """Advance one sample: out_i <- I^{1-b} x, out_d <- D^b x for every channel."""
     if code == SOE:
@@ -171,7 +171,7 @@ def frac_step(code, p, state, x, out_i, out_d):
         _oustaloup_step(p, state, x, out_i, out_d)
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def frac_apply(code, p, state, xs, out_i, out_d):
     """Run frac_step over a (T, channels) array, row by row."""
     for k in range(xs.shape[0]):

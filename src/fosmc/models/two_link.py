@@ -14,14 +14,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
+from .._jit import kernel
 
 from ..errors import ConfigError
 
 M11_VARIANTS = ("corrected", "printed")
 
 
-@njit(cache=True, nogil=True, inline="always")
+@kernel(inline=True)
 def two_link_mass_bias(p, q, dq, M, b):
     """Fill M (2x2) and b = C dq + G for packed parameters p (see TwoLinkArm.packed)."""
     m1, m2, l1, r1, r2, J1, J2, g, printed = p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8]
@@ -44,7 +44,7 @@ def two_link_mass_bias(p, q, dq, M, b):
 RK4_ROWS = 1  # scratch kept in the signature for engines with array state; unused here
 
 
-@njit(cache=True, nogil=True, inline="always")
+@kernel(inline=True)
 def _accel(p, q0, q1, v0, v1, u0, u1):
     """Joint accelerations M^-1 (u - C v - G) at (q, v), as scalars (2-DOF closed form)."""
     m1, m2, l1, r1, r2, J1, J2, g, printed = p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8]
@@ -65,7 +65,7 @@ def _accel(p, q0, q1, v0, v1, u0, u1):
     return (M11 * r0 - M01 * r1_) / det, (M00 * r1_ - M01 * r0) / det
 
 
-@njit(cache=True, nogil=True, inline="always")
+@kernel(inline=True)
 def two_link_rk4(p, q, dq, tau, td, h, q_out, dq_out, w, M):
     """One classical RK4 step of length h with tau held and tau_d = td[0], td[1], td[2] at
     t, t+h/2, t+h. ``w`` and ``M`` are unused scratch (kept for a uniform plant signature)."""
