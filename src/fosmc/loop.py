@@ -33,7 +33,7 @@ def _first_bad(x, bound):
 def two_link_loop(
     k_start, k_end, p_true, p_nom,
     law, g, eta, adaptive, sw_code, sw_width, h, caputo, code, fp,
-    fstate, fstate_c, z, g_prev, xi, x0, counter, work, M0, b0, rk_work, rk_M,
+    fstate, fstate_c, z, g_prev, xi, x0, counter, work, M0, b0,
     qd, dqd, ddqd, td_all, q, dq, tau, s, e2, xi_log, max_state, max_tau, status,
 ):
     N = q.shape[0] - 1
@@ -52,7 +52,7 @@ def two_link_loop(
             return
         if k == N:
             break
-        two_link_rk4(p_true, q[k], dq[k], tau[k], td_all[2 * k : 2 * k + 3], h, q[k + 1], dq[k + 1], rk_work, rk_M)
+        two_link_rk4(p_true, q[k], dq[k], tau[k], td_all[2 * k : 2 * k + 3], h, q[k + 1], dq[k + 1])
         i = _first_bad(q[k + 1], max_state)
         if i >= 0:
             status[0], status[1], status[2], status[3] = 1, k + 1, 2, i

@@ -107,7 +107,6 @@ def simulate(
 
     every = max(N // 50, 1)
     if use_compiled:
-        rk_work, rk_M = plant.new_scratch()
         st = state
         status = np.zeros(4, dtype=np.int64)
         if progress is not None:
@@ -116,7 +115,7 @@ def simulate(
             two_link_loop(
                 k0, min(k0 + every, N + 1), plant.model.packed, controller.nominal.packed, *controller.kernel_args(),
                 st.frac, st.frac_caputo, st.z, st.g_prev, st.xi, st.x0, st.counter, st.work, st.M0, st.b0,
-                rk_work, rk_M, qd, dqd, ddqd, td_all, q, dq, tau, s, e2, xi, float(max_abs_state),
+                qd, dqd, ddqd, td_all, q, dq, tau, s, e2, xi, float(max_abs_state),
                 float(max_abs_torque), status,
             )
             if status[0]:

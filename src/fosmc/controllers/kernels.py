@@ -70,6 +70,16 @@ def _apply_mass(M0, b0, w, tau):
 
 
 @kernel(inline=True)
+def _finish(M0, b0, w, tau, adaptive, eta, h, xi, xi_out, s_out, nq, ndq2, counter):
+    """tau = b0 - M0 w; log the estimates used, then advance them and the step counter."""
+    _apply_mass(M0, b0, w, tau)
+    for k in range(3):
+        xi_out[k] = xi[k]
+    _adapt(adaptive, eta, h, xi, s_out, nq, ndq2)
+    counter[0] += 1.0
+
+
+@kernel(inline=True)
 def integral_surface_step(
     g, eta, adaptive, sw_code, sw_width, h, caputo,
     code, fp, fstate, fstate_c, z, g_prev, xi, x0, counter, work,
@@ -112,11 +122,7 @@ def integral_surface_step(
             sigma1 * g1 + sigma2 * g2 + sigma3 * frac_d[i] + dterm[i] - ddqd[i]
             + rho * switch(si, sw_code, sw_width) + sigma4 * r1 + sigma5 * r2
         )
-    _apply_mass(M0, b0, w, tau)
-    for k in range(3):
-        xi_out[k] = xi[k]
-    _adapt(adaptive, eta, h, xi, s_out, nq, ndq2)
-    counter[0] += 1.0
+    _finish(M0, b0, w, tau, adaptive, eta, h, xi, xi_out, s_out, nq, ndq2, counter)
 
 
 @kernel(inline=True)
@@ -145,11 +151,7 @@ def aftfosmc_step(
         s_out[i] = si
         e2_out[i] = math.nan
         w[i] = lam * frac_d[i] - ddqd[i] + rho * switch(si, sw_code, sw_width) + k2 * sig(si, rho_e) + k1 * si
-    _apply_mass(M0, b0, w, tau)
-    for k in range(3):
-        xi_out[k] = xi[k]
-    _adapt(adaptive, eta, h, xi, s_out, nq, ndq2)
-    counter[0] += 1.0
+    _finish(M0, b0, w, tau, adaptive, eta, h, xi, xi_out, s_out, nq, ndq2, counter)
 
 
 @kernel(inline=True)

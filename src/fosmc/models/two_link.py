@@ -41,9 +41,6 @@ def two_link_mass_bias(p, q, dq, M, b):
     b[1] = h * dq[0] * dq[0] + m2 * r2 * g * c12
 
 
-RK4_ROWS = 1  # scratch kept in the signature for engines with array state; unused here
-
-
 @kernel(inline=True)
 def _accel(p, q0, q1, v0, v1, u0, u1):
     """Joint accelerations M^-1 (u - C v - G) at (q, v), as scalars (2-DOF closed form)."""
@@ -66,9 +63,9 @@ def _accel(p, q0, q1, v0, v1, u0, u1):
 
 
 @kernel(inline=True)
-def two_link_rk4(p, q, dq, tau, td, h, q_out, dq_out, w, M):
+def two_link_rk4(p, q, dq, tau, td, h, q_out, dq_out):
     """One classical RK4 step of length h with tau held and tau_d = td[0], td[1], td[2] at
-    t, t+h/2, t+h. ``w`` and ``M`` are unused scratch (kept for a uniform plant signature)."""
+    t, t+h/2, t+h, on scalars (no scratch arrays)."""
     q0, q1, v0, v1 = q[0], q[1], dq[0], dq[1]
     ua0, ua1 = tau[0] + td[0, 0], tau[1] + td[0, 1]
     ub0, ub1 = tau[0] + td[1, 0], tau[1] + td[1, 1]

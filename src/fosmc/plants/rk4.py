@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..models.base import RigidBodyModel, forward_dynamics
-from ..models.two_link import RK4_ROWS, TwoLinkArm, two_link_rk4
+from ..models.two_link import TwoLinkArm, two_link_rk4
 
 
 class RK4Plant:
@@ -35,12 +35,8 @@ class CompiledTwoLinkPlant:
         self.model = model
         self._p = model.packed
 
-    def new_scratch(self) -> tuple[np.ndarray, np.ndarray]:
-        """Work arrays of one run (a plant object may serve several runs at once)."""
-        return np.empty((RK4_ROWS, 2)), np.empty((2, 2))
-
     def step(self, q, dq, tau, td, h, q_out, dq_out) -> None:
-        two_link_rk4(self._p, q, dq, tau, td, h, q_out, dq_out, *self.new_scratch())
+        two_link_rk4(self._p, q, dq, tau, td, h, q_out, dq_out)
 
 
 def make_plant(model: RigidBodyModel):
