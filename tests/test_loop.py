@@ -48,3 +48,10 @@ def test_compiled_engine_needs_a_compiled_plant():
         _run({}, "compiled", plant=RK4Plant(sc.true_model))
     with pytest.raises(ValueError, match="engine = 'jit' is not one of"):
         _run({}, "jit")
+
+
+def test_partial_result_records_its_engine():
+    for engine in ("compiled", "python"):
+        with pytest.raises(DivergenceError) as info:
+            _run({}, engine, max_abs_state=1.9)
+        assert info.value.result.metadata["engine"] == engine

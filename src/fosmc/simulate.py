@@ -106,6 +106,7 @@ def simulate(
         raise DivergenceError(msg, time=float(t[k]), signal=f"{signal}[{i}]", result=build(k_end))
 
     every = max(N // 50, 1)
+    meta["engine"] = "compiled" if use_compiled else "python"
     if use_compiled:
         st = state
         status = np.zeros(4, dtype=np.int64)
@@ -126,9 +127,7 @@ def simulate(
                 fail(k, name, i, arr[i], bound, k + 1)
             if progress is not None:
                 progress(min(k0 + every, N + 1) / (N + 1))
-        meta["engine"] = "compiled"
         return build(N + 1)
-    meta["engine"] = "python"
     step_plant = plant.step
     step_ctrl = controller.step_into
     for k in range(N + 1):
