@@ -45,19 +45,22 @@ def _soe_step(p, state, x, out_i, out_d):
         f = x[c]
         fp = state[c, 1]
         df = f - fp
+        slope = df / h
         acc_i = 0.0
         acc_d = 0.0
+        # one pass over the modes: read the history at t_n, then advance it to t_{n+1}
         for j in range(K):
-            acc_i += p[w0 + j] * state[c, hi0 + j]
-            acc_d += p[w0 + j] * state[c, hd0 + j]
-        out_i[c] = c_i0 * f - c_i1 * df + acc_i
-        out_d[c] = state[c, 2] * k_t + c_d0 * df + acc_d
-        slope = df / h
-        for j in range(K):
+            vi = state[c, hi0 + j]
+            vd = state[c, hd0 + j]
+            wj = p[w0 + j]
             ej = p[e0 + j]
             aj = p[a0 + j]
-            state[c, hi0 + j] = ej * state[c, hi0 + j] + aj * fp + p[b0 + j] * df
-            state[c, hd0 + j] = ej * state[c, hd0 + j] + aj * slope
+            acc_i += wj * vi
+            acc_d += wj * vd
+            state[c, hi0 + j] = ej * vi + aj * fp + p[b0 + j] * df
+            state[c, hd0 + j] = ej * vd + aj * slope
+        out_i[c] = c_i0 * f - c_i1 * df + acc_i
+        out_d[c] = state[c, 2] * k_t + c_d0 * df + acc_d
         state[c, 0] = n + 1.0
         state[c, 1] = f
 
