@@ -7,6 +7,10 @@ Python-driven loop and vs full-memory Grunwald-Letnikov, all measured in this ru
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -32,6 +36,28 @@ def timed(overrides: dict, engine: str, plant_kind: str = "compiled", repeat: in
     return t_min, t_med, out["r"]
 
 
+PURE = """
+import json, sys, time
+import numpy as np
+from fosmc.config import load_config
+from fosmc.runner import build_scenario
+from fosmc.simulate import simulate
+cfg = load_config("paper", {"sim.t_final": float(sys.argv[1])})
+sc = build_scenario(cfg)
+t0 = time.perf_counter()
+r = simulate(sc.plant, sc.controller, sc.reference, sc.disturbance, dt=cfg.sim.dt, t_final=cfg.sim.t_final,
+             q0=cfg.initial.q0, dq0=cfg.initial.dq0, engine="python")
+print(json.dumps({"wall_s": time.perf_counter() - t0, "steps": int(r.t.size), "q_last": r.q[-1].tolist()}))
+"""
+
+
+def pure_python(t_final: float) -> dict:
+    """The same code with numba disabled (NUMBA_DISABLE_JIT=1): the project's pure-Python/numpy path."""
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
+    out = subprocess.run([sys.executable, "-c", PURE, str(t_final)], env=env, check=True, capture_output=True, text=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--skip-slow", action="store_true", help="skip the numpy-RK4 and gl-direct runs")
@@ -43,6 +69,12 @@ def main() -> None:
     t_min, t_med, py = timed({}, "python", repeat=2)
     rows["python_loop"] = {"wall_s": t_min, "median_s": t_med, "ns_per_step": t_min / steps * 1e9,
                            "max_abs_diff_vs_compiled": float(np.max(np.abs(py.tau - ref.tau)))}
+    pure = pure_python(0.5)
+    per_step = pure["wall_s"] / pure["steps"]
+    k_last = pure["steps"] - 1
+    rows["pure_python_no_jit"] = {"wall_s": per_step * steps, "ns_per_step": per_step * 1e9,
+                                  "measured_steps": pure["steps"], "note": "measured on 0.5 s, scaled per step",
+                                  "max_abs_q_diff_vs_compiled": float(np.max(np.abs(np.array(pure["q_last"]) - ref.q[k_last])))}
     if not args.skip_slow:
         t_min, t_med, _ = timed({}, "python", plant_kind="numpy", repeat=1)
         rows["python_loop_numpy_rk4"] = {"wall_s": t_min, "ns_per_step": t_min / steps * 1e9}

@@ -55,3 +55,24 @@ def test_partial_result_records_its_engine():
         with pytest.raises(DivergenceError) as info:
             _run({}, engine, max_abs_state=1.9)
         assert info.value.result.metadata["engine"] == engine
+
+
+def test_compiled_kernels_match_the_same_code_interpreted():
+    """NUMBA_DISABLE_JIT=1 runs every kernel as plain Python: compilation flags
+    (no refcounting runtime, reassociation in the mode sums) must not change the results."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import json; from fosmc.config import load_config; from fosmc.runner import run; "
+        "r = run(load_config('paper', {'sim.t_final': 0.03})); print(json.dumps([r.q.tolist(), r.tau.tolist()]))"
+    )
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True, text=True)
+    q_int, tau_int = (np.array(a) for a in json.loads(out.stdout.strip().splitlines()[-1]))
+    r = _run({"sim.t_final": 0.03}, "compiled")
+    np.testing.assert_allclose(r.q, q_int, rtol=0, atol=1e-13)
+    # the torque at switching instants amplifies last-bit differences (sign and s^[gamma1] near s = 0)
+    np.testing.assert_allclose(r.tau, tau_int, rtol=1e-8, atol=1e-9)
