@@ -19,6 +19,8 @@ _KERNEL_FILES = (
     "controllers/kernels.py",
     "models/two_link.py",
     "loop.py",
+    "models/compiled.py",
+    "plants/rk4.py",
     "simulate.py",
     "realtime.py",
     "references.py",

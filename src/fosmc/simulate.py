@@ -15,18 +15,21 @@ from typing import Any, Callable
 import numpy as np
 
 from .errors import DivergenceError, ShapeError, StepSizeWarning
-from .loop import SIGNAL_NAMES, _first_bad, two_link_loop
+from .loop import SIGNAL_NAMES, _first_bad, model_loop, two_link_loop
 from .models.two_link import TwoLinkArm
+from .plants.rk4 import CompiledModelPlant, CompiledTwoLinkPlant
 from .references import sample as sample_reference
-from .plants.rk4 import CompiledTwoLinkPlant
 from .result import Result
 
 ENGINES = ("auto", "compiled", "python")
 
 
 def compiled_available(plant, controller) -> bool:
-    """True when plant and nominal model can run inside the compiled loop."""
-    return isinstance(plant, CompiledTwoLinkPlant) and isinstance(controller.nominal, TwoLinkArm)
+    """True when plant and nominal model can run inside a compiled loop: the two-link arm's own
+    loop, or the model-generic loop for CompiledModel plants (any nominal model with a callback)."""
+    if isinstance(plant, CompiledTwoLinkPlant) and isinstance(controller.nominal, TwoLinkArm):
+        return True
+    return isinstance(plant, CompiledModelPlant) and hasattr(controller.nominal, "callback")
 
 
 def simulate(
@@ -61,7 +64,8 @@ def simulate(
         raise ValueError(f"engine = {engine!r} is not one of {ENGINES}")
     use_compiled = compiled_available(plant, controller) if engine == "auto" else engine == "compiled"
     if use_compiled and not compiled_available(plant, controller):
-        raise ValueError("engine = 'compiled' needs a CompiledTwoLinkPlant and a TwoLinkArm nominal model")
+        raise ValueError("engine = 'compiled' needs a CompiledTwoLinkPlant with a TwoLinkArm nominal model, "
+                         "or a CompiledModelPlant with a compiled nominal model")
     if not (dt > 0 and math.isfinite(dt)):
         raise ValueError(f"sim.dt = {dt!r} is out of range: must be > 0")
     if not (t_final > 0 and math.isfinite(t_final)):
@@ -112,11 +116,15 @@ def simulate(
         status = np.zeros(4, dtype=np.int64)
         if progress is not None:
             progress(0.0)
+        if isinstance(plant, CompiledTwoLinkPlant):
+            loop, head, tail = two_link_loop, (), ()
+        else:
+            loop, head, tail = model_loop, (plant.model.callback, controller.nominal.callback), plant.scratch()
         for k0 in range(0, N + 1, every):
-            two_link_loop(
-                k0, min(k0 + every, N + 1), plant.model.packed, controller.nominal.packed, *controller.kernel_args(),
-                st.frac, st.frac_caputo, st.z, st.g_prev, st.xi, st.x0, st.counter, st.work, st.M0, st.b0,
-                qd, dqd, ddqd, td_all, q, dq, tau, s, e2, xi, float(max_abs_state),
+            loop(
+                *head, k0, min(k0 + every, N + 1), plant.model.packed, controller.nominal.packed,
+                *controller.kernel_args(), st.frac, st.frac_caputo, st.z, st.g_prev, st.xi, st.x0, st.counter,
+                st.work, st.M0, st.b0, *tail, qd, dqd, ddqd, td_all, q, dq, tau, s, e2, xi, float(max_abs_state),
                 float(max_abs_torque), status,
             )
             if status[0]:

@@ -11,6 +11,7 @@ available as ``m11="printed"`` for sensitivity runs (kinetic energy of link 2 ne
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -84,6 +85,13 @@ def two_link_rk4(p, q, dq, tau, td, h, q_out, dq_out):
     dq_out[1] = v1 + h / 6.0 * (a11 + 2.0 * a21 + 2.0 * a31 + a41)
 
 
+@functools.cache
+def _two_link_callback():
+    from .compiled import make_callback
+
+    return make_callback(two_link_mass_bias)
+
+
 @dataclass(frozen=True)
 class TwoLinkArm:
     """Closed-form 2-DOF arm; defaults are Table 2 of the paper with the true masses m^ = (0.5, 1.5)."""
@@ -126,6 +134,11 @@ class TwoLinkArm:
 
     def mass_and_bias(self, q, dq, M_out, b_out) -> None:
         two_link_mass_bias(self.packed, q, dq, M_out, b_out)
+
+    @property
+    def callback(self):
+        """C callback of the kernel, for the model-generic compiled loop (built once per process)."""
+        return _two_link_callback()
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         M = np.empty((2, 2))

@@ -8,7 +8,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._jit import kernel
+from ..loop import model_rk4
 from ..models.base import RigidBodyModel, forward_dynamics
+from ..models.compiled import CompiledModel
 from ..models.two_link import TwoLinkArm, two_link_rk4
 
 
@@ -39,8 +42,29 @@ class CompiledTwoLinkPlant:
         two_link_rk4(self._p, q, dq, tau, td, h, q_out, dq_out)
 
 
+@kernel
+def _model_rk4_step(mass_bias, p, q, dq, tau, td, h, q_out, dq_out, w, Mw):
+    model_rk4(mass_bias, p, q, dq, tau, td, h, q_out, dq_out, w, Mw)
+
+
+class CompiledModelPlant:
+    """RK4 for a CompiledModel through its callback: the kernel the compiled loop uses."""
+
+    def __init__(self, model: CompiledModel):
+        self.model = model
+
+    def scratch(self) -> tuple[np.ndarray, np.ndarray]:
+        n = self.model.n
+        return np.empty((8, n)), np.empty((n, n))
+
+    def step(self, q, dq, tau, td, h, q_out, dq_out) -> None:
+        _model_rk4_step(self.model.callback, self.model.packed, q, dq, tau, td, h, q_out, dq_out, *self.scratch())
+
+
 def make_plant(model: RigidBodyModel):
     """The fastest plant available for ``model``."""
     if isinstance(model, TwoLinkArm):
         return CompiledTwoLinkPlant(model)
+    if isinstance(model, CompiledModel):
+        return CompiledModelPlant(model)
     return RK4Plant(model)
