@@ -8,9 +8,11 @@ provide, comes from Christoffel symbols of finite differences of M) and into a C
 (``callback``) that the compiled loop calls through a function pointer, so one compiled loop
 (cached on disk once) serves every such model.
 
+Any ``numba.njit`` function with that signature will do (no caching needed):
+
 >>> import numpy as np
->>> from fosmc._jit import kernel
->>> @kernel
+>>> from numba import njit
+>>> @njit
 ... def pendulum(p, q, dq, M, b):      # p = [m, l, g]
 ...     M[0, 0] = p[0] * p[1] ** 2
 ...     b[0] = p[0] * p[2] * p[1] * np.cos(q[0])
