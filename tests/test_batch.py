@@ -60,3 +60,13 @@ def test_bad_batch_arguments():
         simulate_batch([_base()], decimate=0)
     with pytest.raises(ValueError, match="mass_spread = 1.5 is out of range"):
         perturbed_configs(_base(), 2, mass_spread=1.5)
+
+
+def test_batch_runs_differ_in_disturbance_and_seed():
+    cfgs = [_base(**{"disturbance.kind": "constant", "disturbance.value": [a, -a], "seed": i})
+            for i, a in enumerate((0.0, 5.0, 20.0))]
+    batch = simulate_batch(cfgs, logging="full", workers=2)
+    taus = [o.result.tau[-1] for o in batch.outcomes]
+    # a larger constant disturbance needs a larger compensating torque at the end of the run
+    assert taus[0][0] > taus[1][0] > taus[2][0]
+    assert [o.result.metadata["seed"] for o in batch.outcomes] == [0, 1, 2]
