@@ -240,3 +240,9 @@ def test_soe_design_size_and_accuracy():
     w = gl_weights(-0.4, 50_001)[1:]
     approx = (g.coeffs[None, :] * g.ratios[None, :] ** k[:, None]).sum(1)
     assert np.max(np.abs(approx / w - 1)) <= 1.5e-8
+
+
+def test_streaming_state_must_match_the_channels():
+    op = fr.design(0.5, 1e-3, 1.0)
+    with pytest.raises(ValueError, match=r"state must have shape \(3, \d+\) for 3 channels, got \(2, \d+\)"):
+        op.step(op.init_state(2), np.ones(3))

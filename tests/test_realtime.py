@@ -84,3 +84,15 @@ def test_needs_compiled_parts():
     bad = type("C", (), {"nominal": object()})()
     with pytest.raises(TypeError, match="needs a compiled nominal model"):
         RealTimeController(bad, sc.reference)
+
+
+def test_wrong_shapes_are_rejected_before_the_compiled_step():
+    from fosmc.errors import ShapeError
+
+    sc = build_scenario(load_config("paper"))
+    rt = RealTimeController(sc.controller, sc.reference)
+    with pytest.raises(ShapeError, match=r"q and dq must have shape \(2,\), got \(3,\) and \(2,\)"):
+        rt.step(0.0, np.zeros(3), np.zeros(2))
+    st = sc.controller.init_state()
+    with pytest.raises(ShapeError, match=r"qd must have shape \(2,\) for a 2-joint controller, got \(1,\)"):
+        sc.controller.step(st, np.zeros(2), np.zeros(2), np.zeros(1), np.zeros(2), np.zeros(2))

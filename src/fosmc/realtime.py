@@ -20,6 +20,7 @@ import numpy as np
 from ._jit import kernel
 
 from .controllers.kernels import WORK_ROWS, control_step
+from .errors import ShapeError
 from .models.two_link import TwoLinkArm, two_link_mass_bias
 from .references import reference_eval
 
@@ -96,11 +97,15 @@ class RealTimeController:
         self._L = np.array(header + p_bounds + s_bounds, dtype=np.int64)
         self._seg = {name: (s_bounds[2 * i], s_bounds[2 * i + 1]) for i, name in enumerate(_S_SEGS)}
         self._tau = np.zeros(n)
+        self._shape = (n,)
         self.n = n
         self.dt = dt
 
     def step(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """Torque at time t for the measured (q, dq) (float64 arrays of shape (n,)); buffer reused."""
+        # the compiled step does no bounds checks, so shapes are checked here (about 0.1 us)
+        if q.shape != self._shape or dq.shape != self._shape:
+            raise ShapeError(f"q and dq must have shape {self._shape}, got {q.shape} and {dq.shape}")
         rt_step(self._P, self._L, self._S, t, q, dq, self._tau)
         return self._tau
 

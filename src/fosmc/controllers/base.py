@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import GainError
+from ..errors import GainError, ShapeError
 from ..fractional.operator import METHODS, FractionalOperator, design
 from ..signed_power import SWITCHING_CODES
 from .kernels import WORK_ROWS, control_step
@@ -132,8 +132,15 @@ class ControllerBase:
         """One control step at the measured (q, dq) and the reference sample (qd, dqd, ddqd)."""
         n = self.n
         out = StepOutput(np.empty(n), np.empty(n), np.empty(n), np.empty(3))
-        as_f = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
-        self.step_into(state, as_f(q), as_f(dq), as_f(qd), as_f(dqd), as_f(ddqd), out.tau, out.s, out.e2, out.xi)
+        args = []
+        for name, a in (("q", q), ("dq", dq), ("qd", qd), ("dqd", dqd), ("ddqd", ddqd)):
+            a = np.ascontiguousarray(a, dtype=float)
+            if a.shape != (n,):  # the compiled kernels do no bounds checks
+                raise ShapeError(f"{name} must have shape ({n},) for a {n}-joint controller, got {a.shape}")
+            args.append(a)
+        if state.frac.shape[0] != n:
+            raise ShapeError(f"state belongs to a {state.frac.shape[0]}-joint controller, this one has {n} joints")
+        self.step_into(state, *args, out.tau, out.s, out.e2, out.xi)
         return out
 
     def t1_bound(self) -> float | None:

@@ -90,6 +90,9 @@ class FractionalOperator:
     def step(self, state: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Consume one sample ``x`` (shape ``(channels,)``); return ``(I, D)``; updates ``state``."""
         x = np.ascontiguousarray(x, dtype=float).reshape(-1)
+        if state.shape != (x.size, self.state_size):  # the compiled kernels do no bounds checks
+            raise ValueError(f"state must have shape ({x.size}, {self.state_size}) for {x.size} channels, "
+                             f"got {state.shape}; create it with init_state({x.size})")
         out_i = np.empty_like(x)
         out_d = np.empty_like(x)
         kernels.frac_step(self.code, self.params, state, x, out_i, out_d)
