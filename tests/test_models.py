@@ -126,3 +126,12 @@ def test_rk4_plant_matches_an_adaptive_ode_solver():
 def test_bad_model_parameters(kwargs, match):
     with pytest.raises(ConfigError, match=match):
         TwoLinkArm(**kwargs)
+
+
+def test_model_methods_check_shapes():
+    from fosmc.errors import ShapeError
+
+    with pytest.raises(ShapeError, match=r"q must have shape \(2,\) for a 2-joint model, got \(3,\)"):
+        TwoLinkArm().mass_matrix(np.zeros(3))
+    with pytest.raises(ShapeError, match=r"dq must have shape \(2,\)"):
+        TwoLinkArm().bias(np.zeros(2), np.zeros(1))

@@ -27,7 +27,8 @@ class RigidBodyModel(Protocol):
 
 
 def check_vector(name: str, x: np.ndarray, n: int) -> np.ndarray:
-    x = np.asarray(x, dtype=float)
+    """x as a contiguous float vector of shape (n,), or a ShapeError naming it."""
+    x = np.ascontiguousarray(x, dtype=float)
     if x.shape != (n,):
         raise ShapeError(f"{name} must have shape ({n},) for a {n}-joint model, got {x.shape}")
     return x

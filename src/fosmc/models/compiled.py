@@ -27,6 +27,8 @@ from typing import Any, Callable
 import numpy as np
 from numba import carray, cfunc, types
 
+from .base import check_vector
+
 CALLBACK_SIGNATURE = types.void(
     types.CPointer(types.float64), types.CPointer(types.float64), types.CPointer(types.float64),
     types.CPointer(types.float64), types.CPointer(types.float64), types.int64, types.int64,
@@ -79,7 +81,7 @@ class CompiledModel:
 
     def _eval(self, q, dq) -> tuple[np.ndarray, np.ndarray]:
         M, b = np.empty((self.n, self.n)), np.empty(self.n)
-        self.kernel(self.params, np.ascontiguousarray(q, float), np.ascontiguousarray(dq, float), M, b)
+        self.kernel(self.params, check_vector("q", q, self.n), check_vector("dq", dq, self.n), M, b)
         return M, b
 
     def mass_matrix(self, q):

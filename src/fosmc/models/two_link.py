@@ -18,6 +18,7 @@ import numpy as np
 from .._jit import kernel
 
 from ..errors import ConfigError
+from .base import check_vector
 
 M11_VARIANTS = ("corrected", "printed")
 
@@ -140,22 +141,22 @@ class TwoLinkArm:
         """C callback of the kernel, for the model-generic compiled loop (built once per process)."""
         return _two_link_callback()
 
+    def _eval(self, q, dq) -> tuple[np.ndarray, np.ndarray]:
+        M, b = np.empty((2, 2)), np.empty(2)
+        two_link_mass_bias(self.packed, check_vector("q", q, 2), check_vector("dq", dq, 2), M, b)
+        return M, b
+
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        M = np.empty((2, 2))
-        two_link_mass_bias(self.packed, np.asarray(q, float), np.zeros(2), M, np.empty(2))
-        return M
+        return self._eval(q, np.zeros(2))[0]
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
-        b = np.empty(2)
-        two_link_mass_bias(self.packed, np.asarray(q, float), np.zeros(2), np.empty((2, 2)), b)
-        return b
+        return self._eval(q, np.zeros(2))[1]
 
     def bias(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        b = np.empty(2)
-        two_link_mass_bias(self.packed, np.asarray(q, float), np.asarray(dq, float), np.empty((2, 2)), b)
-        return b
+        return self._eval(q, dq)[1]
 
     def coriolis_matrix(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        q, dq = check_vector("q", q, 2), check_vector("dq", dq, 2)
         m2, l1, r2 = self.masses[1], self.l1, self.r2
         h = m2 * l1 * r2 * np.sin(q[1])
         return np.array([[-h * dq[1], -h * (dq[0] + dq[1])], [h * dq[0], 0.0]])
