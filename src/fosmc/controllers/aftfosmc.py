@@ -27,7 +27,6 @@ class AFTFOSMC(ControllerBase):
         self.adaptation = adaptation
         self._g = gains.packed()
         self._eta = adaptation.rates()
-        self._args = self.kernel_args()
 
     def _initial_xi(self) -> np.ndarray:
         return np.array(self.adaptation.xi0, dtype=float)

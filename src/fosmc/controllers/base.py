@@ -7,6 +7,7 @@ a :class:`ControllerState` that the caller creates with ``init_state()`` and pas
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -120,6 +121,10 @@ class ControllerBase:
         o, op = self.options, self.operator
         return (self.law, self._g, self._eta, self.adaptive, o.switching_code, o.boundary_layer, self.dt,
                 o.caputo, op.code, op.params)
+
+    @functools.cached_property
+    def _args(self) -> tuple:
+        return self.kernel_args()
 
     def step_into(self, state: ControllerState, q, dq, qd, dqd, ddqd, tau, s, e2, xi) -> None:
         """One control step writing tau, s, e2 and the estimates used (xi) into the given arrays."""

@@ -52,7 +52,6 @@ class _IntegralSurfaceController(ControllerBase):
         self.gains = gains
         self._g = gains.packed()
         self._set_robust(xi_or_eta)
-        self._args = self.kernel_args()
 
     def _set_robust(self, obj) -> None:
         self.adaptation = obj
