@@ -18,14 +18,20 @@ M a = tau - b by Cholesky on caller-owned scratch.
 
 from __future__ import annotations
 
-from ._jit import kernel
+import math
 
 import numpy as np
 
+from ._jit import kernel
 from .controllers.kernels import control_step
 from .models.two_link import two_link_mass_bias, two_link_rk4
 
 SIGNAL_NAMES = ("tau", "s", "q", "dq")
+_NO_BOUND = math.inf  # s is only checked for being finite
+
+# two_link_loop and model_loop share their per-step body (control_step + checks) line for line.
+# It is not folded into one helper: that helper would take more than 30 arguments, which numba
+# cannot inline, and a call per step costs about 10 ms per paper run.
 
 
 @kernel(inline=True)
@@ -64,7 +70,7 @@ def two_link_loop(
         two_link_mass_bias(p_nom, q[k], dq[k], M0, b0)
         control_step(law, g, eta, adaptive, sw_code, sw_width, h, caputo, code, fp, fstate, fstate_c, z, g_prev,
                      xi, x0, counter, work, q[k], dq[k], qd[k], dqd[k], ddqd[k], M0, b0, tau[k], s[k], e2[k], xi_log[k])
-        if _check_pair(k, tau, s, max_tau, 1e308 * 10.0, 0, status):
+        if _check_pair(k, tau, s, max_tau, _NO_BOUND, 0, status):
             return
         if k == N:
             break
@@ -149,7 +155,7 @@ def model_loop(
         nominal_bias(p_nom.ctypes, q[k].ctypes, dq[k].ctypes, M0.ctypes, b0.ctypes, n, p_nom.shape[0])
         control_step(law, g, eta, adaptive, sw_code, sw_width, h, caputo, code, fp, fstate, fstate_c, z, g_prev,
                      xi, x0, counter, work, q[k], dq[k], qd[k], dqd[k], ddqd[k], M0, b0, tau[k], s[k], e2[k], xi_log[k])
-        if _check_pair(k, tau, s, max_tau, 1e308 * 10.0, 0, status):
+        if _check_pair(k, tau, s, max_tau, _NO_BOUND, 0, status):
             return
         if k == N:
             break
