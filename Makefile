@@ -1,6 +1,7 @@
 # Two entry points for a fresh machine with only Python >= 3.11:
 #   make reproduce   -> creates .venv if missing, installs fosmc, runs the paper reproduction
-#   make test        -> creates .venv if missing, installs fosmc[test], runs the whole test suite
+#   make test        -> creates .venv if missing, installs fosmc[test,pinocchio,mujoco], runs the whole
+#                       test suite (FOSMC_REQUIRE_EXTRAS=1: the Pinocchio/MuJoCo checks may not skip)
 PYTHON ?= python3
 VENV ?= .venv
 OUT ?= results/paper
@@ -16,13 +17,13 @@ install: $(BIN)/python
 	$(BIN)/python -m pip install -e .
 
 install-test: $(BIN)/python
-	$(BIN)/python -m pip install -e '.[test]'
+	$(BIN)/python -m pip install -e '.[test,pinocchio,mujoco]'
 
 reproduce: install
 	$(BIN)/fosmc reproduce --out $(OUT)
 
 test: install-test
-	$(BIN)/python -m pytest
+	FOSMC_REQUIRE_EXTRAS=1 $(BIN)/python -m pytest
 
 test-fast: install-test
 	$(BIN)/python -m pytest -m "not slow"

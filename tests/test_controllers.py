@@ -18,11 +18,31 @@ K = 400
 NOMINAL = TwoLinkArm((0.4, 1.2))
 
 
-def trajectory(seed=0):
+class CoupledModel:
+    """An n-joint stand-in with a full, configuration-dependent mass matrix (not a physical arm;
+    the control laws only use M0 and b0)."""
+
+    def __init__(self, n: int):
+        rng = np.random.default_rng(n)
+        A = rng.normal(size=(n, n))
+        self.n, self._A = n, A @ A.T + n * np.eye(n)
+
+    def mass_matrix(self, q):
+        return self._A + np.diag(1.0 + 0.5 * np.cos(q))
+
+    def bias(self, q, dq):
+        return 3.0 * np.sin(q) + 0.2 * dq * np.abs(dq) + 0.1 * dq.sum()
+
+    def mass_and_bias(self, q, dq, M, b):
+        M[:] = self.mass_matrix(q)
+        b[:] = self.bias(q, dq)
+
+
+def trajectory(seed=0, n=2):
     """Smooth measured and reference signals (not a closed loop: the laws are checked pointwise)."""
     rng = np.random.default_rng(seed)
     t = np.arange(K) * H
-    ph = rng.uniform(0, 2 * np.pi, (4, 2))
+    ph = rng.uniform(0, 2 * np.pi, (4, n))
     q = 1.0 + 0.3 * np.sin(2 * t[:, None] + ph[0]) + 0.1 * np.sin(7 * t[:, None] + ph[1])
     dq = 0.6 * np.cos(2 * t[:, None] + ph[0]) + 0.7 * np.cos(7 * t[:, None] + ph[1])
     qd = 1.0 + 0.25 * np.sin(2 * t[:, None] + ph[2])
@@ -32,15 +52,15 @@ def trajectory(seed=0):
 
 
 def run_kernel(ctrl):
-    _, q, dq, qd, dqd, ddqd = trajectory()
+    _, q, dq, qd, dqd, ddqd = trajectory(n=ctrl.n)
     st = ctrl.init_state()
     outs = [ctrl.step(st, q[k], dq[k], qd[k], dqd[k], ddqd[k]) for k in range(K)]
     return {name: np.array([getattr(o, name) for o in outs]) for name in ("tau", "s", "e2", "xi")}
 
 
-def nominal_terms(q, dq):
-    M = np.array([NOMINAL.mass_matrix(x) for x in q])
-    b = np.array([NOMINAL.bias(x, v) for x, v in zip(q, dq)])
+def nominal_terms(q, dq, model=NOMINAL):
+    M = np.array([model.mass_matrix(x) for x in q])
+    b = np.array([model.bias(x, v) for x, v in zip(q, dq)])
     return M, b
 
 
@@ -50,9 +70,9 @@ def euler_estimates(xi0, eta, s, q, dq):
     return xi0 + np.vstack([np.zeros(3), np.cumsum(H * rates, axis=0)[:-1]])
 
 
-def reference_integral_surface(g: SurfaceGains, xi, switch=np.sign):
+def reference_integral_surface(g: SurfaceGains, xi, switch=np.sign, model=NOMINAL):
     """Eqs. (9), (13), (14)/(26) written directly, with N = -M0^-1 b0 - qdd_d by a linear solve."""
-    _, q, dq, qd, dqd, ddqd = trajectory()
+    _, q, dq, qd, dqd, ddqd = trajectory(n=model.n)
     e1, de1 = q - qd, dq - dqd
     e2 = de1 + g.mu1 * sig_array(e1, g.mu11) + g.mu2 * sig_array(e1, g.mu22)
     I = fr.integral(e2, 1 - g.beta, H, method="pi-direct")
@@ -60,7 +80,7 @@ def reference_integral_surface(g: SurfaceGains, xi, switch=np.sign):
     z1 = cumulative_trapezoid(sig_array(e2, g.alpha1), dx=H, axis=0, initial=0)
     z2 = cumulative_trapezoid(sig_array(e2, g.alpha2), dx=H, axis=0, initial=0)
     s = e2 + g.sigma1 * z1 + g.sigma2 * z2 + g.sigma3 * I
-    M, b = nominal_terms(q, dq)
+    M, b = nominal_terms(q, dq, model)
     xi_used = xi(s, q, dq)
     tau = np.empty_like(q)
     for k in range(K):
@@ -88,6 +108,17 @@ def test_afoifxtsm_matches_the_equations():
     assert_close(ours, ref)
     np.testing.assert_allclose(ours["e2"], ref["e2"], atol=1e-13)
     assert ours["xi"][-1, 0] > ours["xi"][0, 0]
+
+
+@pytest.mark.parametrize("n", [1, 3, 6])
+def test_afoifxtsm_matches_the_equations_for_n_joints(n):
+    model = CoupledModel(n)
+    g, a = SurfaceGains(), Adaptation(eta1=5.0, eta2=3.0, eta3=2.0, xi0=(0.1, 0.2, 0.3))
+    ours = run_kernel(AFoIFxTSM(model, g, a, dt=H, horizon=K * H))
+    ref = reference_integral_surface(g, lambda s, q, dq: euler_estimates(np.array(a.xi0), a.rates(), s, q, dq),
+                                     model=model)
+    assert ours["tau"].shape == (K, n)
+    assert_close(ours, ref)
 
 
 def test_foifxtsm_uses_fixed_bounds():
@@ -118,15 +149,16 @@ def test_ablation_is_the_surface_without_integral_and_fixed_time_terms():
     np.testing.assert_allclose(ours["s"], s, atol=1e-6 * np.abs(s).max())
 
 
-def test_aftfosmc_matches_reconstruction_rb():
+@pytest.mark.parametrize("model", [NOMINAL, CoupledModel(1), CoupledModel(5)], ids=["arm", "n1", "n5"])
+def test_aftfosmc_matches_reconstruction_rb(model):
     gb, a = AFTFOSMCGains(), Adaptation(eta1=2.0)
-    ours = run_kernel(AFTFOSMC(NOMINAL, gb, a, dt=H, horizon=K * H))
-    _, q, dq, qd, dqd, ddqd = trajectory()
+    ours = run_kernel(AFTFOSMC(model, gb, a, dt=H, horizon=K * H))
+    _, q, dq, qd, dqd, ddqd = trajectory(n=model.n)
     y = sig_array(q - qd, gb.gamma)
     s = dq - dqd + gb.lam * fr.integral(y, 1 - gb.alpha, H, method="pi-direct")
     D = fr.derivative(y, gb.alpha, H, method="pi-direct")
     xi = euler_estimates(np.zeros(3), a.rates(), s, q, dq)
-    M, b = nominal_terms(q, dq)
+    M, b = nominal_terms(q, dq, model)
     tau = np.empty_like(q)
     for k in range(K):
         N = -np.linalg.solve(M[k], b[k]) - ddqd[k]

@@ -121,5 +121,45 @@ def config_list() -> None:
         click.echo(f"{name:12s} {load_config(name).description}")
 
 
+def _numbers(items: tuple[str, ...], name: str) -> list[float]:
+    """Values given as repeated options and/or comma- or space-separated lists."""
+    out = []
+    for item in items:
+        for part in item.replace(",", " ").split():
+            try:
+                out.append(float(part))
+            except ValueError:
+                _fail(f"{name}: {part!r} is not a number")
+    return out
+
+
+@main.group(epilog="\b\nExamples:\n  fosmc model inspect examples/arm6/arm6.urdf\n  fosmc model inspect examples/arm6/arm6.xml --q 0,0.5,1,0,0,0 --json")
+def model() -> None:
+    """Check robot models (URDF through Pinocchio, MJCF through MuJoCo)."""
+
+
+@model.command("inspect", epilog="\b\nExamples:\n  fosmc model inspect examples/paper-arm/arm.urdf --gravity 0,-9.8,0 --q 0.5,2\n  fosmc model inspect examples/arm3/arm3.xml --q 0.1 --q 0.2 --q 0.3 --dq 1,0,0 --json")
+@click.argument("path", type=click.Path(exists=True, dir_okay=False))
+@click.option("--q", "q", multiple=True, metavar="Q", help="Joint positions: repeat, or give a list like 0.1,0.2 (default 0).")
+@click.option("--dq", "dq", multiple=True, metavar="DQ", help="Joint velocities, like --q (default 0).")
+@click.option("--gravity", default=None, metavar="GX,GY,GZ", help="World gravity (default: Pinocchio's -9.81 z / the MJCF's).")
+@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
+def model_inspect(path: str, q: tuple[str, ...], dq: tuple[str, ...], gravity: str | None, as_json: bool) -> None:
+    """Print the joints of the model at PATH and M, C (matrix), G and C dq + G at (q, dq).
+
+    A .urdf is read by Pinocchio (fosmc[pinocchio]), anything else by MuJoCo (fosmc[mujoco]).
+    """
+    from .models.inspect import format_report, inspect_model
+
+    g = _numbers((gravity,), "--gravity") if gravity else None
+    if g is not None and len(g) != 3:
+        _fail("--gravity needs 3 values, e.g. 0,0,-9.81")
+    try:
+        info = inspect_model(path, _numbers(q, "--q"), _numbers(dq, "--dq"), gravity=g)
+    except ConfigError as e:
+        _fail(str(e))
+    click.echo(json.dumps(info, indent=2) if as_json else format_report(info))
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()

@@ -39,7 +39,12 @@ class SimConfig(_Strict):
 
 
 class PlantConfig(_Strict):
-    kind: Literal["two_link"] = "two_link"
+    kind: Literal["two_link", "pinocchio", "mujoco"] = "two_link"
+    model: str | None = Field(None, description="URDF (pinocchio) or MJCF (mujoco) path, relative to the config file")
+    nominal_model: str | None = Field(None, description="the controller's model if not plant.model (.urdf or .xml)")
+    gravity: list[float] | None = Field(None, description="world gravity (m/s^2); default: Pinocchio's / the MJCF's")
+    contacts: bool = Field(False, description="keep MuJoCo contacts enabled")
+    # the paper's closed-form arm (kind = "two_link")
     masses: tuple[float, float] = _ARM.masses
     l1: float = _ARM.l1
     r1: float = _ARM.r1
@@ -94,11 +99,28 @@ class ReferenceConfig(_Strict):
 
 class DisturbanceConfig(_Strict):
     kind: Literal["paper", "none", "constant", "sinusoid"] = "paper"
+    hold: Literal["auto", "stage", "step"] = "auto"
     value: list[float] | None = None
     offset: list[float] | None = None
     amplitude: list[float] | None = None
     frequency: list[float] | None = None
     phase: list[float] | None = None
+
+
+class UncertaintyConfig(_Strict):
+    """How the plant differs from the controller's model (fosmc.models.uncertainty)."""
+
+    seed: int | None = Field(None, description="perturbation seed; default: the config's seed")
+    mass: float = Field(0.0, ge=0, lt=1, description="relative half-width of the per-link mass factor")
+    inertia: float = Field(0.0, ge=0, lt=1, description="relative half-width of the per-link inertia factor")
+    com: float = Field(0.0, ge=0, description="half-width of the per-axis centre-of-mass shift (m)")
+    mass_scale: float | list[float] = Field(1.0, description="fixed mass factor, one or per link")
+    inertia_scale: float | list[float] = Field(1.0, description="fixed rotational-inertia factor, one or per link")
+    payload_mass: float = Field(0.0, ge=0, description="payload fused with the last link (kg)")
+    payload_com: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    payload_inertia: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    viscous: float | list[float] = Field(0.0, description="plant-only viscous friction, one or per joint")
+    coulomb: float | list[float] = Field(0.0, description="plant-only Coulomb friction, one or per joint")
 
 
 class InitialConfig(_Strict):
@@ -120,6 +142,7 @@ class Config(_Strict):
     controller: ControllerConfig = ControllerConfig()
     reference: ReferenceConfig = ReferenceConfig()
     disturbance: DisturbanceConfig = DisturbanceConfig()
+    uncertainty: UncertaintyConfig = UncertaintyConfig()
     initial: InitialConfig = InitialConfig()
     metrics: MetricsConfig = MetricsConfig()
 
@@ -171,6 +194,9 @@ def config_from_dict(data: dict[str, Any]) -> Config:
     except ValidationError as err:
         raise ConfigError(_format_validation(err)) from None
     check_gains(cfg)
+    if cfg.plant.kind != "two_link" and not cfg.plant.model:
+        raise ConfigError(f"plant.model is required for plant.kind = {cfg.plant.kind!r} "
+                          f"(a {'URDF' if cfg.plant.kind == 'pinocchio' else 'MJCF'} path)")
     return cfg
 
 
@@ -231,8 +257,27 @@ def read_toml(source: str | Path) -> dict[str, Any]:
         raise ConfigError(f"config {str(source)!r} is not valid TOML: {e}") from None
 
 
+MODEL_KEYS = ("model", "nominal_model")
+
+
+def _resolve_model_paths(data: dict[str, Any], base: Path) -> None:
+    """Model paths written in a config file are relative to that file; store them absolute so
+    the saved copy of the config (config.toml of a run) still finds them."""
+    plant = data.get("plant")
+    if not isinstance(plant, dict):
+        return
+    for key in MODEL_KEYS:
+        value = plant.get(key)
+        if isinstance(value, str) and value and not Path(value).is_absolute():
+            plant[key] = str((base / value).resolve())
+
+
 def load_config(source: str | Path, overrides: dict[str, Any] | None = None) -> Config:
+    """A validated Config from a TOML path or built-in name, with ``--set``-style overrides
+    (model paths in overrides are relative to the working directory)."""
     data = read_toml(source)
+    if Path(source).is_file():
+        _resolve_model_paths(data, Path(source).resolve().parent)
     for key, value in (overrides or {}).items():
         _set_dotted(data, key, value)
     return config_from_dict(data)

@@ -14,6 +14,7 @@ from matplotlib.figure import Figure
 
 from .result import Result
 
+MAX_COLUMNS = 3
 COLORS = ("tab:blue", "tab:red", "tab:green", "tab:purple", "tab:orange", "tab:brown")
 
 
@@ -44,22 +45,29 @@ def _joint_panels(results: Mapping[str, Result], signal: str, ylabel: str, title
     first = next(iter(results.values()))
     n = getattr(first, signal).shape[1]
     rows = 2 if log_panel else 1
-    fig = Figure(figsize=(5.0 * n, 3.4 * rows), layout="constrained")
-    axes = np.atleast_2d(fig.subplots(rows, n, squeeze=False))
+    ncol = min(n, MAX_COLUMNS)  # joints wrap into blocks of MAX_COLUMNS, each block `rows` high
+    blocks = -(-n // ncol)
+    fig = Figure(figsize=(5.0 * ncol, 3.4 * rows * blocks), layout="constrained")
+    axes = np.atleast_2d(fig.subplots(rows * blocks, ncol, squeeze=False))
     for j in range(n):
+        top, col = rows * (j // ncol), j % ncol
+        ax = axes[top, col]
         for c, (label, r) in enumerate(results.items()):
             w = _window(r, t_max)
             y = getattr(r, signal)[:, j]
-            axes[0, j].plot(*envelope(r.t[w], y[w]), color=COLORS[c % len(COLORS)], lw=1.0, label=label)
+            ax.plot(*envelope(r.t[w], y[w]), color=COLORS[c % len(COLORS)], lw=1.0, label=label)
             if log_panel:
-                axes[1, j].semilogy(*envelope(r.t, np.abs(y) + 1e-300), color=COLORS[c % len(COLORS)], lw=0.8)
-        axes[0, j].set_ylabel(f"{ylabel}{j + 1}")
-        axes[0, j].grid(alpha=0.3)
-        axes[-1, j].set_xlabel("t (s)")
+                axes[top + 1, col].semilogy(*envelope(r.t, np.abs(y) + 1e-300), color=COLORS[c % len(COLORS)], lw=0.8)
+        ax.set_ylabel(f"{ylabel}{j + 1}")
+        ax.grid(alpha=0.3)
+        axes[top + rows - 1, col].set_xlabel("t (s)")
         if log_panel:
-            axes[1, j].set_ylabel(f"|{ylabel}{j + 1}| (log)")
-            axes[1, j].grid(alpha=0.3, which="both")
-            axes[1, j].set_ylim(bottom=1e-10)
+            axes[top + 1, col].set_ylabel(f"|{ylabel}{j + 1}| (log)")
+            axes[top + 1, col].grid(alpha=0.3, which="both")
+            axes[top + 1, col].set_ylim(bottom=1e-10)
+    for j in range(n, blocks * ncol):
+        for r_ in range(rows):
+            axes[rows * (j // ncol) + r_, j % ncol].set_axis_off()
     axes[0, 0].legend(fontsize=8)
     fig.suptitle(title)
     return fig
@@ -74,8 +82,12 @@ def fig4_positions(results: Mapping[str, Result], t_max: float | None = None) ->
     """Fig. 4: joint angles against the reference."""
     first = next(iter(results.values()))
     n = first.q.shape[1]
-    fig = Figure(figsize=(5.0 * n, 3.4), layout="constrained")
-    axes = fig.subplots(1, n, squeeze=False)[0]
+    ncol = min(n, MAX_COLUMNS)
+    blocks = -(-n // ncol)
+    fig = Figure(figsize=(5.0 * ncol, 3.4 * blocks), layout="constrained")
+    axes = fig.subplots(blocks, ncol, squeeze=False).ravel()
+    for ax in axes[n:]:
+        ax.set_axis_off()
     for j in range(n):
         w = _window(first, t_max)
         axes[j].plot(first.t[w], first.qd[w, j], "k--", lw=1.2, label="reference")
@@ -113,7 +125,8 @@ def fig6_torque(results: Mapping[str, Result], joint: int, steady_from: float = 
         ax.set_ylabel(f"u{joint + 1} (N m)")
         ax.grid(alpha=0.3)
     ax_t.legend(fontsize=8)
-    fig.suptitle(f"Fig. 6{'ab'[joint] if joint < 2 else joint} - control input u{joint + 1}")
+    n = next(iter(results.values())).tau.shape[1]
+    fig.suptitle(f"Fig. 6{'ab'[joint]} - control input u{joint + 1}" if n == 2 else f"control input u{joint + 1}")
     return fig
 
 

@@ -22,6 +22,7 @@ from .references import sample as sample_reference
 from .result import Result
 
 ENGINES = ("auto", "compiled", "python")
+HOLDS = ("stage", "step")
 
 
 def compiled_available(plant, controller) -> bool:
@@ -47,6 +48,7 @@ def simulate(
     metadata: dict[str, Any] | None = None,
     progress: Callable[[float], None] | None = None,
     engine: str = "auto",
+    disturbance_hold: str = "auto",
 ) -> Result:
     """Run one closed loop and return its :class:`Result`.
 
@@ -59,13 +61,25 @@ def simulate(
     ``engine``: ``compiled`` runs the whole loop in one compiled function (two-link arm with a
     two-link nominal model), ``python`` steps plant and controller from Python (any plant),
     ``auto`` picks ``compiled`` where it is available. Both give the same numbers.
+
+    ``disturbance_hold``: ``stage`` evaluates tau_d at the RK4 stage times, ``step`` holds
+    tau_d(t_k) over the step (what a MuJoCo plant does), ``auto`` takes the plant's
+    ``disturbance_hold`` attribute (``stage`` if it has none).
     """
     if engine not in ENGINES:
         raise ValueError(f"engine = {engine!r} is not one of {ENGINES}")
-    use_compiled = compiled_available(plant, controller) if engine == "auto" else engine == "compiled"
-    if use_compiled and not compiled_available(plant, controller):
+    plant_hold = getattr(plant, "disturbance_hold", "stage")
+    hold = plant_hold if disturbance_hold == "auto" else disturbance_hold
+    if hold not in HOLDS:
+        raise ValueError(f"disturbance.hold = {disturbance_hold!r} is not one of {('auto', *HOLDS)}")
+    if hold == "stage" and plant_hold == "step":
+        raise ValueError(f"disturbance.hold = 'stage' is not possible with {type(plant).__name__}: "
+                         "it holds the disturbance over each step (use 'step' or 'auto')")
+    can_compile = compiled_available(plant, controller) and hold == "stage"
+    use_compiled = can_compile if engine == "auto" else engine == "compiled"
+    if use_compiled and not can_compile:
         raise ValueError("engine = 'compiled' needs a CompiledTwoLinkPlant with a TwoLinkArm nominal model, "
-                         "or a CompiledModelPlant with a compiled nominal model")
+                         "or a CompiledModelPlant with a compiled nominal model, and disturbance_hold = 'stage'")
     if not (dt > 0 and math.isfinite(dt)):
         raise ValueError(f"sim.dt = {dt!r} is out of range: must be > 0")
     if not (t_final > 0 and math.isfinite(t_final)):
@@ -97,7 +111,7 @@ def simulate(
     state = controller.init_state()
     meta = dict(metadata or {})
     meta.setdefault("label", controller.label)
-    meta.update(dt=dt, t_final=N * dt, n_joints=n, status="ok", message="")
+    meta.update(dt=dt, t_final=N * dt, n_joints=n, status="ok", message="", disturbance_hold=hold)
 
     def build(k_end: int) -> Result:
         return Result(t[:k_end], q[:k_end], dq[:k_end], qd[:k_end], dqd[:k_end], q[:k_end] - qd[:k_end],
@@ -138,6 +152,7 @@ def simulate(
         return build(N + 1)
     step_plant = plant.step
     step_ctrl = controller.step_into
+    held = np.empty((3, n))
     for k in range(N + 1):
         step_ctrl(state, q[k], dq[k], qd[k], dqd[k], ddqd[k], tau[k], s[k], e2[k], xi[k])
         for name, arr, bound in (("tau", tau[k], max_abs_torque), ("s", s[k], math.inf)):
@@ -145,7 +160,12 @@ def simulate(
                 fail(k, name, i, arr[i], bound, k + 1)
         if k == N:
             break
-        step_plant(q[k], dq[k], tau[k], td_all[2 * k : 2 * k + 3], dt, q[k + 1], dq[k + 1])
+        if hold == "step":
+            held[:] = td_all[2 * k]
+            td_k = held
+        else:
+            td_k = td_all[2 * k : 2 * k + 3]
+        step_plant(q[k], dq[k], tau[k], td_k, dt, q[k + 1], dq[k + 1])
         for name, arr in (("q", q[k + 1]), ("dq", dq[k + 1])):
             if (i := _first_bad(arr, max_abs_state)) >= 0:
                 fail(k + 1, name, i, arr[i], max_abs_state, k + 2)

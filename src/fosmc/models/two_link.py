@@ -7,6 +7,12 @@
 
 The paper prints M11 with ``m1 (r1^2 + l1^2)`` in place of ``m2 (l1^2 + r2^2)``; that typo is
 available as ``m11="printed"`` for sensitivity runs (kinetic energy of link 2 needs m2).
+
+A plant model may carry joint friction (``viscous``, ``coulomb``): it is added to the bias,
+b = C dq + G + viscous dq + coulomb sign(dq). Nominal models have none.
+
+As rigid links (``links()``), link i has its frame at joint i, x along the link, z along the
+joint axis, gravity along -y: the frame of ``examples/paper-arm``'s URDF and MJCF.
 """
 
 from __future__ import annotations
@@ -19,6 +25,7 @@ from .._jit import kernel
 
 from ..errors import ConfigError
 from .base import check_vector
+from .uncertainty import Friction, Inertial, Uncertainty
 
 M11_VARIANTS = ("corrected", "printed")
 
@@ -41,6 +48,8 @@ def two_link_mass_bias(p, q, dq, M, b):
     c12 = np.cos(q[0] + q[1])
     b[0] = -h * (2.0 * dq[0] * dq[1] + dq[1] * dq[1]) + (m1 * r1 + m2 * l1) * g * np.cos(q[0]) + m2 * r2 * g * c12
     b[1] = h * dq[0] * dq[0] + m2 * r2 * g * c12
+    b[0] += p[9] * dq[0] + p[11] * np.sign(dq[0])
+    b[1] += p[10] * dq[1] + p[12] * np.sign(dq[1])
 
 
 @kernel(inline=True)
@@ -58,8 +67,9 @@ def _accel(p, q0, q1, v0, v1, u0, u1):
     M11 = m2 * r2 * r2 + J2
     h = m2 * l1 * r2 * s2
     g12 = m2 * r2 * g * np.cos(q0 + q1)
-    r0 = u0 - (-h * (2.0 * v0 * v1 + v1 * v1) + (m1 * r1 + m2 * l1) * g * np.cos(q0) + g12)
-    r1_ = u1 - (h * v0 * v0 + g12)
+    r0 = u0 - (-h * (2.0 * v0 * v1 + v1 * v1) + (m1 * r1 + m2 * l1) * g * np.cos(q0) + g12
+               + p[9] * v0 + p[11] * np.sign(v0))
+    r1_ = u1 - (h * v0 * v0 + g12 + p[10] * v1 + p[12] * np.sign(v1))
     det = M00 * M11 - M01 * M01
     return (M11 * r0 - M01 * r1_) / det, (M00 * r1_ - M01 * r0) / det
 
@@ -105,6 +115,8 @@ class TwoLinkArm:
     J2: float = 5.0
     g: float = 9.8
     m11: str = "corrected"
+    viscous: tuple[float, float] = (0.0, 0.0)
+    coulomb: tuple[float, float] = (0.0, 0.0)
     n: int = field(default=2, init=False)
     joint_names: tuple[str, ...] = field(default=("joint1", "joint2"), init=False)
 
@@ -119,8 +131,13 @@ class TwoLinkArm:
                 raise ConfigError(f"{name} = {v!r} is out of range: must be >= 0")
         if self.m11 not in M11_VARIANTS:
             raise ConfigError(f"m11 = {self.m11!r} is not one of {M11_VARIANTS}")
+        for name in ("viscous", "coulomb"):
+            v = getattr(self, name)
+            if len(v) != 2 or not all(x >= 0 for x in v):
+                raise ConfigError(f"{name} = {v!r} is out of range: must be 2 values >= 0")
         packed = np.array(
-            [*self.masses, self.l1, self.r1, self.r2, self.J1, self.J2, self.g, float(self.m11 == "printed")]
+            [*self.masses, self.l1, self.r1, self.r2, self.J1, self.J2, self.g, float(self.m11 == "printed"),
+             *self.viscous, *self.coulomb]
         )
         packed.setflags(write=False)
         object.__setattr__(self, "_packed", packed)
@@ -131,7 +148,41 @@ class TwoLinkArm:
         return self._packed  # type: ignore[attr-defined]
 
     def with_masses(self, masses: tuple[float, float]) -> "TwoLinkArm":
+        """The same arm with other link masses and no friction (how nominal models are made)."""
         return TwoLinkArm(tuple(masses), self.l1, self.r1, self.r2, self.J1, self.J2, self.g, self.m11)
+
+    @property
+    def friction(self) -> Friction:
+        return Friction(tuple(self.viscous), tuple(self.coulomb))
+
+    def links(self) -> list[Inertial]:
+        """The two links as rigid bodies (the planar model only uses mass, com x and I_zz)."""
+        return [
+            Inertial(m, np.array([r, 0.0, 0.0]), np.diag([J / 2, J / 2, J]))
+            for m, r, J in ((self.masses[0], self.r1, self.J1), (self.masses[1], self.r2, self.J2))
+        ]
+
+    def with_links(self, links: list[Inertial], friction: Friction | None = None) -> "TwoLinkArm":
+        """The arm with other link inertials; a centre of mass off the link axis (com y != 0)
+        or a tilted inertia has no place in this planar model and is rejected."""
+        for i, b in enumerate(links):
+            if abs(b.com[1]) > 1e-12 or abs(b.inertia[0, 2]) > 1e-12 or abs(b.inertia[1, 2]) > 1e-12:
+                raise ConfigError(f"link {i + 1}: the planar two-link model needs the centre of mass on the link "
+                                  f"axis (com y = 0) and no products of inertia with z; use a URDF/MJCF model")
+        f = friction or self.friction
+        return TwoLinkArm((links[0].mass, links[1].mass), self.l1, float(links[0].com[0]), float(links[1].com[0]),
+                          float(links[0].inertia[2, 2]), float(links[1].inertia[2, 2]), self.g, self.m11,
+                          f.viscous, f.coulomb)
+
+    def perturbed(self, u: Uncertainty) -> "TwoLinkArm":
+        """The true arm for ``u``. The planar model keeps only the along-link (x) part of each
+        centre-of-mass shift; the payload's centre must lie on the axis of link 2 (y = 0)."""
+        draw = u.draw(2)
+        draw.com_shift[:, 1:] = 0.0
+        links = draw.apply(self.links())
+        if (p := u.payload()) is not None:
+            links[-1] = links[-1].fused(p)
+        return self.with_links(links, u.friction(2))
 
     def mass_and_bias(self, q, dq, M_out, b_out) -> None:
         two_link_mass_bias(self.packed, q, dq, M_out, b_out)

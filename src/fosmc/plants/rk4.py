@@ -6,6 +6,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from .._jit import kernel
@@ -16,13 +18,19 @@ from ..models.two_link import TwoLinkArm, two_link_rk4
 
 
 class RK4Plant:
-    """RK4 on any RigidBodyModel through numpy (the path for engines that cannot be compiled)."""
+    """RK4 on any RigidBodyModel through numpy (the path for engines that cannot be compiled).
+
+    Uses the model's own ``forward_dynamics(q, dq, tau)`` where it has one (Pinocchio's ABA),
+    else solves M qdd = tau - bias."""
 
     def __init__(self, model: RigidBodyModel):
         self.model = model
+        fd = getattr(model, "forward_dynamics", None)
+        self._fd = fd if fd is not None else functools.partial(forward_dynamics, model)
 
     def step(self, q, dq, tau, td, h, q_out, dq_out) -> None:
-        f = lambda qq, vv, d: (vv, forward_dynamics(self.model, qq, vv, tau + d))  # noqa: E731
+        fd = self._fd
+        f = lambda qq, vv, d: (vv, fd(qq, vv, tau + d))  # noqa: E731
         k1q, k1v = f(q, dq, td[0])
         k2q, k2v = f(q + 0.5 * h * k1q, dq + 0.5 * h * k1v, td[1])
         k3q, k3v = f(q + 0.5 * h * k2q, dq + 0.5 * h * k2v, td[1])

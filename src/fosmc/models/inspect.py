@@ -1,0 +1,57 @@
+"""What ``fosmc model inspect`` prints: a model's joints and its dynamics at one state."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigError
+
+
+def inspect_model(path: str | Path, q=None, dq=None, gravity=None) -> dict[str, Any]:
+    """Joints, M, C (matrix), G and the bias C dq + G at (q, dq) (zeros by default), from
+    Pinocchio for a ``.urdf`` and from MuJoCo for anything else (MJCF)."""
+    from ..runner import load_model
+
+    model = load_model(str(path), gravity=gravity)
+    n = model.n
+    q = np.zeros(n) if q is None or len(q) == 0 else np.asarray(q, dtype=float)
+    dq = np.zeros(n) if dq is None or len(dq) == 0 else np.asarray(dq, dtype=float)
+    for name, v in (("--q", q), ("--dq", dq)):
+        if v.shape != (n,):
+            raise ConfigError(f"{name} needs {n} values (one per joint of {Path(path).name}), got {v.size}")
+    links = model.links()
+    return {
+        "path": str(path),
+        "backend": "pinocchio" if str(path).lower().endswith(".urdf") else "mujoco",
+        "n_joints": n,
+        "joint_names": list(model.joint_names),
+        "joint_types": list(model.joint_types),
+        "gravity": model.gravity_vector.tolist(),
+        "link_masses": [b.mass for b in links],
+        "q": q.tolist(),
+        "dq": dq.tolist(),
+        "M": model.mass_matrix(q).tolist(),
+        "C": model.coriolis_matrix(q, dq).tolist(),
+        "G": model.gravity(q).tolist(),
+        "bias": model.bias(q, dq).tolist(),
+    }
+
+
+def format_report(info: dict[str, Any]) -> str:
+    """The inspection as readable text."""
+    def mat(a) -> str:
+        return np.array2string(np.asarray(a), precision=6, suppress_small=True, max_line_width=120)
+
+    joints = ", ".join(f"{n} ({t})" for n, t in zip(info["joint_names"], info["joint_types"]))
+    lines = [
+        f"{info['path']}  [{info['backend']}]",
+        f"joints ({info['n_joints']}): {joints}",
+        f"link masses (kg): {mat(info['link_masses'])}   gravity: {mat(info['gravity'])}",
+        f"at q = {mat(info['q'])}, dq = {mat(info['dq'])}:",
+        "M =", mat(info["M"]), "C =", mat(info["C"]),
+        f"G = {mat(info['G'])}", f"C dq + G = {mat(info['bias'])}",
+    ]
+    return "\n".join(lines)

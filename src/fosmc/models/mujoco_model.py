@@ -1,0 +1,177 @@
+"""Rigid-body models from MJCF through MuJoCo (optional extra ``fosmc[mujoco]``).
+
+M comes from ``mj_fullM`` and the bias C dq + G from ``qfrc_bias`` (MuJoCo's RNE without
+acceleration), both after ``mj_fwdPosition`` / ``mj_fwdVelocity`` at the given state. MuJoCo has
+no Coriolis matrix; :meth:`MujocoModel.coriolis_matrix` recovers the one of Christoffel symbols
+exactly from the velocity-quadratic part c(v) = bias(q, v) - G(q): the symbols c_ijk are
+symmetric in (j, k), so c_ijj = c_i(e_j) and 2 c_ijk = c_i(e_j + e_k) - c_i(e_j) - c_i(e_k),
+and C_ij = sum_k c_ijk dq_k. Passive forces (damping, springs) are not part of the bias; the
+MuJoCo plant applies them.
+
+Only hinge and slide joints are accepted. Gravity is the MJCF's own unless ``gravity`` is given;
+contacts are disabled unless ``contacts=True``. A model object owns one ``MjData`` as scratch:
+one per thread.
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigError
+from .base import check_vector
+from .uncertainty import Friction, Inertial, Uncertainty
+
+MUJOCO_RANGE = ">=4.0,<5"
+
+
+def import_mujoco() -> Any:
+    try:
+        import mujoco
+    except ImportError:  # pragma: no cover - depends on the environment
+        raise ConfigError("MuJoCo is not installed; install it with: pip install 'fosmc[mujoco]'") from None
+    return mujoco
+
+
+def _quat_to_mat(mujoco, quat) -> np.ndarray:
+    R = np.empty(9)
+    mujoco.mju_quat2Mat(R, np.asarray(quat, float))
+    return R.reshape(3, 3)
+
+
+class MujocoModel:
+    """A :class:`~fosmc.models.base.RigidBodyModel` backed by a ``mujoco.MjModel``."""
+
+    def __init__(self, model: Any, *, source: str = "", friction: Friction | None = None):
+        mj = import_mujoco()
+        self._mj = mj
+        kinds = {int(mj.mjtJoint.mjJNT_HINGE): "revolute", int(mj.mjtJoint.mjJNT_SLIDE): "prismatic"}
+        for j in range(model.njnt):
+            if int(model.jnt_type[j]) not in kinds:
+                name = mj.mj_id2name(model, mj.mjtObj.mjOBJ_JOINT, j) or f"#{j}"
+                raise ConfigError(f"{source or 'model'}: joint {name!r} is of type "
+                                  f"{mj.mjtJoint(int(model.jnt_type[j])).name}; fosmc supports hinge and slide joints")
+        if model.nq != model.nv or model.njnt != model.nv:
+            raise ConfigError(f"{source or 'model'}: needs one coordinate per joint (nq = {model.nq}, nv = {model.nv})")
+        self._model = model
+        self._data = mj.MjData(model)
+        self.source = source
+        self.n = int(model.nv)
+        self.joint_names = tuple(mj.mj_id2name(model, mj.mjtObj.mjOBJ_JOINT, j) or f"joint{j + 1}" for j in range(self.n))
+        self.joint_types = tuple(kinds[int(t)] for t in model.jnt_type)
+        self.friction = friction or Friction.none(self.n)
+
+    @classmethod
+    def from_mjcf(cls, path: str | Path, gravity=None, contacts: bool = False) -> "MujocoModel":
+        mj = import_mujoco()
+        path = Path(path)
+        if not path.is_file():
+            raise ConfigError(f"plant.model = {str(path)!r}: no such MJCF file")
+        try:
+            model = mj.MjModel.from_xml_path(str(path))
+        except Exception as e:  # MuJoCo raises ValueError with the compiler's message
+            raise ConfigError(f"plant.model = {str(path)!r}: MuJoCo could not compile it: {e}") from None
+        if gravity is not None:
+            g = np.asarray(gravity, dtype=float)
+            if g.shape != (3,):
+                raise ConfigError(f"plant.gravity must be 3 numbers (world frame, m/s^2), got {g.shape}")
+            model.opt.gravity[:] = g
+        if not contacts:
+            model.opt.disableflags |= int(mj.mjtDisableBit.mjDSBL_CONTACT)
+        return cls(model, source=str(path))
+
+    @property
+    def mj_model(self) -> Any:
+        return self._model
+
+    @property
+    def gravity_vector(self) -> np.ndarray:
+        return np.array(self._model.opt.gravity)
+
+    # --- uncertainty -------------------------------------------------------------------
+    def _link_bodies(self) -> list[int]:
+        bodies = [int(b) for b in self._model.jnt_bodyid]
+        if len(set(bodies)) != len(bodies):
+            raise ConfigError(f"{self.source or 'model'}: a body carries several joints; per-link perturbation "
+                              "needs one joint per body")
+        return bodies
+
+    def links(self) -> list[Inertial]:
+        """Link i = the body that joint i moves, in its body frame (welded children are separate
+        MuJoCo bodies and are not included)."""
+        m, out = self._model, []
+        for b in self._link_bodies():
+            R = _quat_to_mat(self._mj, m.body_iquat[b])
+            out.append(Inertial(float(m.body_mass[b]), np.array(m.body_ipos[b]), R @ np.diag(m.body_inertia[b]) @ R.T))
+        return out
+
+    def with_links(self, links: list[Inertial], friction: Friction | None = None) -> "MujocoModel":
+        """A copy with other link inertials; friction goes into dof_damping (viscous) and
+        dof_frictionloss (Coulomb, MuJoCo's friction-loss constraint), added to the model's own."""
+        mj = self._mj
+        m = copy.deepcopy(self._model)
+        for b, link in zip(self._link_bodies(), links):
+            w, V = np.linalg.eigh(0.5 * (link.inertia + link.inertia.T))
+            if np.linalg.det(V) < 0:
+                V[:, 0] = -V[:, 0]
+            quat = np.empty(4)
+            mj.mju_mat2Quat(quat, np.ascontiguousarray(V).ravel())
+            m.body_mass[b] = link.mass
+            m.body_ipos[b] = link.com
+            m.body_inertia[b] = w
+            m.body_iquat[b] = quat
+            # the compiler's shortcuts for inertial frames that coincide with the body frame are
+            # stale now; mark the body general (and not simple) so M is assembled in full
+            m.body_sameframe[b] = 0
+            m.body_simple[b] = 0
+        m.dof_simplenum[:] = 0
+        mj.mj_setConst(m, mj.MjData(m))  # refresh derived constants (invweight0, subtree masses)
+        f = friction or Friction.none(self.n)
+        m.dof_damping[:] += np.asarray(f.viscous)
+        m.dof_frictionloss[:] += np.asarray(f.coulomb)
+        return MujocoModel(m, source=self.source, friction=f)
+
+    def perturbed(self, u: Uncertainty) -> "MujocoModel":
+        return self.with_links(u.true_links(self.links()), u.friction(self.n))
+
+    # --- dynamics ----------------------------------------------------------------------
+    def _at(self, q, dq) -> Any:
+        d = self._data
+        d.qpos[:] = q
+        d.qvel[:] = dq
+        self._mj.mj_fwdPosition(self._model, d)
+        self._mj.mj_fwdVelocity(self._model, d)
+        return d
+
+    def mass_and_bias(self, q, dq, M_out, b_out) -> None:
+        d = self._at(q, dq)
+        self._mj.mj_fullM(self._model, d, M_out)
+        b_out[:] = d.qfrc_bias
+
+    def mass_matrix(self, q) -> np.ndarray:
+        M = np.empty((self.n, self.n))
+        self.mass_and_bias(check_vector("q", q, self.n), np.zeros(self.n), M, np.empty(self.n))
+        return M
+
+    def bias(self, q, dq) -> np.ndarray:
+        return np.array(self._at(check_vector("q", q, self.n), check_vector("dq", dq, self.n)).qfrc_bias)
+
+    def gravity(self, q) -> np.ndarray:
+        return self.bias(q, np.zeros(self.n))
+
+    def coriolis_matrix(self, q, dq) -> np.ndarray:
+        """The Christoffel-symbol C(q, dq), exactly, from n (n + 1) / 2 + 1 bias evaluations."""
+        q, dq = check_vector("q", q, self.n), check_vector("dq", dq, self.n)
+        n, E = self.n, np.eye(self.n)
+        G = self.gravity(q)
+        quad = lambda v: self.bias(q, v) - G  # noqa: E731  c(v) = sum_jk c_ijk v_j v_k
+        diag = [quad(E[j]) for j in range(n)]
+        sym = np.empty((n, n, n))  # sym[i, j, k] = c_ijk
+        for j in range(n):
+            sym[:, j, j] = diag[j]
+            for k in range(j + 1, n):
+                sym[:, j, k] = sym[:, k, j] = 0.5 * (quad(E[j] + E[k]) - diag[j] - diag[k])
+        return sym @ dq

@@ -1,0 +1,141 @@
+"""Rigid-body models from URDF through Pinocchio (optional extra ``fosmc[pinocchio]``).
+
+M comes from ``crba``, the Coriolis matrix from ``computeCoriolisMatrix``, G from
+``computeGeneralizedGravity`` and the bias C dq + G from ``nonLinearEffects``; forward dynamics
+(for the plant) from ``aba``. Fixed joints are merged by Pinocchio's URDF parser; revolute and
+prismatic joints (one coordinate each) are supported, anything else is rejected by name.
+
+A URDF does not say where gravity points: ``gravity`` (m/s^2, world frame) defaults to
+Pinocchio's (0, 0, -9.81).
+
+A model object owns one Pinocchio ``Data`` as scratch, so it must not be shared between
+threads; build one per run (``fosmc.runner.build_scenario`` does).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigError
+from .base import check_vector
+from .uncertainty import Friction, Inertial, Uncertainty
+
+SUPPORTED_JOINTS = {
+    "JointModelRX": "revolute", "JointModelRY": "revolute", "JointModelRZ": "revolute",
+    "JointModelRevoluteUnaligned": "revolute",
+    "JointModelPX": "prismatic", "JointModelPY": "prismatic", "JointModelPZ": "prismatic",
+    "JointModelPrismaticUnaligned": "prismatic",
+}
+
+
+def import_pinocchio() -> Any:
+    try:
+        import pinocchio
+    except ImportError:  # pragma: no cover - depends on the environment
+        raise ConfigError("Pinocchio is not installed; install it with: pip install 'fosmc[pinocchio]'") from None
+    return pinocchio
+
+
+class PinocchioModel:
+    """A :class:`~fosmc.models.base.RigidBodyModel` backed by a ``pinocchio.Model``."""
+
+    def __init__(self, model: Any, *, source: str = "", friction: Friction | None = None):
+        pin = import_pinocchio()
+        self._pin = pin
+        bad = [(name, j.shortname()) for name, j in zip(model.names[1:], model.joints[1:])
+               if j.shortname() not in SUPPORTED_JOINTS]
+        if bad:
+            name, kind = bad[0]
+            raise ConfigError(
+                f"{source or 'model'}: joint {name!r} is of type {kind}; fosmc supports revolute and prismatic "
+                f"joints with one coordinate each (a 'continuous' URDF joint is unbounded in Pinocchio: "
+                f"make it 'revolute' with limits)"
+            )
+        if model.nq != model.nv:
+            raise ConfigError(f"{source or 'model'}: nq = {model.nq} differs from nv = {model.nv}")
+        self._model = model
+        self._data = model.createData()
+        self.source = source
+        self.n = int(model.nv)
+        self.joint_names = tuple(str(s) for s in model.names[1:])
+        self.joint_types = tuple(SUPPORTED_JOINTS[j.shortname()] for j in model.joints[1:])
+        self.friction = friction or Friction.none(self.n)
+        self._fv = np.asarray(self.friction.viscous)
+        self._fc = np.asarray(self.friction.coulomb)
+        iu = np.triu_indices(self.n, 1)
+        self._upper, self._lower = iu, (iu[1], iu[0])
+
+    @classmethod
+    def from_urdf(cls, path: str | Path, gravity=None) -> "PinocchioModel":
+        pin = import_pinocchio()
+        path = Path(path)
+        if not path.is_file():
+            raise ConfigError(f"plant.model = {str(path)!r}: no such URDF file")
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except Exception as e:  # Pinocchio raises ValueError/RuntimeError with the parser's message
+            raise ConfigError(f"plant.model = {str(path)!r}: Pinocchio could not read it: {e}") from None
+        if gravity is not None:
+            g = np.asarray(gravity, dtype=float)
+            if g.shape != (3,):
+                raise ConfigError(f"plant.gravity must be 3 numbers (world frame, m/s^2), got {g.shape}")
+            model.gravity.linear = g
+        return cls(model, source=str(path))
+
+    @property
+    def pin_model(self) -> Any:
+        return self._model
+
+    @property
+    def gravity_vector(self) -> np.ndarray:
+        return np.array(self._model.gravity.linear)
+
+    # --- uncertainty -------------------------------------------------------------------
+    def links(self) -> list[Inertial]:
+        """Link i = the body that joint i moves (with its fixed children merged), in joint i's frame."""
+        return [Inertial(float(I.mass), np.array(I.lever), np.array(I.inertia)) for I in self._model.inertias[1:]]
+
+    def with_links(self, links: list[Inertial], friction: Friction | None = None) -> "PinocchioModel":
+        model = self._pin.Model(self._model)
+        for j, b in enumerate(links, start=1):
+            model.inertias[j] = self._pin.Inertia(float(b.mass), np.asarray(b.com, float), np.asarray(b.inertia, float))
+        return PinocchioModel(model, source=self.source, friction=friction or self.friction)
+
+    def perturbed(self, u: Uncertainty) -> "PinocchioModel":
+        return self.with_links(u.true_links(self.links()), u.friction(self.n))
+
+    # --- dynamics ----------------------------------------------------------------------
+    def _friction(self, dq: np.ndarray) -> np.ndarray | float:
+        if not self.friction.active:
+            return 0.0
+        return self._fv * dq + self._fc * np.sign(dq)
+
+    def mass_and_bias(self, q, dq, M_out, b_out) -> None:
+        """M and b = C dq + G (+ the plant's friction) into caller arrays."""
+        pin, m, d = self._pin, self._model, self._data
+        M_out[:] = pin.crba(m, d, q)
+        M_out[self._lower] = M_out[self._upper]  # some Pinocchio versions fill only the upper triangle
+        b_out[:] = pin.nonLinearEffects(m, d, q, dq) + self._friction(dq)
+
+    def mass_matrix(self, q) -> np.ndarray:
+        M = self._pin.crba(self._model, self._data, check_vector("q", q, self.n)).copy()
+        M[self._lower] = M[self._upper]
+        return M
+
+    def coriolis_matrix(self, q, dq) -> np.ndarray:
+        q, dq = check_vector("q", q, self.n), check_vector("dq", dq, self.n)
+        return self._pin.computeCoriolisMatrix(self._model, self._data, q, dq).copy()
+
+    def gravity(self, q) -> np.ndarray:
+        return self._pin.computeGeneralizedGravity(self._model, self._data, check_vector("q", q, self.n)).copy()
+
+    def bias(self, q, dq) -> np.ndarray:
+        q, dq = check_vector("q", q, self.n), check_vector("dq", dq, self.n)
+        return self._pin.nonLinearEffects(self._model, self._data, q, dq).copy() + self._friction(dq)
+
+    def forward_dynamics(self, q, dq, tau) -> np.ndarray:
+        """qdd = M^-1 (tau - C dq - G - friction), by the articulated-body algorithm."""
+        return self._pin.aba(self._model, self._data, q, dq, tau - self._friction(dq)).copy()

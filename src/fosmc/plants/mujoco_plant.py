@@ -1,0 +1,86 @@
+"""MuJoCo as the plant: the MJCF model stepped by MuJoCo's own RK4 at the control step.
+
+Each step writes (q, dq) and the torque into a private ``MjData`` and calls ``mj_step`` once with
+``integrator = RK4`` and ``timestep = dt`` (both forced, whatever the MJCF says). The torque
+enters through the model's motor actuators, which must be one per joint with gear 1, unit gain,
+no bias, no activation dynamics and no control or force limits (fosmc logs the commanded torque
+and expects the plant to apply it); a model without actuators gets the torque as
+``qfrc_applied``. The disturbance is applied as ``qfrc_applied`` too and, unlike the closed-form
+plants, is held over the step (MuJoCo evaluates no user forces at RK4 stages): runs on this plant
+use ``disturbance_hold = "step"``. Damping, armature, springs and friction loss act as the MJCF
+(and the plant's friction, see :mod:`fosmc.models.uncertainty`) say.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..models.mujoco_model import MujocoModel
+
+
+class MujocoPlant:
+    """Steps a :class:`MujocoModel` (its own copy, so the caller's model is not changed)."""
+
+    disturbance_hold = "step"
+
+    def __init__(self, model: MujocoModel, dt: float):
+        mj = model._mj
+        self._mj = mj
+        self.model = model
+        m = copy.deepcopy(model.mj_model)
+        m.opt.integrator = int(mj.mjtIntegrator.mjINT_RK4)
+        m.opt.timestep = float(dt)
+        self._m = m
+        self._d = mj.MjData(m)
+        self.dt = float(dt)
+        self.n = model.n
+        self._perm = self._actuator_order(m, model.source)
+
+    def _actuator_order(self, m, source: str) -> np.ndarray | None:
+        """ctrl index of each joint's motor, or None when torques go to qfrc_applied."""
+        mj, n = self._mj, self.n
+        if m.nu == 0:
+            return None
+        where = f"{source or 'MJCF'}: actuator"
+        if m.nu != n:
+            raise ConfigError(f"{where}s: need one motor per joint ({n}) or none, found {m.nu}")
+        perm = np.full(n, -1)
+        for a in range(m.nu):
+            name = mj.mj_id2name(m, mj.mjtObj.mjOBJ_ACTUATOR, a) or f"#{a}"
+            checks = (
+                (int(m.actuator_trntype[a]) == int(mj.mjtTrn.mjTRN_JOINT), "must act on a joint"),
+                (np.isclose(m.actuator_gear[a, 0], 1.0) and not np.any(m.actuator_gear[a, 1:]), "needs gear = 1"),
+                (int(m.actuator_gaintype[a]) == int(mj.mjtGain.mjGAIN_FIXED) and m.actuator_gainprm[a, 0] == 1.0,
+                 "must be a motor (fixed unit gain)"),
+                (int(m.actuator_biastype[a]) == int(mj.mjtBias.mjBIAS_NONE), "must have no bias (a motor)"),
+                (int(m.actuator_dyntype[a]) == int(mj.mjtDyn.mjDYN_NONE), "must have no activation dynamics"),
+                (not m.actuator_ctrllimited[a] and not m.actuator_forcelimited[a],
+                 "must not be control- or force-limited (remove ctrlrange/forcerange)"),
+            )
+            for ok, why in checks:
+                if not ok:
+                    raise ConfigError(f"{where} {name!r} {why}")
+            j = int(m.actuator_trnid[a, 0])
+            if perm[int(m.jnt_dofadr[j])] >= 0:
+                raise ConfigError(f"{where} {name!r}: a second motor on the same joint")
+            perm[int(m.jnt_dofadr[j])] = a
+        return perm
+
+    def step(self, q, dq, tau, td, h, q_out, dq_out) -> None:
+        """One MuJoCo RK4 step of length h (= dt) from (q, dq) with tau and td[0] held."""
+        if h != self.dt:
+            raise ValueError(f"MujocoPlant was built for dt = {self.dt}, asked to step {h}")
+        d = self._d
+        d.qpos[:] = q
+        d.qvel[:] = dq
+        if self._perm is None:
+            d.qfrc_applied[:] = tau + td[0]
+        else:
+            d.ctrl[self._perm] = tau
+            d.qfrc_applied[:] = td[0]
+        self._mj.mj_step(self._m, d)
+        q_out[:] = d.qpos
+        dq_out[:] = d.qvel

@@ -1,0 +1,112 @@
+"""The shipped robots and their configs, end to end, and `fosmc model inspect`."""
+
+import importlib.util
+import json
+import sys
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from extras import EXAMPLES, require
+from fosmc.cli import main
+from fosmc.config import load_config
+from fosmc.errors import ConfigError, ShapeError
+from fosmc.result import Result
+
+ROBOTS = {"paper-arm": "arm", "arm3": "arm3", "arm6": "arm6"}
+
+
+def test_committed_model_files_are_what_the_generator_writes():
+    spec = importlib.util.spec_from_file_location("make_models", EXAMPLES / "make_models.py")
+    gen = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = gen  # dataclasses look their module up while the class is built
+    try:
+        spec.loader.exec_module(gen)
+    finally:
+        del sys.modules[spec.name]
+    for folder, (stem, table, gravity) in gen.ROBOTS.items():
+        assert (EXAMPLES / folder / f"{stem}.urdf").read_text() == gen.urdf(stem, table())
+        assert (EXAMPLES / folder / f"{stem}.xml").read_text() == gen.mjcf(stem, table(), gravity)
+
+
+@pytest.mark.parametrize("folder", ROBOTS)
+def test_every_example_has_a_valid_config_with_absolute_model_paths(folder):
+    cfg = load_config(EXAMPLES / folder / "config.toml")
+    assert cfg.plant.kind == "mujoco" and cfg.controller.kind == "afoifxtsm"
+    assert cfg.plant.model == str((EXAMPLES / folder / f"{ROBOTS[folder]}.xml").resolve())
+
+
+@pytest.mark.parametrize("folder", ["arm3", "arm6"])
+@pytest.mark.parametrize("kind", ["mujoco", "pinocchio"])
+def test_fosmc_run_on_each_example_and_plant(tmp_path, folder, kind):
+    require(kind)
+    stem = ROBOTS[folder]
+    sets = ["--set", "sim.t_final=0.4"]
+    if kind == "pinocchio":
+        sets += ["--set", "plant.kind=pinocchio", "--set", f"plant.model={EXAMPLES / folder / stem}.urdf"]
+    out = tmp_path / "run"
+    res = CliRunner().invoke(main, ["run", str(EXAMPLES / folder / "config.toml"), *sets, "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    summary = json.loads((out / "summary.json").read_text())
+    n = 3 if folder == "arm3" else 6
+    assert len(summary["e_rms"]) == n and all(np.isfinite(summary["e_rms"]))
+    assert (out / "errors.png").stat().st_size > 10_000 and (out / f"torque_{n}.png").exists()
+    r = Result.load(out)
+    assert r.metadata["joint_names"] == [f"joint{i + 1}" for i in range(n)]
+    assert np.abs(r.e1[-1]).max() < np.abs(r.e1[0]).max()  # tracking error shrinks
+
+
+def test_mujoco_and_pinocchio_plants_agree_on_the_6dof_example():
+    """Same robot, same uncertainty (no Coulomb: MuJoCo models it as a constraint), two engines."""
+    require("mujoco"), require("pinocchio")
+    from fosmc.runner import run
+
+    base = {"sim.t_final": 0.5, "uncertainty.coulomb": 0.0, "disturbance.hold": "step"}
+    mj = load_config(EXAMPLES / "arm6" / "config.toml", base)
+    pn = load_config(EXAMPLES / "arm6" / "config.toml",
+                     {**base, "plant.kind": "pinocchio", "plant.model": str(EXAMPLES / "arm6" / "arm6.urdf"),
+                      "plant.nominal_model": str(EXAMPLES / "arm6" / "arm6.xml")})
+    a, b = run(mj), run(pn)
+    assert np.abs(a.e1 - b.e1).max() < 1e-8
+
+
+def test_file_plants_need_a_model_path():
+    with pytest.raises(ConfigError, match="plant.model is required for plant.kind = 'mujoco'"):
+        load_config("paper", {"plant.kind": "mujoco"})
+    with pytest.raises(ConfigError, match="plant.kind"):
+        load_config("paper", {"plant.kind": "bullet"})
+
+
+def test_shapes_of_an_n_joint_config_are_checked():
+    require("mujoco")
+    from fosmc.runner import run
+
+    with pytest.raises(ShapeError, match=r"initial.q0 must have shape \(6,\)"):
+        run(load_config(EXAMPLES / "arm6" / "config.toml", {"initial.q0": [0.0, 0.0], "sim.t_final": 0.01}))
+    with pytest.raises(ConfigError, match="reference.offset must be a list of 6"):
+        run(load_config(EXAMPLES / "arm6" / "config.toml", {"reference.offset": [0.0], "sim.t_final": 0.01}))
+    with pytest.raises(ConfigError, match="disturbance.kind = 'paper' is defined for 2 joints"):
+        run(load_config(EXAMPLES / "arm6" / "config.toml", {"disturbance.kind": "paper", "sim.t_final": 0.01}))
+
+
+@pytest.mark.parametrize(("path", "backend"), [("arm6/arm6.urdf", "pinocchio"), ("arm6/arm6.xml", "mujoco")])
+def test_model_inspect_json(path, backend):
+    require(backend)
+    q = "0.1,0.2,0.3,0.4,0.5,0.6"
+    res = CliRunner().invoke(main, ["model", "inspect", str(EXAMPLES / path), "--q", q, "--dq", "1 0 0 0 0 -1", "--json"])
+    assert res.exit_code == 0, res.output
+    info = json.loads(res.output)
+    assert info["backend"] == backend and info["n_joints"] == 6 and len(info["joint_names"]) == 6
+    M, C, G, b = (np.array(info[k]) for k in ("M", "C", "G", "bias"))
+    dq = np.array([1.0, 0, 0, 0, 0, -1.0])
+    assert M.shape == (6, 6) and np.allclose(M, M.T) and np.all(np.linalg.eigvalsh(M) > 0)
+    np.testing.assert_allclose(C @ dq + G, b, atol=1e-12)
+    text = CliRunner().invoke(main, ["model", "inspect", str(EXAMPLES / path)])
+    assert "joints (6): joint1 (revolute)" in text.output and "M =" in text.output
+
+
+def test_model_inspect_reports_wrong_lengths():
+    require("pinocchio")
+    res = CliRunner().invoke(main, ["model", "inspect", str(EXAMPLES / "arm3" / "arm3.urdf"), "--q", "1,2"])
+    assert res.exit_code == 2 and "--q needs 3 values" in res.output
