@@ -110,3 +110,15 @@ def test_model_inspect_reports_wrong_lengths():
     require("pinocchio")
     res = CliRunner().invoke(main, ["model", "inspect", str(EXAMPLES / "arm3" / "arm3.urdf"), "--q", "1,2"])
     assert res.exit_code == 2 and "--q needs 3 values" in res.output
+
+
+def test_the_config_in_the_own_robot_guide_runs(tmp_path):
+    require("mujoco")
+    from fosmc.runner import run
+
+    text = (EXAMPLES.parent / "docs" / "own-robot.md").read_text()
+    block = text.split("```toml\n", 1)[1].split("```", 1)[0]
+    (tmp_path / "my_robot.xml").write_text((EXAMPLES / "arm3" / "arm3.xml").read_text())
+    (tmp_path / "config.toml").write_text(block)
+    result = run(load_config(tmp_path / "config.toml", {"sim.t_final": 0.2}))
+    assert result.q.shape == (2001, 3) and result.metadata["status"] == "ok"

@@ -68,10 +68,7 @@ def test_step_allocates_no_arrays():
     assert current - base < 1024 and peak - base < 4096
 
 
-def test_needs_compiled_parts():
-    class PyModel(TwoLinkArm):
-        pass
-
+def test_needs_a_compiled_reference():
     sc = build_scenario(load_config("paper"))
 
     class NoPack:
@@ -80,10 +77,43 @@ def test_needs_compiled_parts():
 
     with pytest.raises(TypeError, match="needs a compiled reference"):
         RealTimeController(sc.controller, NoPack())
-    sc.controller.nominal.__class__  # TwoLinkArm: accepted
-    bad = type("C", (), {"nominal": object()})()
-    with pytest.raises(TypeError, match="needs a compiled nominal model"):
-        RealTimeController(bad, sc.reference)
+
+
+class PythonNominal:
+    """The two-link arm seen as an opaque Python model (forces the Python-evaluated nominal path)."""
+
+    def __init__(self, arm):
+        self.arm, self.n = arm, arm.n
+
+    def mass_and_bias(self, q, dq, M, b):
+        M[:] = self.arm.mass_matrix(q)
+        b[:] = self.arm.bias(q, dq)
+
+
+def test_python_nominal_model_gives_the_same_torques():
+    from fosmc.controllers import AFoIFxTSM
+
+    cfg = load_config("paper", {"sim.t_final": 0.2})
+    sc = build_scenario(cfg)
+    c = sc.controller
+    other = AFoIFxTSM(PythonNominal(c.nominal), c.gains, c.adaptation, c.options, dt=c.dt, horizon=c.horizon)
+    a = _closed_loop(RealTimeController(c, sc.reference), sc, cfg, 1000)
+    b = _closed_loop(RealTimeController(other, sc.reference), sc, cfg, 1000)
+    np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-9)
+
+
+def test_six_joint_realtime_controller_equals_simulate():
+    from extras import EXAMPLES, require
+
+    require("mujoco")
+    cfg = load_config(EXAMPLES / "arm6" / "config.toml", {"sim.t_final": 0.05})
+    sc = build_scenario(cfg)
+    ref = run(cfg)
+    rt = RealTimeController(sc.controller, sc.reference)
+    taus = np.array([rt.step(ref.t[k], ref.q[k], ref.dq[k]).copy() for k in range(ref.t.size)])
+    np.testing.assert_allclose(taus, ref.tau, rtol=1e-12, atol=1e-12)
+    with pytest.raises(Exception, match=r"q and dq must have shape \(6,\)"):
+        rt.step(0.0, np.zeros(2), np.zeros(2))
 
 
 def test_wrong_shapes_are_rejected_before_the_compiled_step():

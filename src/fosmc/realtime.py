@@ -5,7 +5,9 @@ crosses from Python into compiled code with seven arguments and allocates no arr
 returned torque is an internal buffer that the next call overwrites (copy it to keep it).
 Call ``step`` once per control period ``dt`` (the fractional memory assumes a uniform grid);
 ``t`` sets the reference sample. ``save()``/``restore()`` snapshot the state, ``reset()``
-returns to t = 0. Needs a compiled nominal model (the two-link arm) and a compiled reference.
+returns to t = 0. Needs a compiled reference. With the two-link arm as nominal model the whole
+step is compiled; any other nominal model (Pinocchio, MuJoCo, n joints) is evaluated from Python
+into the state vector first, and the rest of the step is the same compiled call.
 
 >>> from fosmc.config import load_config
 >>> from fosmc.runner import build_scenario
@@ -25,10 +27,10 @@ from .models.two_link import TwoLinkArm, two_link_mass_bias
 from .references import reference_eval
 
 # L layout: scalar codes, then segment bounds into P and S
-_LAW, _ADAPT, _SW, _CAP, _CODE, _N, _FSZ, _REF, _FROWS_C = range(9)
+_LAW, _ADAPT, _SW, _CAP, _CODE, _N, _FSZ, _REF, _FROWS_C, _NOMINAL_GIVEN = range(10)
 _P_SEGS = ("g", "eta", "fp", "pnom", "rp")
 _S_SEGS = ("frac", "frac_c", "z", "g_prev", "xi", "x0", "counter", "work", "M0", "b0", "qd", "dqd", "ddqd", "s", "e2", "xi_out")
-_P0 = 9
+_P0 = 10
 _S0 = _P0 + 2 * len(_P_SEGS)
 
 
@@ -58,7 +60,8 @@ def rt_step(P, L, S, t, q, dq, tau):
     e2_out = S[L[b + 28] : L[b + 29]]
     xi_out = S[L[b + 30] : L[b + 31]]
     reference_eval(L[_REF], rp, t, qd, dqd, ddqd)
-    two_link_mass_bias(pnom, q, dq, M0, b0)
+    if L[_NOMINAL_GIVEN] == 0:
+        two_link_mass_bias(pnom, q, dq, M0, b0)
     control_step(L[_LAW], g, eta, L[_ADAPT] != 0, L[_SW], P[0], P[1], L[_CAP] != 0, L[_CODE], fp, frac, frac_c,
                  z, g_prev, xi, x0, counter, work, q, dq, qd, dqd, ddqd, M0, b0, tau, s_out, e2_out, xi_out)
 
@@ -75,16 +78,15 @@ class RealTimeController:
     """Allocation-free ``step(t, q, dq) -> tau`` around an existing controller and reference."""
 
     def __init__(self, controller, reference):
-        if not isinstance(controller.nominal, TwoLinkArm):
-            raise TypeError("RealTimeController needs a compiled nominal model (TwoLinkArm); "
-                            f"got {type(controller.nominal).__name__}")
+        compiled_nominal = isinstance(controller.nominal, TwoLinkArm)
         if not hasattr(reference, "packed"):
             raise TypeError(f"RealTimeController needs a compiled reference; {type(reference).__name__} has none")
         law, g, eta, adaptive, sw_code, width, dt, caputo, code, fp = controller.kernel_args()
         ref_kind, rp = reference.packed()
         n = controller.n
         st = controller.init_state()
-        P_parts = {"g": g, "eta": eta, "fp": fp, "pnom": controller.nominal.packed, "rp": rp}
+        pnom = controller.nominal.packed if compiled_nominal else np.zeros(1)
+        P_parts = {"g": g, "eta": eta, "fp": fp, "pnom": pnom, "rp": rp}
         P_body, p_bounds = _concat(P_parts, 2)
         self._P = np.concatenate([[width, dt], P_body])
         zeros = np.zeros(n)
@@ -93,10 +95,14 @@ class RealTimeController:
                    "dqd": zeros, "ddqd": zeros, "s": zeros, "e2": zeros, "xi_out": np.zeros(3)}
         self._S, s_bounds = _concat(S_parts, 0)
         self._S0 = self._S.copy()
-        header = [law, int(adaptive), sw_code, int(caputo), code, n, st.frac.shape[1], ref_kind, st.frac_caputo.shape[0]]
+        header = [law, int(adaptive), sw_code, int(caputo), code, n, st.frac.shape[1], ref_kind, st.frac_caputo.shape[0],
+                  int(not compiled_nominal)]
         self._L = np.array(header + p_bounds + s_bounds, dtype=np.int64)
         self._seg = {name: (s_bounds[2 * i], s_bounds[2 * i + 1]) for i, name in enumerate(_S_SEGS)}
         self._tau = np.zeros(n)
+        self._nominal = None if compiled_nominal else controller.nominal
+        self._M0 = self._view("M0").reshape(n, n)
+        self._b0 = self._view("b0")
         self._shape = (n,)
         self.n = n
         self.dt = dt
@@ -106,6 +112,8 @@ class RealTimeController:
         # the compiled step does no bounds checks, so shapes are checked here (about 0.1 us)
         if q.shape != self._shape or dq.shape != self._shape:
             raise ShapeError(f"q and dq must have shape {self._shape}, got {q.shape} and {dq.shape}")
+        if self._nominal is not None:
+            self._nominal.mass_and_bias(q, dq, self._M0, self._b0)
         rt_step(self._P, self._L, self._S, t, q, dq, self._tau)
         return self._tau
 
