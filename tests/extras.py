@@ -5,6 +5,7 @@ import importlib
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -14,3 +15,9 @@ def require(module: str):
     if os.environ.get("FOSMC_REQUIRE_EXTRAS") == "1":
         return importlib.import_module(module)
     return pytest.importorskip(module)
+
+
+def states(n: int, count: int = 50, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Random joint states (q in [-pi, pi], dq ~ N(0, 2^2)) for model cross-checks."""
+    rng = np.random.default_rng(seed)
+    return [(rng.uniform(-np.pi, np.pi, n), rng.normal(scale=2.0, size=n)) for _ in range(count)]

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from extras import EXAMPLES, require
+from extras import EXAMPLES, require, states
 
 mujoco = require("mujoco")
 
@@ -17,11 +17,6 @@ from fosmc.plants.rk4 import CompiledTwoLinkPlant  # noqa: E402
 from fosmc.runner import run  # noqa: E402
 
 PAPER_MJCF = EXAMPLES / "paper-arm" / "arm.xml"
-
-
-def states(n, count=50, seed=0):
-    rng = np.random.default_rng(seed)
-    return [(rng.uniform(-np.pi, np.pi, n), rng.normal(scale=2.0, size=n)) for _ in range(count)]
 
 
 def raw_mass_and_bias(path, q, dq):
@@ -67,26 +62,15 @@ def test_mjcf_and_urdf_of_the_examples_agree(name, perturb):
 
 def test_closed_loop_on_mujoco_matches_the_closed_form_plant():
     """The paper's AFoIFxTSM run, 10 s: MuJoCo's RK4 on the MJCF arm vs the closed-form RK4
-    (both with the disturbance held per step, MuJoCo's way), same controller and nominal model."""
+    (both with the disturbance held per step, MuJoCo's way). Same gains; the nominal model is the
+    MJCF through MuJoCo on one side and the closed form on the other (equal to rounding)."""
     common = {"uncertainty.mass_scale": 1.25, "controller.nominal_masses": [0.4, 1.2]}
-    mj = load_config("paper", {**common, "plant.kind": "mujoco", "plant.model": str(PAPER_MJCF),
-                               "plant.nominal_model": str(EXAMPLES / "paper-arm" / "arm.urdf"),
-                               "plant.gravity": [0.0, -9.8, 0.0]})
+    mj = load_config("paper", {**common, "plant.kind": "mujoco", "plant.model": str(PAPER_MJCF)})
     cf = load_config("paper", {**common, "plant.masses": [0.4, 1.2], "disturbance.hold": "step"})
-    if not _has("pinocchio"):
-        mj = mj.with_overrides({"plant.nominal_model": None})
     a, b = run(mj), run(cf)
     assert a.metadata["disturbance_hold"] == "step" and a.e1.shape == (100_001, 2)
     assert np.abs(a.e1 - b.e1).max() <= 1e-8
     assert np.abs(a.e1[-1]).max() < 1e-3  # and the run tracks
-
-
-def _has(module):
-    try:
-        __import__(module)
-        return True
-    except ImportError:
-        return False
 
 
 def test_mujoco_plant_step_equals_closed_form_rk4_with_viscous_friction():

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from extras import EXAMPLES, require
+from extras import EXAMPLES, require, states
 
 pin = require("pinocchio")
 
@@ -14,11 +14,6 @@ from fosmc.models.uncertainty import Uncertainty  # noqa: E402
 
 PAPER_URDF = EXAMPLES / "paper-arm" / "arm.urdf"
 PAPER_G = [0.0, -9.8, 0.0]
-
-
-def states(n, count=50, seed=0):
-    rng = np.random.default_rng(seed)
-    return [(rng.uniform(-np.pi, np.pi, n), rng.normal(scale=2.0, size=n)) for _ in range(count)]
 
 
 def test_paper_arm_urdf_equals_the_closed_form():

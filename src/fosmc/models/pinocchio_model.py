@@ -63,8 +63,6 @@ class PinocchioModel:
         self.joint_names = tuple(str(s) for s in model.names[1:])
         self.joint_types = tuple(SUPPORTED_JOINTS[j.shortname()] for j in model.joints[1:])
         self.friction = friction or Friction.none(self.n)
-        self._fv = np.asarray(self.friction.viscous)
-        self._fc = np.asarray(self.friction.coulomb)
         iu = np.triu_indices(self.n, 1)
         self._upper, self._lower = iu, (iu[1], iu[0])
 
@@ -109,9 +107,7 @@ class PinocchioModel:
 
     # --- dynamics ----------------------------------------------------------------------
     def _friction(self, dq: np.ndarray) -> np.ndarray | float:
-        if not self.friction.active:
-            return 0.0
-        return self._fv * dq + self._fc * np.sign(dq)
+        return self.friction.torque(dq) if self.friction.active else 0.0
 
     def mass_and_bias(self, q, dq, M_out, b_out) -> None:
         """M and b = C dq + G (+ the plant's friction) into caller arrays."""
