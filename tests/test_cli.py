@@ -6,7 +6,7 @@ from click.testing import CliRunner
 from fosmc.cli import main
 from fosmc.result import Result
 
-COMMANDS = [[], ["run"], ["reproduce"], ["config"], ["config", "show"], ["config", "list"], ["model"], ["model", "inspect"]]
+COMMANDS = [[], ["run"], ["reproduce"], ["config"], ["config", "show"], ["config", "list"], ["model"], ["model", "inspect"], ["sweep"]]
 
 
 @pytest.mark.parametrize("cmd", COMMANDS, ids=lambda c: " ".join(c) or "fosmc")

@@ -121,6 +121,42 @@ def config_list() -> None:
         click.echo(f"{name:12s} {load_config(name).description}")
 
 
+@main.command(epilog="\b\nExamples:\n  fosmc sweep beta --out studies/beta\n  fosmc sweep robustness --set study.n=200 --out studies/robustness\n  fosmc sweep my_study.toml --out studies/mine --workers 2 --signals")
+@click.argument("study")
+@click.option("--out", "out", required=True, type=click.Path(file_okay=False), help="Output directory (results.parquet).")
+@click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="Override a study key, e.g. study.n=200.")
+@click.option("--workers", type=int, default=None, help="Worker processes (default: study.workers, else every core).")
+@click.option("--signals/--no-signals", default=False, help="Also save every run's signals under OUT/signals/.")
+def sweep(study: str, out: str, sets: tuple[str, ...], workers: int | None, signals: bool) -> None:
+    """Run STUDY (a study TOML or a built-in name: beta, robustness) into OUT/results.parquet.
+
+    One row per run (run_id, the varied keys, status, message, every metric). Running the same
+    command again skips the runs already in the table, so an interrupted study resumes; a run
+    that fails is recorded with its error and the study goes on.
+    """
+    from .sweep import load_study, plan
+    from .sweep import sweep as do_sweep
+
+    try:
+        spec = load_study(study, _overrides(sets))
+        total = len(plan(spec))
+    except ConfigError as e:
+        _fail(str(e))
+    with click.progressbar(length=total, label=f"study {spec.name}", file=sys.stderr, show_eta=True,
+                           show_pos=True) as bar:
+        seen = [0]
+
+        def progress(done: int, todo: int) -> None:
+            if seen[0] == 0 and done == 0:
+                bar.update(total - todo)  # runs already in the table
+            bar.update(done - seen[0])
+            seen[0] = done
+
+        info = do_sweep(spec, out, workers=workers, signals=signals, progress=progress)
+    click.echo(f"{info['ran']} runs done, {info['skipped']} already in {info['path']}; status: {info['status']} "
+               f"({info['wall_time']:.1f} s)")
+
+
 def _numbers(items: tuple[str, ...], name: str) -> list[float]:
     """Values given as repeated options and/or comma- or space-separated lists."""
     out = []

@@ -1,0 +1,92 @@
+"""Studies: planning, failure isolation, resume after an interruption, table contents."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from extras import require
+
+pd = require("pandas")
+require("pyarrow")
+
+from fosmc.config import load_config  # noqa: E402
+from fosmc.errors import ConfigError  # noqa: E402
+from fosmc.metrics import rms  # noqa: E402
+from fosmc.runner import run  # noqa: E402
+from fosmc.sweep import StudySpec, load_study, plan, sweep  # noqa: E402
+
+
+def test_plan_is_the_grid_times_seeded_draws():
+    spec = StudySpec(grid={"controller.kind": ["afoifxtsm", "aftfosmc"], "sim.dt": [1e-4, 5e-5]}, n=3, seed=1,
+                     random={"uncertainty.seed": {"integers": [0, 10**9]}, "uncertainty.mass": {"uniform": [0, 0.3]}})
+    runs = plan(spec)
+    assert len(runs) == 12 and len({r.run_id for r in runs}) == 12
+    assert [r.run_id for r in plan(spec)] == [r.run_id for r in runs]  # same study, same ids
+    assert all(0 <= r.overrides["uncertainty.mass"] <= 0.3 for r in runs)
+    other = plan(spec.model_copy(update={"seed": 2}))
+    assert [r.overrides["uncertainty.seed"] for r in other] != [r.overrides["uncertainty.seed"] for r in runs]
+
+
+@pytest.mark.parametrize(("table", "match"), [
+    ({"random": {"a.b": {"uniform": [0, 1]}}}, "study.n must be >= 1"),
+    ({"random": {"a.b": {"uniform": [0, 1], "normal": [0, 1]}}, "n": 2}, "exactly one of"),
+    ({"grid": {"a.b": []}}, "needs at least one value"),
+    ({"grid": {"a.b": [1, 1]}}, "plans the same run twice"),
+])
+def test_bad_studies_are_refused(table, match):
+    with pytest.raises(ConfigError, match=match):
+        plan(StudySpec(**table))
+
+
+def test_study_files_and_overrides(tmp_path):
+    assert load_study("robustness").n == 500
+    assert load_study("robustness", {"study.n": 20}).n == 20
+    with pytest.raises(ConfigError, match="study keys start with 'study.'"):
+        load_study("beta", {"n": 3})
+    with pytest.raises(ConfigError, match="study.nn"):
+        load_study("beta", {"study.nn": 3})
+
+
+def test_failing_runs_are_rows_and_the_study_goes_on(tmp_path):
+    spec = StudySpec(set={"sim.t_final": 0.2}, grid={"sim.dt": [1e-4, 1e-3], "controller.beta": [0.99, 1.5]})
+    info = sweep(spec, tmp_path, workers=2)
+    df = pd.read_parquet(tmp_path / "results.parquet")
+    assert len(df) == 4 and df["run_id"].is_unique and info["status"] == {"error": 2, "ok": 1, "diverged": 1}
+    bad = df[df["controller.beta"] == 1.5]
+    assert (bad["status"] == "error").all() and bad["message"].str.contains("controller.beta = 1.5").all()
+    div = df[(df["sim.dt"] == 1e-3) & (df["controller.beta"] == 0.99)].iloc[0]
+    assert div["status"] == "diverged" and "diverged at t = 0.06" in div["message"]
+    ok = df[(df["sim.dt"] == 1e-4) & (df["controller.beta"] == 0.99)].iloc[0]
+    direct = run(load_config("paper", {"sim.t_final": 0.2, "sim.dt": 1e-4, "controller.beta": 0.99}))
+    np.testing.assert_allclose([ok["e_rms_1"], ok["e_rms_2"]], rms(direct.e1), rtol=1e-12)
+    again = sweep(spec, tmp_path, workers=2)
+    assert again["ran"] == 0 and again["skipped"] == 4 and len(pd.read_parquet(tmp_path / "results.parquet")) == 4
+
+
+def test_resume_after_a_kill_loses_nothing_and_duplicates_nothing(tmp_path):
+    study = tmp_path / "study.toml"
+    study.write_text('[study]\nname = "resume"\nbase = "paper"\nworkers = 1\n'
+                     '[study.set]\n"sim.t_final" = 2.0\n"disturbance.hold" = "step"\n'
+                     '[study.grid]\n"controller.sigma4" = [' + ", ".join(str(5.0 + i) for i in range(30)) + "]\n")
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "fosmc.cli", "sweep", str(study), "--out", str(out)]
+    proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    table = out / "results.parquet"
+    deadline = time.monotonic() + 120
+    while not table.exists() and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGKILL)  # the CLI and its worker processes, mid-study
+    proc.wait()
+    first = pd.read_parquet(table)
+    assert 1 <= len(first) < 30
+    subprocess.run(cmd, check=True, capture_output=True)
+    final = pd.read_parquet(table)
+    assert len(final) == 30 and final["run_id"].is_unique and (final["status"] == "ok").all()
+    kept = final.set_index("run_id").loc[first["run_id"], "e_rms_1"].to_numpy()
+    np.testing.assert_array_equal(kept, first["e_rms_1"].to_numpy())
+    assert sorted(final["controller.sigma4"]) == [5.0 + i for i in range(30)]
