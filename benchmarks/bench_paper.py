@@ -11,7 +11,6 @@ import json
 import os
 import subprocess
 import sys
-import time
 
 import numpy as np
 
@@ -78,7 +77,6 @@ def main() -> None:
     if not args.skip_slow:
         t_min, t_med, _ = timed({}, "python", plant_kind="numpy", repeat=1)
         rows["python_loop_numpy_rk4"] = {"wall_s": t_min, "ns_per_step": t_min / steps * 1e9}
-        t0 = time.perf_counter()
         t_min, t_med, gl = timed({"controller.fractional_method": "gl-direct"}, "compiled", repeat=1)
         rows["compiled_full_memory_gl"] = {"wall_s": t_min, "ns_per_step": t_min / steps * 1e9,
                                            "rms_diff_vs_soe": float(np.max(np.abs(

@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 from fosmc.config import load_config
-from fosmc.models import TwoLinkArm
 from fosmc.realtime import RealTimeController
 from fosmc.runner import build_scenario, run
 

@@ -69,11 +69,14 @@ def uncertainty(cfg: Config) -> Uncertainty:
     )
 
 
+def model_backend(path: str) -> str:
+    """Which library reads a model file: Pinocchio for a .urdf, MuJoCo for anything else (MJCF)."""
+    return "pinocchio" if str(path).lower().endswith(".urdf") else "mujoco"
+
+
 def load_model(path: str, kind: str | None = None, *, gravity=None, contacts: bool = False):
     """A URDF (Pinocchio) or MJCF (MuJoCo) model; ``kind`` 'pinocchio'/'mujoco', or by extension."""
-    if kind is None:
-        kind = "pinocchio" if str(path).lower().endswith(".urdf") else "mujoco"
-    if kind == "pinocchio":
+    if (kind or model_backend(path)) == "pinocchio":
         from .models.pinocchio_model import PinocchioModel
 
         return PinocchioModel.from_urdf(path, gravity=gravity)

@@ -11,7 +11,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ..errors import ShapeError
+from ..errors import ConfigError, ShapeError
 
 
 @runtime_checkable
@@ -32,6 +32,14 @@ def check_vector(name: str, x: np.ndarray, n: int) -> np.ndarray:
     if x.shape != (n,):
         raise ShapeError(f"{name} must have shape ({n},) for a {n}-joint model, got {x.shape}")
     return x
+
+
+def gravity_vector(gravity) -> np.ndarray:
+    """``plant.gravity`` as a (3,) world-frame vector (m/s^2), or a ConfigError naming it."""
+    g = np.asarray(gravity, dtype=float)
+    if g.shape != (3,) or not np.all(np.isfinite(g)):
+        raise ConfigError(f"plant.gravity must be 3 numbers (finite, world frame, m/s^2), got {g.tolist()}")
+    return g
 
 
 def forward_dynamics(model: RigidBodyModel, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:

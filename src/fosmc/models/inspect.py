@@ -13,7 +13,7 @@ from ..errors import ConfigError
 def inspect_model(path: str | Path, q=None, dq=None, gravity=None) -> dict[str, Any]:
     """Joints, M, C (matrix), G and the bias C dq + G at (q, dq) (zeros by default), from
     Pinocchio for a ``.urdf`` and from MuJoCo for anything else (MJCF)."""
-    from ..runner import load_model
+    from ..runner import load_model, model_backend
 
     model = load_model(str(path), gravity=gravity)
     n = model.n
@@ -25,7 +25,7 @@ def inspect_model(path: str | Path, q=None, dq=None, gravity=None) -> dict[str, 
     links = model.links()
     return {
         "path": str(path),
-        "backend": "pinocchio" if str(path).lower().endswith(".urdf") else "mujoco",
+        "backend": model_backend(str(path)),
         "n_joints": n,
         "joint_names": list(model.joint_names),
         "joint_types": list(model.joint_types),

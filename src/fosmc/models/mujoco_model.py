@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
-from .base import check_vector
+from .base import check_vector, gravity_vector
 from .uncertainty import Friction, Inertial, Uncertainty
 
 MUJOCO_RANGE = ">=4.0,<5"
@@ -75,10 +75,7 @@ class MujocoModel:
         except Exception as e:  # MuJoCo raises ValueError with the compiler's message
             raise ConfigError(f"plant.model = {str(path)!r}: MuJoCo could not compile it: {e}") from None
         if gravity is not None:
-            g = np.asarray(gravity, dtype=float)
-            if g.shape != (3,):
-                raise ConfigError(f"plant.gravity must be 3 numbers (world frame, m/s^2), got {g.shape}")
-            model.opt.gravity[:] = g
+            model.opt.gravity[:] = gravity_vector(gravity)
         if not contacts:
             model.opt.disableflags |= int(mj.mjtDisableBit.mjDSBL_CONTACT)
         return cls(model, source=str(path))

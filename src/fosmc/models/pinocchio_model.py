@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
-from .base import check_vector
+from .base import check_vector, gravity_vector
 from .uncertainty import Friction, Inertial, Uncertainty
 
 SUPPORTED_JOINTS = {
@@ -77,10 +77,7 @@ class PinocchioModel:
         except Exception as e:  # Pinocchio raises ValueError/RuntimeError with the parser's message
             raise ConfigError(f"plant.model = {str(path)!r}: Pinocchio could not read it: {e}") from None
         if gravity is not None:
-            g = np.asarray(gravity, dtype=float)
-            if g.shape != (3,):
-                raise ConfigError(f"plant.gravity must be 3 numbers (world frame, m/s^2), got {g.shape}")
-            model.gravity.linear = g
+            model.gravity.linear = gravity_vector(gravity)
         return cls(model, source=str(path))
 
     @property
