@@ -1,6 +1,6 @@
 # Two entry points for a fresh machine with only Python >= 3.11:
 #   make reproduce   -> creates .venv if missing, installs fosmc, runs the paper reproduction
-#   make test        -> creates .venv if missing, installs fosmc[test,pinocchio,mujoco,studies], runs the whole
+#   make test        -> creates .venv if missing, installs fosmc[test,all] (every extra), runs the whole
 #                       test suite (FOSMC_REQUIRE_EXTRAS=1: the Pinocchio/MuJoCo checks may not skip)
 PYTHON ?= python3
 VENV ?= .venv
@@ -17,7 +17,7 @@ install: $(BIN)/python
 	$(BIN)/python -m pip install -e .
 
 install-test: $(BIN)/python
-	$(BIN)/python -m pip install -e '.[test,pinocchio,mujoco,studies]'
+	$(BIN)/python -m pip install -e '.[test,all]'
 
 reproduce: install
 	$(BIN)/fosmc reproduce --out $(OUT)

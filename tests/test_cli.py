@@ -6,7 +6,7 @@ from click.testing import CliRunner
 from fosmc.cli import main
 from fosmc.result import Result
 
-COMMANDS = [[], ["run"], ["reproduce"], ["config"], ["config", "show"], ["config", "list"], ["model"], ["model", "inspect"], ["sweep"]]
+COMMANDS = [[], ["run"], ["reproduce"], ["config"], ["config", "show"], ["config", "list"], ["model"], ["model", "inspect"], ["sweep"], ["claims"], ["tune"]]
 
 
 @pytest.mark.parametrize("cmd", COMMANDS, ids=lambda c: " ".join(c) or "fosmc")
@@ -57,3 +57,18 @@ def test_config_show_and_list():
     assert res.exit_code == 0 and res.output.startswith("paper")
     res = runner.invoke(main, ["config", "show", "nope"])
     assert res.exit_code == 2 and "neither a file nor a built-in config" in res.output
+
+
+def test_tune_and_sweep_from_the_command_line(tmp_path):
+    res = CliRunner().invoke(main, ["tune", "paper", "--set", "sim.t_final=0.2", "--out", str(tmp_path / "t"),
+                                    "--trials", "2", "--param", "sigma5", "--range", "sigma5=50,150"])
+    assert res.exit_code == 0, res.output
+    assert "2 trials in the study" in res.output and (tmp_path / "t" / "best.toml").is_file()
+    bad = CliRunner().invoke(main, ["tune", "paper", "--out", str(tmp_path / "b"), "--range", "sigma5=50"])
+    assert bad.exit_code == 2 and "expected GAIN=LO,HI" in bad.output
+    res = CliRunner().invoke(main, ["sweep", "beta", "--set", 'study.set={"sim.t_final"=0.1}', "--set",
+                                    "study.grid={\"controller.beta\"=[0.9]}", "--workers", "1", "--out", str(tmp_path / "s")])
+    assert res.exit_code == 0, res.output
+    assert "1 runs done, 0 already in" in res.output
+    res = CliRunner().invoke(main, ["sweep", "nostudy", "--out", str(tmp_path / "x")])
+    assert res.exit_code == 2 and "neither a file nor a built-in study" in res.output

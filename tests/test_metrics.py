@@ -47,3 +47,13 @@ def test_summary_keys_and_values():
     assert s["sum_rms"] == pytest.approx(sum(s["e_rms"]))
     assert s["tau_peak"] == [2.0, 3.0] and s["tau_rms"] == [2.0, 3.0]
     assert s["chattering"] == [0.0, 0.0] and s["xi_final"] == [0.1, 0.2, 0.3] and s["t1_bound"] == 0.3
+
+
+def test_steady_peak_ignores_the_transient_and_xi_rate_is_the_second_half_slope():
+    t = np.linspace(0, 4, 4001)
+    tau = np.column_stack([np.where(t < 0.5, 1e5, np.sin(3 * t)), 2.0 * np.exp(-t)])
+    np.testing.assert_allclose(metrics.peak_after(t, tau, 1.0), [1.0, 2.0 * np.exp(-1.0)], rtol=1e-6)
+    assert np.all(np.isnan(metrics.peak_after(t, tau, 5.0)))
+    xi = np.column_stack([0.3 * t, np.minimum(t, 1.0), 0.1 * t**2])
+    # second half [2, 4]: slopes 0.3, 0 and (0.1*16 - 0.1*4)/2 = 0.6
+    np.testing.assert_allclose(metrics.xi_rate(t, xi), [0.3, 0.0, 0.6], atol=1e-12)

@@ -90,3 +90,30 @@ def test_resume_after_a_kill_loses_nothing_and_duplicates_nothing(tmp_path):
     kept = final.set_index("run_id").loc[first["run_id"], "e_rms_1"].to_numpy()
     np.testing.assert_array_equal(kept, first["e_rms_1"].to_numpy())
     assert sorted(final["controller.sigma4"]) == [5.0 + i for i in range(30)]
+
+
+def test_grid_keys_that_move_together():
+    spec = StudySpec(grid={"controller.eta1,controller.eta2": [[0.1, 0.2], [1.0, 2.0]], "sim.dt": [1e-4]})
+    runs = plan(spec)
+    assert [(r.overrides["controller.eta1"], r.overrides["controller.eta2"]) for r in runs] == [(0.1, 0.2), (1.0, 2.0)]
+    with pytest.raises(ConfigError, match="each value must be a list of 2"):
+        plan(StudySpec(grid={"controller.eta1,controller.eta2": [[0.1]]}))
+
+
+def test_dask_local_cluster_gives_the_same_table_as_local_processes(tmp_path):
+    require("distributed")
+    spec = StudySpec(set={"sim.t_final": 0.2}, grid={"controller.kind": ["afoifxtsm", "aftfosmc"],
+                                                     "controller.beta": [0.9, 0.99]})
+    local = sweep(spec, tmp_path / "local", workers=2)
+    dask = sweep(spec, tmp_path / "dask", workers=2, scheduler="local-cluster")
+    assert local["status"] == dask["status"] == {"ok": 4} and dask["backend"] == "local-cluster"
+    a = pd.read_parquet(tmp_path / "local" / "results.parquet").set_index("run_id").sort_index()
+    b = pd.read_parquet(tmp_path / "dask" / "results.parquet").set_index("run_id").sort_index()
+    metrics = [c for c in a.columns if c.startswith(("e_rms", "sum_rms", "tau_", "xi_", "chattering", "settling"))]
+    pd.testing.assert_frame_equal(a[metrics], b[metrics])
+
+
+def test_unreachable_scheduler_is_a_clear_error(tmp_path):
+    require("distributed")
+    with pytest.raises(Exception, match="tcp://127.0.0.1:1"):
+        sweep(StudySpec(set={"sim.t_final": 0.05}), tmp_path, scheduler="tcp://127.0.0.1:1")

@@ -71,11 +71,13 @@ def run(config: str, sets: tuple[str, ...], out: str, plots: bool) -> None:
     click.echo(json.dumps({k: summary[k] for k in ("e_rms", "sum_rms", "settling_time", "tau_peak", "xi_final")}))
 
 
-@main.command(epilog="\b\nExamples:\n  fosmc reproduce --out results/paper\n  fosmc reproduce --out /tmp/quick --t-final 1")
+@main.command(epilog="\b\nExamples:\n  fosmc reproduce --out results/paper\n  fosmc reproduce --out /tmp/quick --t-final 1\n  fosmc reproduce --studies --out results/paper")
 @click.option("--out", "out", default="results/paper", show_default=True, type=click.Path(file_okay=False))
 @click.option("--t-final", type=float, default=None, help="Shorten every run (quick look only; Table 3 needs 10 s).")
-def reproduce(out: str, t_final: float | None) -> None:
-    """Reproduce Section 5: Table 3, Figures 3-8, sensitivity runs and report.md."""
+@click.option("--studies", is_flag=True, help="Also test the paper's claims (fosmc claims) into OUT/claims/.")
+def reproduce(out: str, t_final: float | None, studies: bool) -> None:
+    """Reproduce Section 5: Table 3, Figures 3-8, sensitivity runs and report.md; with --studies
+    also the claim studies (OUT/claims/report.md, a few minutes on 2 cores)."""
     from .experiments.paper import reproduce as do_reproduce
 
     t0 = time.perf_counter()
@@ -92,6 +94,15 @@ def reproduce(out: str, t_final: float | None) -> None:
     for key, msg in res["failures"].items():
         click.echo(f"run {key} failed: {msg}", err=True)
     click.echo(f"wrote {out}/report.md in {res['wall_time']:.1f} s")
+    if studies:
+        from .experiments.claims import run_claims
+
+        def claim_progress(name: str, done: int, total: int) -> None:
+            if done == total:
+                click.echo(f"[claims] {name}: {total} runs  {time.perf_counter() - t0:6.1f} s", err=True)
+
+        claims_res = run_claims(Path(out) / "claims", progress=claim_progress)
+        click.echo(f"wrote {claims_res['report']} in {claims_res['wall_time']:.1f} s")
 
 
 @main.group(epilog="\b\nExamples:\n  fosmc config list\n  fosmc config show paper\n  fosmc config show paper --set controller.beta=0.9 > my.toml")
@@ -121,13 +132,15 @@ def config_list() -> None:
         click.echo(f"{name:12s} {load_config(name).description}")
 
 
-@main.command(epilog="\b\nExamples:\n  fosmc sweep beta --out studies/beta\n  fosmc sweep robustness --set study.n=200 --out studies/robustness\n  fosmc sweep my_study.toml --out studies/mine --workers 2 --signals")
+@main.command(epilog="\b\nExamples:\n  fosmc sweep beta --out studies/beta\n  fosmc sweep robustness --set study.n=200 --out studies/robustness\n  fosmc sweep my_study.toml --out studies/mine --workers 2 --signals\n  fosmc sweep beta --out studies/beta-dask --scheduler local-cluster")
 @click.argument("study")
 @click.option("--out", "out", required=True, type=click.Path(file_okay=False), help="Output directory (results.parquet).")
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="Override a study key, e.g. study.n=200.")
 @click.option("--workers", type=int, default=None, help="Worker processes (default: study.workers, else every core).")
 @click.option("--signals/--no-signals", default=False, help="Also save every run's signals under OUT/signals/.")
-def sweep(study: str, out: str, sets: tuple[str, ...], workers: int | None, signals: bool) -> None:
+@click.option("--scheduler", default=None, metavar="ADDRESS",
+              help="Run on a Dask cluster: a scheduler address, or 'local-cluster' (needs fosmc[distributed]).")
+def sweep(study: str, out: str, sets: tuple[str, ...], workers: int | None, signals: bool, scheduler: str | None) -> None:
     """Run STUDY (a study TOML or a built-in name: beta, robustness) into OUT/results.parquet.
 
     One row per run (run_id, the varied keys, status, message, every metric). Running the same
@@ -152,9 +165,89 @@ def sweep(study: str, out: str, sets: tuple[str, ...], workers: int | None, sign
             bar.update(done - seen[0])
             seen[0] = done
 
-        info = do_sweep(spec, out, workers=workers, signals=signals, progress=progress)
+        try:
+            info = do_sweep(spec, out, workers=workers, signals=signals, scheduler=scheduler, progress=progress)
+        except ConfigError as e:
+            _fail(str(e))
     click.echo(f"{info['ran']} runs done, {info['skipped']} already in {info['path']}; status: {info['status']} "
                f"({info['wall_time']:.1f} s)")
+
+
+@main.command(epilog="\b\nExamples:\n  fosmc claims --out studies/claims\n  fosmc claims fixed_time beta --out studies/claims --quick\n  fosmc claims robustness --out studies/claims --scheduler local-cluster")
+@click.argument("names", nargs=-1)
+@click.option("--out", "out", default="results/claims", show_default=True, type=click.Path(file_okay=False))
+@click.option("--quick", is_flag=True, help="Few points and short horizons (a look, not a verdict).")
+@click.option("--workers", type=int, default=None, help="Worker processes (default: every core).")
+@click.option("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler address or 'local-cluster'.")
+def claims(names: tuple[str, ...], out: str, quick: bool, workers: int | None, scheduler: str | None) -> None:
+    """Test the paper's claims: NAMES among fixed_time, beta, chattering, step_map, robustness
+    (default: all). Writes OUT/<name>/results.parquet + a figure each, and OUT/report.md with the
+    measured verdicts. Re-running resumes the studies."""
+    from .experiments.claims import run_claims
+
+    t0 = time.perf_counter()
+
+    def progress(name: str, done: int, total: int) -> None:
+        if done == total or done % max(total // 10, 1) == 0:
+            click.echo(f"[{name}] {done}/{total} runs  {time.perf_counter() - t0:6.1f} s", err=True)
+
+    try:
+        res = run_claims(out, list(names) or None, quick=quick, workers=workers, scheduler=scheduler, progress=progress)
+    except ConfigError as e:
+        _fail(str(e))
+    for name, c in res["claims"].items():
+        click.echo(f"{name}: {c['verdict']}\n")
+    click.echo(f"wrote {res['report']} in {res['wall_time']:.1f} s")
+
+
+@main.command(epilog="\b\nExamples:\n  fosmc tune paper --out tuning/paper --trials 50\n  fosmc tune paper --out tuning/p --trials 30 --param sigma3 --param sigma5 --range sigma3=0.1,1 --effort 1e-3\n  fosmc run tuning/paper/best.toml --out runs/tuned")
+@click.argument("config")
+@click.option("--out", "out", required=True, type=click.Path(file_okay=False), help="Output directory (tune.db, best.toml).")
+@click.option("--trials", type=int, default=50, show_default=True, help="Trials to add to the study.")
+@click.option("--param", "params", multiple=True, metavar="GAIN",
+              help="Gain to tune (repeat; default sigma3 sigma4 sigma5 mu1 mu2).")
+@click.option("--range", "ranges", multiple=True, metavar="GAIN=LO,HI", help="Search range of a gain (admissible values only).")
+@click.option("--effort", type=float, default=0.0, show_default=True, help="Weight of the mean RMS torque (N m).")
+@click.option("--chattering", type=float, default=0.0, show_default=True, help="Weight of the mean chattering index.")
+@click.option("--seed", type=int, default=0, show_default=True, help="Sampler seed.")
+@click.option("--workers", type=int, default=1, show_default=True, help="Trials run at once (threads).")
+@click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="Override a key of CONFIG first.")
+def tune(config: str, out: str, trials: int, params: tuple[str, ...], ranges: tuple[str, ...], effort: float,
+         chattering: float, seed: int, workers: int, sets: tuple[str, ...]) -> None:
+    """Tune the controller gains of CONFIG with Optuna (TPE) for
+    sum RMS error + EFFORT * mean RMS torque + CHATTERING * mean chattering index.
+
+    The study lives in OUT/tune.db (SQLite): the same command again adds trials to it. Diverging
+    trials are pruned. Writes OUT/best.toml (run it with fosmc run) and OUT/trials.csv.
+    """
+    from .config import load_config
+    from .tune import Objective
+    from .tune import tune as do_tune
+
+    try:
+        cfg = load_config(config, _overrides(sets))
+        parsed = {}
+        for item in ranges:
+            name, _, values = item.partition("=")
+            lo_hi = _numbers((values,), f"--range {name}")
+            if len(lo_hi) != 2:
+                _fail(f"--range {item!r}: expected GAIN=LO,HI, e.g. sigma3=0.1,1")
+            parsed[name.strip()] = (lo_hi[0], lo_hi[1])
+        with click.progressbar(length=trials, label=f"tuning {cfg.name}", file=sys.stderr, show_eta=True) as bar:
+            seen = [0]
+
+            def progress(done: int, total: int) -> None:
+                bar.update(done - seen[0])
+                seen[0] = done
+
+            res = do_tune(cfg, out, trials=trials, params=list(params) or None, ranges=parsed,
+                          objective=Objective(effort, chattering), seed=seed, workers=workers, progress=progress)
+    except ConfigError as e:
+        _fail(str(e))
+    click.echo(f"{res['trials']} trials in the study ({res['complete']} converged, {res['pruned']} pruned); "
+               f"best objective {res['best_value']:.6g}")
+    click.echo(json.dumps(res["best_params"]))
+    click.echo(f"wrote {res['best_config']}")
 
 
 def _numbers(items: tuple[str, ...], name: str) -> list[float]:

@@ -36,6 +36,8 @@ class SimConfig(_Strict):
     t_final: float = Field(10.0, gt=0, description="horizon (s)")
     max_abs_state: float = Field(1e4, gt=0, description="divergence bound on |q| and |dq|")
     max_abs_torque: float = Field(1e9, gt=0, description="divergence bound on |tau|")
+    noise_q: float = Field(0.0, ge=0, description="std of the white noise on measured q (rad)")
+    noise_dq: float = Field(0.0, ge=0, description="std of the white noise on measured dq (rad/s)")
 
 
 class PlantConfig(_Strict):

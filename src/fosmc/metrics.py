@@ -6,6 +6,9 @@
   (None if it never does);
 * ``chattering_index``: total variation of tau per second after ``transient`` seconds,
   sum_k |tau_{k+1} - tau_k| / (t_end - transient), per joint;
+* ``tau_peak_steady``: max |tau| after ``transient`` seconds (ringing shows here, the initial
+  kick does not);
+* ``xi_rate``: mean growth rate of each adaptive estimate over the second half (drift);
 * ``t1_bound`` comes from the controller (eq. 23).
 """
 
@@ -51,6 +54,22 @@ def chattering_index(t: np.ndarray, tau: np.ndarray, transient: float) -> np.nda
     return tv / (seg_t[-1] - seg_t[0])
 
 
+def peak_after(t: np.ndarray, x: np.ndarray, start: float) -> np.ndarray:
+    """max |x| over t >= start, per column (NaN when no sample is that late)."""
+    x = np.asarray(x, dtype=float).reshape(len(t), -1)
+    keep = t >= start
+    return np.max(np.abs(x[keep]), axis=0) if keep.any() else np.full(x.shape[1], np.nan)
+
+
+def xi_rate(t: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    """Mean growth rate of each adaptive estimate over the second half of the run (drift)."""
+    xi = np.asarray(xi, dtype=float)
+    k = len(t) // 2
+    if len(t) < 2 or t[-1] == t[k]:
+        return np.full(xi.shape[1], np.nan)
+    return (xi[-1] - xi[k]) / (t[-1] - t[k])
+
+
 def summary(result: Result, *, settle_threshold: float = 1e-3, transient: float = 1.0,
             t1: float | None = None) -> dict[str, Any]:
     """The metrics written to summary.json."""
@@ -68,6 +87,8 @@ def summary(result: Result, *, settle_threshold: float = 1e-3, transient: float 
         "tau_rms": rms(tau).tolist(),
         "transient": transient,
         "chattering": chattering_index(result.t, tau, transient).tolist(),
+        "tau_peak_steady": peak_after(result.t, tau, transient).tolist(),
+        "xi_rate": xi_rate(result.t, result.xi).tolist(),
         "e_final": result.e1[-1].tolist(),
         "xi_final": result.xi[-1].tolist(),
         "t1_bound": t1,

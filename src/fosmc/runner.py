@@ -139,4 +139,5 @@ def run(cfg: Config, *, progress: Callable[[float], None] | None = None) -> Resu
         dt=cfg.sim.dt, t_final=cfg.sim.t_final, q0=cfg.initial.q0, dq0=cfg.initial.dq0,
         max_abs_state=cfg.sim.max_abs_state, max_abs_torque=cfg.sim.max_abs_torque,
         metadata=meta, progress=progress, disturbance_hold=cfg.disturbance.hold,
+        measurement_noise=(cfg.sim.noise_q, cfg.sim.noise_dq), noise_seed=cfg.seed,
     )

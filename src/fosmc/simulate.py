@@ -49,6 +49,8 @@ def simulate(
     progress: Callable[[float], None] | None = None,
     engine: str = "auto",
     disturbance_hold: str = "auto",
+    measurement_noise: tuple[float, float] = (0.0, 0.0),
+    noise_seed: int = 0,
 ) -> Result:
     """Run one closed loop and return its :class:`Result`.
 
@@ -65,6 +67,10 @@ def simulate(
     ``disturbance_hold``: ``stage`` evaluates tau_d at the RK4 stage times, ``step`` holds
     tau_d(t_k) over the step (what a MuJoCo plant does), ``auto`` takes the plant's
     ``disturbance_hold`` attribute (``stage`` if it has none).
+
+    ``measurement_noise = (std_q, std_dq)``: the controller reads q + N(0, std_q^2) and
+    dq + N(0, std_dq^2), white per sample and joint, seeded by ``noise_seed``; the logged q, dq
+    are the true state. Noisy runs use the Python-driven engine.
     """
     if engine not in ENGINES:
         raise ValueError(f"engine = {engine!r} is not one of {ENGINES}")
@@ -75,11 +81,16 @@ def simulate(
     if hold == "stage" and plant_hold == "step":
         raise ValueError(f"disturbance.hold = 'stage' is not possible with {type(plant).__name__}: "
                          "it holds the disturbance over each step (use 'step' or 'auto')")
-    can_compile = compiled_available(plant, controller) and hold == "stage"
+    std_q, std_dq = (float(v) for v in measurement_noise)
+    if not (std_q >= 0 and std_dq >= 0 and math.isfinite(std_q + std_dq)):
+        raise ValueError(f"sim.noise_q, sim.noise_dq = {measurement_noise!r} are out of range: must be >= 0")
+    noisy = std_q > 0 or std_dq > 0
+    can_compile = compiled_available(plant, controller) and hold == "stage" and not noisy
     use_compiled = can_compile if engine == "auto" else engine == "compiled"
     if use_compiled and not can_compile:
         raise ValueError("engine = 'compiled' needs a CompiledTwoLinkPlant with a TwoLinkArm nominal model, "
-                         "or a CompiledModelPlant with a compiled nominal model, and disturbance_hold = 'stage'")
+                         "or a CompiledModelPlant with a compiled nominal model, disturbance_hold = 'stage' "
+                         "and no measurement noise")
     if not (dt > 0 and math.isfinite(dt)):
         raise ValueError(f"sim.dt = {dt!r} is out of range: must be > 0")
     if not (t_final > 0 and math.isfinite(t_final)):
@@ -153,8 +164,15 @@ def simulate(
     step_plant = plant.step
     step_ctrl = controller.step_into
     held = np.empty((3, n))
+    if noisy:
+        rng = np.random.default_rng(noise_seed)
+        noise_q, noise_dq = std_q * rng.standard_normal((N + 1, n)), std_dq * rng.standard_normal((N + 1, n))
+        meta.update(noise_q=std_q, noise_dq=std_dq)
     for k in range(N + 1):
-        step_ctrl(state, q[k], dq[k], qd[k], dqd[k], ddqd[k], tau[k], s[k], e2[k], xi[k])
+        if noisy:
+            step_ctrl(state, q[k] + noise_q[k], dq[k] + noise_dq[k], qd[k], dqd[k], ddqd[k], tau[k], s[k], e2[k], xi[k])
+        else:
+            step_ctrl(state, q[k], dq[k], qd[k], dqd[k], ddqd[k], tau[k], s[k], e2[k], xi[k])
         for name, arr, bound in (("tau", tau[k], max_abs_torque), ("s", s[k], math.inf)):
             if (i := _first_bad(arr, bound)) >= 0:
                 fail(k, name, i, arr[i], bound, k + 1)

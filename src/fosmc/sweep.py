@@ -12,6 +12,7 @@ values) and random draws (``n`` per grid point, seeded)::
     "sim.t_final" = 2.0
     [study.grid]
     "controller.beta" = [0.5, 0.7, 0.9, 0.99]
+    "controller.switching,controller.boundary_layer" = [["sign", 0.0], ["tanh", 0.01]]  # keys that move together
     [study.random]
     "uncertainty.seed" = { integers = [0, 1000000] }
     "disturbance.amplitude" = { uniform = [0.1, 0.5], size = 2 }
@@ -26,6 +27,7 @@ run that diverges or fails is a row with its status and message; the study goes 
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import itertools
 import json
@@ -111,7 +113,18 @@ def plan(spec: StudySpec) -> list[PlannedRun]:
         if not values:
             raise ConfigError(f"study.grid.{key}: needs at least one value")
     keys = list(spec.grid)
-    points = [dict(zip(keys, combo)) for combo in itertools.product(*(spec.grid[k] for k in keys))]
+    points = []
+    for combo in itertools.product(*(spec.grid[k] for k in keys)):
+        point: dict[str, Any] = {}
+        for key, value in zip(keys, combo):
+            names = [k.strip() for k in key.split(",")]
+            if len(names) == 1:
+                point[key] = value
+                continue
+            if not isinstance(value, list) or len(value) != len(names):
+                raise ConfigError(f"study.grid.{key!r}: each value must be a list of {len(names)} (one per key)")
+            point.update(zip(names, value))
+        points.append(point)
     if spec.random and spec.n == 0:
         raise ConfigError("study.n must be >= 1 when study.random is given")
     rng = np.random.default_rng(spec.seed)
@@ -214,9 +227,32 @@ def _write(rows: list[dict[str, Any]], old, path: Path) -> None:
     os.replace(tmp, path)
 
 
+@contextlib.contextmanager
+def executor(scheduler: str | None, workers: int):
+    """A concurrent.futures executor: local processes, or a Dask cluster (``"local-cluster"``
+    starts one on this machine, anything else is a scheduler address such as tcp://host:8786)."""
+    if scheduler is None:
+        # spawn: workers must not inherit numba/threads state from a forked parent
+        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+            yield pool
+        return
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise ConfigError("--scheduler needs Dask: pip install 'fosmc[distributed]'") from None
+    if scheduler == "local-cluster":
+        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+                Client(cluster) as client:
+            yield client.get_executor()
+    else:
+        with Client(scheduler) as client:
+            yield client.get_executor()
+
+
 def sweep(spec: StudySpec, out: str | Path, *, workers: int | None = None, signals: bool = False,
-          progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
-    """Run (or resume) ``spec`` into ``out``; returns counts and the table path."""
+          scheduler: str | None = None, progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+    """Run (or resume) ``spec`` into ``out``; returns counts and the table path. ``scheduler``:
+    None for local processes, ``"local-cluster"`` or a Dask scheduler address."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     path = out / RESULTS
@@ -234,8 +270,7 @@ def sweep(spec: StudySpec, out: str | Path, *, workers: int | None = None, signa
     last_flush = time.monotonic()
     t0 = time.perf_counter()
     if todo:
-        # spawn: workers must not inherit numba/threads state from a forked parent
-        with ProcessPoolExecutor(max_workers=min(n_workers, total), mp_context=get_context("spawn")) as pool:
+        with executor(scheduler, min(n_workers, total)) as pool:
             pending: set[Future] = {pool.submit(execute, spec.base, p, signals_dir) for p in todo}
             while pending:
                 complete, pending = wait(pending, timeout=FLUSH_SECONDS, return_when=FIRST_COMPLETED)
@@ -249,5 +284,5 @@ def sweep(spec: StudySpec, out: str | Path, *, workers: int | None = None, signa
                     last_flush = time.monotonic()
     table = _read(path)
     status = table["status"].value_counts().to_dict() if table is not None else {}
-    return {"path": str(path), "planned": len(planned), "skipped": len(planned) - len(todo), "ran": len(todo),
+    return {"path": str(path), "backend": scheduler or "processes", "planned": len(planned), "skipped": len(planned) - len(todo), "ran": len(todo),
             "status": {str(k): int(v) for k, v in status.items()}, "wall_time": time.perf_counter() - t0}

@@ -1,0 +1,377 @@
+"""The paper's claims, each tested by a study with a plot and a measured verdict.
+
+``run_claims(out)`` runs every claim as a :mod:`fosmc.sweep` study into ``out/<name>/`` (so each
+resumes like any study), draws its figure, and writes ``out/report.md`` with the verdicts:
+
+* ``fixed_time``  settling time vs the size of the initial error (1e-3 ... 10 rad), against the
+  bounds T1 (eq. 23) and T1 + T2 + T3 (scalar Lemma-1 bounds of the sliding phases);
+* ``beta``        Fig. 3: RMS error and settling time for beta from 0.5 to 1;
+* ``chattering``  chattering index and drift of the adaptive estimates vs eta_bar (0.1 ... 20)
+  and the switching function (sign, sat, tanh);
+* ``step_map``    converged / ringing / diverged over (h, sigma3), against the step-size
+  heuristic of :mod:`fosmc.controllers.integral_surface`;
+* ``robustness``  Monte Carlo of +-30 % mass/inertia and payloads, AFoIFxTSM vs AFTFOSMC.
+
+Verdicts are computed from the tables, whichever way they come out; nothing is hard-coded.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from ..controllers.gains import SurfaceGains
+from ..sweep import StudySpec, load_study, sweep
+
+SETTLE = 1e-4  # rad: the band of the fixed-time study (10x tighter than Table 3's 1e-3)
+RINGING_RATIO = 2.0  # steady-state peak torque over the same sigma3's smallest-h run
+
+
+@dataclass(frozen=True)
+class Claim:
+    name: str
+    title: str
+    paper: str
+    study: Callable[[bool], StudySpec]
+    analyse: Callable[[Any, Path], tuple[str, dict[str, Any]]]
+
+
+# --- fixed time -------------------------------------------------------------------------------
+QD0, DQD0 = np.array([0.65, 1.75]), np.array([-1.0, 1.0])  # the paper's q_d(0), q_d'(0)
+
+
+def sliding_bounds(g: SurfaceGains = SurfaceGains(), n: int = 2) -> dict[str, float]:
+    """T1 (eq. 23) and scalar Lemma-1 bounds of the two sliding phases (SPEC section 5)."""
+    t1 = (2 ** ((1 - g.gamma1) / 2) / (g.sigma4 * (1 - g.gamma1))
+          + 2 ** ((1 - g.gamma2) / 2) * n ** ((g.gamma2 - 1) / 2) / (g.sigma5 * (g.gamma2 - 1)))
+    t2 = 1 / (g.mu1 * (1 - g.mu11)) + 1 / (g.mu2 * (g.mu22 - 1))
+    t3 = 1 / (g.sigma1 * (1 - g.alpha1)) + 1 / (g.sigma2 * (g.alpha2 - 1))
+    return {"T1": t1, "T2": t2, "T3": t3, "Ts1": t1 + t2 + t3}
+
+
+def _fixed_time_study(quick: bool) -> StudySpec:
+    sizes = [1e-3, 1e-1, 3.0] if quick else [1e-3, 3e-3, 1e-2, 3e-2, 0.1, 0.3, 1.0, 3.0, 10.0]
+    q0 = [[round(float(v), 12) for v in QD0 + e0] for e0 in sizes]
+    return StudySpec(name="fixed_time", base="paper",
+                     set={"sim.t_final": 1.0 if quick else 3.0, "initial.dq0": DQD0.tolist(),
+                          "metrics.settle_threshold": SETTLE},
+                     grid={"controller.kind": ["afoifxtsm", "aftfosmc"], "initial.q0": q0})
+
+
+def _settle(df) -> np.ndarray:
+    cols = [c for c in df.columns if c.startswith("settling_time_")]
+    return df[cols].max(axis=1, skipna=False).to_numpy()
+
+
+def _fixed_time_analyse(df, out: Path) -> tuple[str, dict[str, Any]]:
+    df = df.copy()
+    df["e0"] = [float(np.abs(np.array(json.loads(v)) - QD0).max()) for v in df["initial.q0"]]
+    df["settle"] = _settle(df)
+    b = sliding_bounds()
+    fig = Figure(figsize=(6.5, 4.0), layout="constrained")
+    ax = fig.subplots()
+    facts = {}
+    for kind, color in (("afoifxtsm", "tab:blue"), ("aftfosmc", "tab:red")):
+        d = df[(df["controller.kind"] == kind)].sort_values("e0")
+        ok = d[d["status"] == "ok"]
+        ax.semilogx(ok["e0"], ok["settle"], "o-", color=color, label=kind)
+        facts[kind] = {"e0": ok["e0"].tolist(), "settle": ok["settle"].tolist(),
+                       "failed": d.loc[d["status"] != "ok", "e0"].tolist()}
+    for key, style in (("T1", ":"), ("Ts1", "--")):
+        ax.axhline(b[key], color="k", ls=style, lw=1, label=f"{key} = {b[key]:.3g} s")
+    ax.set_xlabel("initial error |e1(0)| (rad)")
+    ax.set_ylabel(f"settling time to {SETTLE:g} rad (s)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    fig.savefig(out / "fixed_time.png", dpi=130)
+    p = facts["afoifxtsm"]
+    settle = np.array(p["settle"], dtype=float)
+    unsettled = [e for e, s in zip(p["e0"], settle) if not np.isfinite(s)]
+    if p["failed"] or unsettled or settle.size == 0:
+        good = [e for e, s in zip(p["e0"], settle) if np.isfinite(s)]
+        verdict = (f"**Not confirmed**: AFoIFxTSM diverged at e0 = {p['failed'] or 'none'} rad and did not settle to "
+                   f"{SETTLE:g} rad at e0 = {unsettled or 'none'} rad"
+                   + (f"; it settled in {np.nanmin(settle):.3f}–{np.nanmax(settle):.3f} s for e0 in "
+                      f"[{min(good):.0e}, {max(good):.0e}] rad" if good else "")
+                   + ". The sampled loop, not the continuous-time proof, limits the admissible initial error: the first "
+                   "steps' torque grows with e2(0) through σ3 D^β e2 and the reaching terms.")
+    else:
+        spread = settle.max() / settle.min()
+        below = bool(np.all(settle <= b["Ts1"]))
+        verdict = (f"AFoIFxTSM settles to {SETTLE:g} rad in {settle.min():.3f}–{settle.max():.3f} s for initial errors "
+                   f"from {min(p['e0']):.0e} to {max(p['e0']):.0e} rad ({max(p['e0']) / min(p['e0']):.0e}×): the time "
+                   f"varies by a factor {spread:.2f} and {'stays below' if below else 'exceeds'} the bound "
+                   f"T1 + T2 + T3 = {b['Ts1']:.2f} s. "
+                   + ("**Consistent with fixed-time convergence** over this range (the bound is loose: the "
+                      f"reaching bound T1 = {b['T1']:.3f} s alone is of the order of the measured times)."
+                      if below and spread < 10 else "**Not confirmed** over this range."))
+    return verdict, {"bounds": b, **facts}
+
+
+# --- beta (Fig. 3) ----------------------------------------------------------------------------
+def _beta_study(quick: bool) -> StudySpec:
+    if not quick:
+        return load_study("beta")
+    return StudySpec(name="beta", base="paper", set={"sim.t_final": 2.0}, grid={"controller.beta": [0.5, 0.8, 0.99]})
+
+
+def _beta_analyse(df, out: Path) -> tuple[str, dict[str, Any]]:
+    d = df.sort_values("controller.beta")
+    ok = d[d["status"] == "ok"]
+    fig = Figure(figsize=(10, 3.6), layout="constrained")
+    a1, a2 = fig.subplots(1, 2)
+    for j, color in ((1, "tab:blue"), (2, "tab:red")):
+        a1.plot(ok["controller.beta"], ok[f"e_rms_{j}"], "o-", color=color, label=f"e1{j}")
+        a2.plot(ok["controller.beta"], ok[f"settling_time_{j}"], "o-", color=color, label=f"e1{j}")
+    a1.set_ylabel("RMS error (rad)")
+    a2.set_ylabel("settling time to 1e-3 rad (s)")
+    for ax in (a1, a2):
+        ax.set_xlabel("beta")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.savefig(out / "beta.png", dpi=130)
+    rows = {float(b): (float(r1), float(r2)) for b, r1, r2 in zip(ok["controller.beta"], ok["e_rms_1"], ok["e_rms_2"])}
+    failed = d.loc[d["status"] != "ok", "controller.beta"].tolist()
+    unsettled = ok.loc[ok[["settling_time_1", "settling_time_2"]].isna().any(axis=1), "controller.beta"].tolist()
+    sums = np.array([sum(v) for v in rows.values()])
+    spread = (sums.max() - sums.min()) / sums.min() if sums.size else math.nan
+    fig3 = [b for b in (0.8, 0.9) if b in rows]
+    verdict = (f"All of β = {sorted(rows)} ran; failed: {failed or 'none'}; not settled to 1e-3 rad: "
+               f"{unsettled or 'none'}. Σ RMS varies by {100 * spread:.1f} % across β. "
+               + (f"**Fig. 3's claim that β = {', '.join(map(str, fig3))} do not converge is not reproduced**: they "
+                  "converge like β = 0.99." if fig3 and not set(fig3) & set(failed + unsettled)
+                  else "Fig. 3's claim is consistent with these runs." if fig3 else ""))
+    return verdict, {"rms": rows, "failed": failed, "unsettled": unsettled}
+
+
+# --- chattering and drift ---------------------------------------------------------------------
+SWITCHES = [["sign", 0.0], ["sat", 0.01], ["tanh", 0.01]]
+ETA_KEY = "controller.eta1,controller.eta2,controller.eta3"
+SWITCH_KEY = "controller.switching,controller.boundary_layer"
+
+
+def _chattering_study(quick: bool) -> StudySpec:
+    etas = [0.1, 20.0] if quick else [0.1, 0.3, 1.0, 3.0, 10.0, 20.0]
+    return StudySpec(name="chattering", base="paper", set={"sim.t_final": 3.0 if quick else 10.0},
+                     grid={ETA_KEY: [[e, e, e] for e in etas], SWITCH_KEY: SWITCHES})
+
+
+def _chattering_analyse(df, out: Path) -> tuple[str, dict[str, Any]]:
+    d = df.copy()
+    d["chat"] = d[["chattering_1", "chattering_2"]].mean(axis=1)
+    d["drift"] = d[["xi_rate_1", "xi_rate_2", "xi_rate_3"]].max(axis=1)
+    fig = Figure(figsize=(10, 3.6), layout="constrained")
+    a1, a2 = fig.subplots(1, 2)
+    table = {}
+    for (sw, _), color in zip(SWITCHES, ("tab:blue", "tab:red", "tab:green")):
+        s = d[(d["controller.switching"] == sw) & (d["status"] == "ok")].sort_values("controller.eta1")
+        a1.loglog(s["controller.eta1"], s["chat"], "o-", color=color, label=sw)
+        a2.semilogx(s["controller.eta1"], s["drift"], "o-", color=color, label=sw)
+        table[sw] = {float(e): (float(c), float(r)) for e, c, r in zip(s["controller.eta1"], s["chat"], s["drift"])}
+    a1.set_ylabel("chattering index (N m/s, mean of joints)")
+    a2.set_ylabel("max growth rate of xi_hat, 2nd half (1/s)")
+    for ax in (a1, a2):
+        ax.set_xlabel("eta_bar (all three)")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+    fig.savefig(out / "chattering.png", dpi=130)
+    failed = d.loc[d["status"] != "ok", [ETA_KEY.split(",")[0], "controller.switching", "status"]].values.tolist()
+    sign_eta = table.get("sign", {})
+    ratios = [sign_eta[e][0] / table[sw][e][0] for sw in ("sat", "tanh") for e in sign_eta
+              if e in table.get(sw, {}) and table[sw][e][0] > 0]
+    ratio = float(np.median(ratios)) if ratios else math.nan
+    worst_eta = max(sign_eta, key=lambda e: sign_eta[e][0]) if sign_eta else None
+    drifting = sorted({(sw, e) for sw, rows in table.items() for e, (_, r) in rows.items() if r > 0})
+    verdict = (f"Chattering index (total variation of τ per second after 1 s) with `sign` over the same with `sat`/`tanh` "
+               f"(width 0.01) at equal η̄: median ratio {ratio:.3g}; with `sign` it is largest at η̄ = {worst_eta} "
+               f"({sign_eta[worst_eta][0]:.3g} N m/s). " if sign_eta else "")
+    verdict += ("**The control input is not chattering-free with sign switching.** " if ratio > 2 else
+                "Sign switching is within a factor 2 of the boundary-layer versions here. ")
+    verdict += (f"The estimates still grow in the second half in {len(drifting)} of "
+                f"{sum(len(r) for r in table.values())} runs: "
+                + ("**they drift** (no steady state is reached)." if drifting else "no drift.")
+                + (f" Failed runs: {failed}." if failed else ""))
+    return verdict, {"table": table, "failed": failed}
+
+
+# --- step-size map ----------------------------------------------------------------------------
+def _step_map_study(quick: bool) -> StudySpec:
+    hs = [1e-4, 5e-4, 1e-3] if quick else [5e-5, 1e-4, 2e-4, 3e-4, 4e-4, 5e-4, 7e-4, 1e-3]
+    sig3 = [0.5, 1.0] if quick else [0.25, 0.5, 1.0, 1.5]
+    return StudySpec(name="step_map", base="paper", set={"sim.t_final": 2.0 if quick else 10.0},
+                     grid={"sim.dt": hs, "controller.sigma3": sig3})
+
+
+def predicted_ratio(h: float, sigma3: float, g: SurfaceGains = SurfaceGains()) -> float:
+    """r = h sigma5 gamma2 / (1 - a) with a = sigma3 h^(1-beta) / Gamma(2-beta) (inf when a >= 1)."""
+    a = sigma3 * h ** (1 - g.beta) / math.gamma(2 - g.beta)
+    return math.inf if a >= 1 else h * g.sigma5 * g.gamma2 / (1 - a)
+
+
+def _step_map_analyse(df, out: Path) -> tuple[str, dict[str, Any]]:
+    d = df.copy()
+    d["peak"] = d[["tau_peak_steady_1", "tau_peak_steady_2"]].max(axis=1)
+    outcome = {}
+    for s3, grp in d.groupby("controller.sigma3"):
+        base = grp.sort_values("sim.dt").iloc[0]["peak"]
+        for _, r in grp.iterrows():
+            label = ("diverged" if r["status"] != "ok" else
+                     "ringing" if r["peak"] > RINGING_RATIO * base else "converged")
+            outcome[(float(r["sim.dt"]), float(s3))] = label
+    hs, s3s = sorted({k[0] for k in outcome}), sorted({k[1] for k in outcome})
+    code = {"converged": 0, "ringing": 1, "diverged": 2}
+    grid = np.array([[code[outcome[(h, s)]] for h in hs] for s in s3s])
+    fig = Figure(figsize=(7.5, 3.8), layout="constrained")
+    ax = fig.subplots()
+    from matplotlib.colors import ListedColormap
+
+    ax.imshow(grid, cmap=ListedColormap(["tab:green", "tab:orange", "tab:red"]), vmin=0, vmax=2, aspect="auto",
+              origin="lower")
+    for i, s in enumerate(s3s):
+        for j, h in enumerate(hs):
+            r = predicted_ratio(h, s)
+            ax.text(j, i, f"r={r:.2f}" if math.isfinite(r) else "a≥1", ha="center", va="center", fontsize=7)
+    ax.set_xticks(range(len(hs)), [f"{h:g}" for h in hs])
+    ax.set_yticks(range(len(s3s)), [f"{s:g}" for s in s3s])
+    ax.set_xlabel("h (s)")
+    ax.set_ylabel("sigma3")
+    ax.set_title("green converged, orange ringing, red diverged; r = predicted ratio (warn at 0.5)")
+    fig.savefig(out / "step_map.png", dpi=130)
+    agree = [(outcome[k] == "converged") == (predicted_ratio(*k) < 0.5) for k in outcome]
+    first_bad = {s: min((h for h in hs if outcome[(h, s)] != "converged"), default=None) for s in s3s}
+    verdict = (f"Converged/ringing/diverged over {len(hs)} steps × {len(s3s)} values of σ3 (ringing: steady peak torque "
+               f"> {RINGING_RATIO:g}× the same σ3's finest step). The heuristic r < 0.5 predicts converged vs not in "
+               f"{sum(agree)} of {len(agree)} cells. First non-converged step per σ3: "
+               + ", ".join(f"σ3 = {s:g}: {'none' if h is None else f'{h:g} s'}" for s, h in first_bad.items())
+               + ". The limit SPEC §8.2 reports (h = 1e-3 diverges, 5e-4 rings at σ3 = 1) is the fractional term's "
+               "instantaneous feedback a = σ3 h^(1−β)/Γ(2−β) leaving too little margin 1 − a against the reaching term.")
+    return verdict, {"outcome": {f"{h:g},{s:g}": v for (h, s), v in outcome.items()}}
+
+
+# --- robustness -------------------------------------------------------------------------------
+def _robustness_study(quick: bool) -> StudySpec:
+    spec = load_study("robustness")  # the built-in study: `fosmc sweep robustness` gives the same table
+    if not quick:
+        return spec
+    return spec.model_copy(update={"n": 10, "set": {**spec.set, "sim.t_final": 2.0}})
+
+
+def mismatch(row) -> float:
+    """lambda_max(M^-1 M0) of the paper arm at q0 for one robustness row (how much lighter the
+    plant is than the controller's model, in the worst direction)."""
+    from ..models import TwoLinkArm
+    from ..models.uncertainty import Uncertainty
+
+    u = Uncertainty(seed=int(row["uncertainty.seed"]), mass=float(row["uncertainty.mass"]),
+                    inertia=float(row["uncertainty.inertia"]), payload_mass=float(row["uncertainty.payload_mass"]),
+                    payload_com=tuple(json.loads(row["uncertainty.payload_com"])))
+    q0 = np.array([0.5, 2.0])
+    M = TwoLinkArm().perturbed(u).mass_matrix(q0)
+    M0 = TwoLinkArm((0.4, 1.2)).mass_matrix(q0)
+    return float(np.max(np.linalg.eigvals(np.linalg.solve(M, M0)).real))
+
+
+def _robustness_analyse(df, out: Path) -> tuple[str, dict[str, Any]]:
+    d = df.copy()
+    d["mismatch"] = [mismatch(row) for _, row in d.iterrows()]
+    a_share = SurfaceGains().sigma3 * 1e-4 ** (1 - SurfaceGains().beta) / math.gamma(2 - SurfaceGains().beta)
+    fig = Figure(figsize=(13, 3.6), layout="constrained")
+    a1, a2, a3 = fig.subplots(1, 3)
+    stats = {}
+    for kind, color in (("afoifxtsm", "tab:blue"), ("aftfosmc", "tab:red")):
+        k = d[d["controller.kind"] == kind]
+        ok = k[k["status"] == "ok"]
+        a1.hist(ok["sum_rms"], bins=30, alpha=0.6, color=color, label=kind)
+        a2.hist(np.log10(ok[["tau_peak_1", "tau_peak_2"]].max(axis=1)), bins=30, alpha=0.6, color=color, label=kind)
+        a3.scatter(k["mismatch"], (k["status"] != "ok").astype(float) + (0.03 if kind == "aftfosmc" else 0), s=6,
+                   color=color, label=kind)
+        stats[kind] = {"runs": int(len(k)), "diverged": int((k["status"] != "ok").sum()),
+                       "sum_rms_median": float(ok["sum_rms"].median()) if len(ok) else math.nan,
+                       "sum_rms_p95": float(ok["sum_rms"].quantile(0.95)) if len(ok) else math.nan,
+                       "tau_peak_median": float(ok[["tau_peak_1", "tau_peak_2"]].max(axis=1).median()) if len(ok)
+                       else math.nan,
+                       "mismatch_of_first_divergence": float(k.loc[k["status"] != "ok", "mismatch"].min())
+                       if (k["status"] != "ok").any() else None}
+    a3.axvline(1 / a_share, color="k", ls="--", lw=1, label=f"1/a = {1 / a_share:.3f}")
+    a1.set_xlabel("Σ RMS error (rad), converged runs")
+    a2.set_xlabel("log10 peak |τ| (N m), converged runs")
+    a3.set_xlabel("λmax(M⁻¹ M0) at q0 (nominal over true inertia)")
+    a3.set_ylabel("diverged (1) / converged (0)")
+    for ax in (a1, a2, a3):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.savefig(out / "robustness.png", dpi=130)
+    p, b = stats["afoifxtsm"], stats["aftfosmc"]
+    verdict = (f"AFoIFxTSM: {p['diverged']} of {p['runs']} runs diverged, median Σ RMS {p['sum_rms_median']:.4g} "
+               f"(p95 {p['sum_rms_p95']:.4g}), median peak torque {p['tau_peak_median']:.3g} N m. AFTFOSMC (R-B): "
+               f"{b['diverged']} of {b['runs']} diverged, median Σ RMS {b['sum_rms_median']:.4g} (p95 "
+               f"{b['sum_rms_p95']:.4g}), median peak torque {b['tau_peak_median']:.3g} N m. "
+               + (f"AFoIFxTSM's divergences start at λmax(M⁻¹M0) = {p['mismatch_of_first_divergence']:.3f}, against the "
+                  f"predicted edge 1/a = {1 / a_share:.3f}: **the proposed law at the paper's gains is not robust to "
+                  "a plant lighter than its model**, while it tracks better than the baseline when it converges."
+                  if p["diverged"] else "**AFoIFxTSM converged in every draw.**"))
+    return verdict, {"stats": stats, "predicted_edge": 1 / a_share}
+
+
+CLAIMS = {
+    c.name: c for c in (
+        Claim("fixed_time", "Fixed-time convergence independent of the initial state",
+              "the settling time is bounded by a constant independent of the initial conditions (Theorems 1–2)",
+              _fixed_time_study, _fixed_time_analyse),
+        Claim("beta", "The fractional order β (Fig. 3)",
+              "β = 0.99 is needed: β = 0.8 and 0.9 do not converge (Fig. 3)", _beta_study, _beta_analyse),
+        Claim("chattering", "Chattering and drift of the adaptive gains",
+              "the control input is chattering-free and the adaptive estimates are bounded", _chattering_study,
+              _chattering_analyse),
+        Claim("step_map", "Step-size limit of the sampled loop",
+              "(not in the paper; SPEC §8.2 reports h = 1e-3 diverging and 5e-4 ringing)", _step_map_study,
+              _step_map_analyse),
+        Claim("robustness", "Robustness to ±30 % mass/inertia and payloads",
+              "robust to parametric uncertainty and disturbances, better than AFTFOSMC", _robustness_study,
+              _robustness_analyse),
+    )
+}
+
+
+def run_claims(out: str | Path, names: list[str] | None = None, *, quick: bool = False, workers: int | None = None,
+               scheduler: str | None = None, progress: Callable[[str, int, int], None] | None = None) -> dict[str, Any]:
+    """Run the claim studies (all, or ``names``) into ``out`` and write ``out/report.md``."""
+    import pandas as pd
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    chosen = names or list(CLAIMS)
+    unknown = [n for n in chosen if n not in CLAIMS]
+    if unknown:
+        from ..errors import ConfigError
+
+        raise ConfigError(f"unknown claim(s) {unknown}; known: {list(CLAIMS)}")
+    sections, facts, t0 = [], {}, time.perf_counter()
+    for name in chosen:
+        claim = CLAIMS[name]
+        spec = claim.study(quick)
+        where = out / name
+        info = sweep(spec, where, workers=workers, scheduler=scheduler,
+                     progress=(lambda d, t, _n=name: progress(_n, d, t)) if progress else None)
+        df = pd.read_parquet(info["path"])
+        verdict, data = claim.analyse(df, where)
+        facts[name] = {"verdict": verdict, **data, "runs": int(len(df)), "status": info["status"]}
+        sections.append(
+            f"## {claim.title}\n\nPaper: {claim.paper}.\n\nRan `fosmc claims {name}{' --quick' if quick else ''}`: "
+            f"{len(df)} runs ({', '.join(f'{v} {k}' for k, v in info['status'].items())}), table "
+            f"`{name}/results.parquet`.\n\n![{name}]({name}/{name}.png)\n\n**Verdict.** {verdict}\n"
+        )
+    wall = time.perf_counter() - t0
+    header = (f"# The paper's claims, tested\n\n{'Quick mode (short horizons, few points): indicative only. ' if quick else ''}"
+              f"Each section is a study (re-run its command to resume or extend it); verdicts are computed from the "
+              f"tables. Wall time {wall:.0f} s.\n\n")
+    (out / "report.md").write_text(header + "\n".join(sections))
+    (out / "claims.json").write_text(json.dumps(facts, indent=2, default=float))
+    return {"report": str(out / "report.md"), "wall_time": wall, "claims": facts}

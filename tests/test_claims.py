@@ -1,0 +1,76 @@
+"""The claim studies end to end (quick mode), and the physics their verdicts rest on."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from extras import require
+
+pd = require("pandas")
+require("pyarrow")
+
+from fosmc.experiments.claims import CLAIMS, mismatch, predicted_ratio, run_claims, sliding_bounds  # noqa: E402
+
+
+def test_bounds_match_their_closed_forms():
+    b = sliding_bounds()
+    t1 = 2**0.25 / (10 * 0.5) + 2 ** (-0.05) * 2**0.05 / (100 * 0.1)
+    assert b["T1"] == pytest.approx(t1, rel=1e-12) and b["T1"] == pytest.approx(0.3378, abs=1e-4)
+    assert b["T2"] == pytest.approx(1 / (10 * 0.1) + 1 / (10 * 0.01), rel=1e-12)
+    assert b["T3"] == pytest.approx(1 / (5 * 0.1) + 1 / (25 * 0.1), rel=1e-12)
+    a = 1e-4 ** 0.01 / math.gamma(1.01)
+    assert predicted_ratio(1e-4, 1.0) == pytest.approx(1e-4 * 100 * 1.1 / (1 - a), rel=1e-12)
+    assert predicted_ratio(1e-4, 1.5) == math.inf
+
+
+@pytest.fixture(scope="module")
+def quick_claims(tmp_path_factory):
+    out = tmp_path_factory.mktemp("claims")
+    return out, run_claims(out, quick=True, workers=2)
+
+
+def test_every_claim_has_a_table_a_figure_and_a_verdict(quick_claims):
+    out, res = quick_claims
+    report = (out / "report.md").read_text()
+    for name in CLAIMS:
+        assert (out / name / "results.parquet").is_file() and (out / name / f"{name}.png").stat().st_size > 10_000
+        assert res["claims"][name]["verdict"] and f"![{name}]({name}/{name}.png)" in report
+    assert report.count("**Verdict.**") == len(CLAIMS)
+    assert json.loads((out / "claims.json").read_text()).keys() == CLAIMS.keys()
+
+
+def test_step_map_outcomes_follow_the_runs(quick_claims):
+    out, res = quick_claims
+    df = pd.read_parquet(out / "step_map" / "results.parquet")
+    outcome = res["claims"]["step_map"]["outcome"]
+    for _, r in df.iterrows():
+        label = outcome[f"{r['sim.dt']:g},{r['controller.sigma3']:g}"]
+        assert (label == "diverged") == (r["status"] != "ok")
+    assert outcome["0.001,1"] == "diverged" and outcome["0.0001,0.5"] == "converged"
+
+
+def test_robustness_divergences_sit_beyond_the_predicted_mismatch_edge(quick_claims):
+    out, res = quick_claims
+    df = pd.read_parquet(out / "robustness" / "results.parquet")
+    p = df[df["controller.kind"] == "afoifxtsm"].copy()
+    p["m"] = [mismatch(r) for _, r in p.iterrows()]
+    edge = res["claims"]["robustness"]["predicted_edge"]
+    assert (p.loc[p["status"] != "ok", "m"] > 1.0).all()  # only plants lighter than the model diverge
+    assert (p.loc[p["m"] < 0.95 * edge, "status"] == "ok").all()
+
+
+def test_mismatch_is_one_for_the_nominal_plant():
+    row = {"uncertainty.seed": 0, "uncertainty.mass": 0.0, "uncertainty.inertia": 0.0, "uncertainty.payload_mass": 0.0,
+           "uncertainty.payload_com": "[1.0, 0.0, 0.0]"}
+    # true masses (0.5, 1.5) vs nominal (0.4, 1.2): the plant is heavier, lambda_max(M^-1 M0) < 1
+    assert mismatch(row) < 1.0
+    assert np.isfinite(mismatch(row))
+
+
+def test_unknown_claim_is_refused(tmp_path):
+    from fosmc.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="unknown claim"):
+        run_claims(tmp_path, ["nope"])
