@@ -96,8 +96,9 @@ def _fixed_time_analyse(df, out: Path) -> tuple[str, dict[str, Any]]:
     unsettled = [e for e, s in zip(p["e0"], settle) if not np.isfinite(s)]
     if p["failed"] or unsettled or settle.size == 0:
         good = [e for e, s in zip(p["e0"], settle) if np.isfinite(s)]
-        verdict = (f"**Not confirmed**: AFoIFxTSM diverged at e0 = {p['failed'] or 'none'} rad and did not settle to "
-                   f"{SETTLE:g} rad at e0 = {unsettled or 'none'} rad"
+        problems = ([f"diverged at e0 = {p['failed']} rad"] if p["failed"] else []) + \
+                   ([f"did not settle to {SETTLE:g} rad at e0 = {unsettled} rad"] if unsettled else [])
+        verdict = (f"**Not confirmed**: AFoIFxTSM {' and '.join(problems) or 'produced no settled run'}"
                    + (f"; it settled in {np.nanmin(settle):.3f}–{np.nanmax(settle):.3f} s for e0 in "
                       f"[{min(good):.0e}, {max(good):.0e}] rad" if good else "")
                    + ". The sampled loop, not the continuous-time proof, limits the admissible initial error: the first "
