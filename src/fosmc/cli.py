@@ -141,7 +141,8 @@ def config_list() -> None:
 @click.option("--scheduler", default=None, metavar="ADDRESS",
               help="Run on a Dask cluster: a scheduler address, or 'local-cluster' (needs fosmc[distributed]).")
 def sweep(study: str, out: str, sets: tuple[str, ...], workers: int | None, signals: bool, scheduler: str | None) -> None:
-    """Run STUDY (a study TOML or a built-in name: beta, robustness) into OUT/results.parquet.
+    """Run STUDY (a study TOML, or a built-in: beta, chattering, fixed_time, robustness, step_map)
+    into OUT/results.parquet.
 
     One row per run (run_id, the varied keys, status, message, every metric). Running the same
     command again skips the runs already in the table, so an interrupted study resumes; a run

@@ -12,6 +12,7 @@ resumes like any study), draws its figure, and writes ``out/report.md`` with the
   heuristic of :mod:`fosmc.controllers.integral_surface`;
 * ``robustness``  Monte Carlo of +-30 % mass/inertia and payloads, AFoIFxTSM vs AFTFOSMC.
 
+Each study is a built-in study file (``fosmc sweep NAME`` runs the same table without the analysis).
 Verdicts are computed from the tables, whichever way they come out; nothing is hard-coded.
 """
 
@@ -44,7 +45,7 @@ class Claim:
 
 
 # --- fixed time -------------------------------------------------------------------------------
-QD0, DQD0 = np.array([0.65, 1.75]), np.array([-1.0, 1.0])  # the paper's q_d(0), q_d'(0)
+QD0 = np.array([0.65, 1.75])  # the paper's q_d(0): the study's q0 is QD0 + e0
 
 
 def sliding_bounds(g: SurfaceGains = SurfaceGains(), n: int = 2) -> dict[str, float]:
@@ -56,13 +57,18 @@ def sliding_bounds(g: SurfaceGains = SurfaceGains(), n: int = 2) -> dict[str, fl
     return {"T1": t1, "T2": t2, "T3": t3, "Ts1": t1 + t2 + t3}
 
 
+def _study(name: str, quick: bool, t_final: float, keep: dict[str, list[int]] | None = None) -> StudySpec:
+    """The built-in study ``name`` (the one `fosmc sweep NAME` runs). ``quick`` shortens the
+    horizon and keeps, for each grid key in ``keep``, only the values at those positions."""
+    spec = load_study(name)
+    if not quick:
+        return spec
+    grid = {k: ([v[i] for i in keep[k]] if keep and k in keep else v) for k, v in spec.grid.items()}
+    return spec.model_copy(update={"set": {**spec.set, "sim.t_final": t_final}, "grid": grid})
+
+
 def _fixed_time_study(quick: bool) -> StudySpec:
-    sizes = [1e-3, 1e-1, 3.0] if quick else [1e-3, 3e-3, 1e-2, 3e-2, 0.1, 0.3, 1.0, 3.0, 10.0]
-    q0 = [[round(float(v), 12) for v in QD0 + e0] for e0 in sizes]
-    return StudySpec(name="fixed_time", base="paper",
-                     set={"sim.t_final": 1.0 if quick else 3.0, "initial.dq0": DQD0.tolist(),
-                          "metrics.settle_threshold": SETTLE},
-                     grid={"controller.kind": ["afoifxtsm", "aftfosmc"], "initial.q0": q0})
+    return _study("fixed_time", quick, 1.0, {"initial.q0": [0, 4, 7]})  # quick: e0 = 1e-3, 0.1, 3 rad
 
 
 def _settle(df) -> np.ndarray:
@@ -118,9 +124,7 @@ def _fixed_time_analyse(df, out: Path) -> tuple[str, dict[str, Any]]:
 
 # --- beta (Fig. 3) ----------------------------------------------------------------------------
 def _beta_study(quick: bool) -> StudySpec:
-    if not quick:
-        return load_study("beta")
-    return StudySpec(name="beta", base="paper", set={"sim.t_final": 2.0}, grid={"controller.beta": [0.5, 0.8, 0.99]})
+    return _study("beta", quick, 2.0, {"controller.beta": [0, 3, 6]})  # quick: 0.5, 0.8, 0.99
 
 
 def _beta_analyse(df, out: Path) -> tuple[str, dict[str, Any]]:
@@ -153,15 +157,12 @@ def _beta_analyse(df, out: Path) -> tuple[str, dict[str, Any]]:
 
 
 # --- chattering and drift ---------------------------------------------------------------------
-SWITCHES = [["sign", 0.0], ["sat", 0.01], ["tanh", 0.01]]
+SWITCHES = ("sign", "sat", "tanh")
 ETA_KEY = "controller.eta1,controller.eta2,controller.eta3"
-SWITCH_KEY = "controller.switching,controller.boundary_layer"
 
 
 def _chattering_study(quick: bool) -> StudySpec:
-    etas = [0.1, 20.0] if quick else [0.1, 0.3, 1.0, 3.0, 10.0, 20.0]
-    return StudySpec(name="chattering", base="paper", set={"sim.t_final": 3.0 if quick else 10.0},
-                     grid={ETA_KEY: [[e, e, e] for e in etas], SWITCH_KEY: SWITCHES})
+    return _study("chattering", quick, 3.0, {ETA_KEY: [0, 5]})  # quick: eta_bar = 0.1, 20
 
 
 def _chattering_analyse(df, out: Path) -> tuple[str, dict[str, Any]]:
@@ -171,7 +172,7 @@ def _chattering_analyse(df, out: Path) -> tuple[str, dict[str, Any]]:
     fig = Figure(figsize=(10, 3.6), layout="constrained")
     a1, a2 = fig.subplots(1, 2)
     table = {}
-    for (sw, _), color in zip(SWITCHES, ("tab:blue", "tab:red", "tab:green")):
+    for sw, color in zip(SWITCHES, ("tab:blue", "tab:red", "tab:green")):
         s = d[(d["controller.switching"] == sw) & (d["status"] == "ok")].sort_values("controller.eta1")
         a1.loglog(s["controller.eta1"], s["chat"], "o-", color=color, label=sw)
         a2.semilogx(s["controller.eta1"], s["drift"], "o-", color=color, label=sw)
@@ -204,10 +205,7 @@ def _chattering_analyse(df, out: Path) -> tuple[str, dict[str, Any]]:
 
 # --- step-size map ----------------------------------------------------------------------------
 def _step_map_study(quick: bool) -> StudySpec:
-    hs = [1e-4, 5e-4, 1e-3] if quick else [5e-5, 1e-4, 2e-4, 3e-4, 4e-4, 5e-4, 7e-4, 1e-3]
-    sig3 = [0.5, 1.0] if quick else [0.25, 0.5, 1.0, 1.5]
-    return StudySpec(name="step_map", base="paper", set={"sim.t_final": 2.0 if quick else 10.0},
-                     grid={"sim.dt": hs, "controller.sigma3": sig3})
+    return _study("step_map", quick, 2.0, {"sim.dt": [1, 5, 7], "controller.sigma3": [1, 2]})  # 1e-4, 5e-4, 1e-3
 
 
 def predicted_ratio(h: float, sigma3: float, g: SurfaceGains = SurfaceGains()) -> float:
@@ -258,10 +256,8 @@ def _step_map_analyse(df, out: Path) -> tuple[str, dict[str, Any]]:
 
 # --- robustness -------------------------------------------------------------------------------
 def _robustness_study(quick: bool) -> StudySpec:
-    spec = load_study("robustness")  # the built-in study: `fosmc sweep robustness` gives the same table
-    if not quick:
-        return spec
-    return spec.model_copy(update={"n": 10, "set": {**spec.set, "sim.t_final": 2.0}})
+    spec = _study("robustness", quick, 2.0)
+    return spec.model_copy(update={"n": 10}) if quick else spec
 
 
 def mismatch(row) -> float:
