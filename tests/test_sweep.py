@@ -61,6 +61,7 @@ def test_failing_runs_are_rows_and_the_study_goes_on(tmp_path):
     assert (bad["status"] == "error").all() and bad["message"].str.contains("controller.beta = 1.5").all()
     div = df[(df["sim.dt"] == 1e-3) & (df["controller.beta"] == 0.99)].iloc[0]
     assert div["status"] == "diverged" and "diverged at t = 0.06" in div["message"]
+    assert "likely to make the sampled loop diverge" in div["warnings"]  # StepSizeWarning, kept in the row
     ok = df[(df["sim.dt"] == 1e-4) & (df["controller.beta"] == 0.99)].iloc[0]
     direct = run(load_config("paper", {"sim.t_final": 0.2, "sim.dt": 1e-4, "controller.beta": 0.99}))
     np.testing.assert_allclose([ok["e_rms_1"], ok["e_rms_2"]], rms(direct.e1), rtol=1e-12)

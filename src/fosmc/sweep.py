@@ -19,8 +19,8 @@ values) and random draws (``n`` per grid point, seeded)::
 
 Every run has a ``run_id``: a hash of its overrides, so the same study maps to the same ids.
 Results go to one table, ``DIR/results.parquet`` (one row per run: run_id, the overridden keys,
-status, message, wall time and every metric of the summary, per joint in columns ``e_rms_1``,
-...). The table is rewritten atomically as runs finish; running the same study again skips the
+status, message, the run's warnings, wall time and every metric of the summary, per joint in
+columns ``e_rms_1``, ...). The table is rewritten atomically as runs finish; running the same study again skips the
 run_ids already in it, so an interrupted study resumes and loses at most the runs in flight. A
 run that diverges or fails is a row with its status and message; the study goes on.
 """
@@ -35,6 +35,7 @@ import math
 import os
 import time
 import tomllib
+import warnings
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from importlib import resources
@@ -186,14 +187,26 @@ def _flatten(summary: dict[str, Any]) -> dict[str, Any]:
 
 def execute(base: str, planned: PlannedRun, signals_dir: str | None = None) -> dict[str, Any]:
     """One run as a table row; never raises for a failing run (top level: runs in a worker)."""
+    t0 = time.perf_counter()
+    row: dict[str, Any] = {"run_id": planned.run_id, "status": "ok", "message": "", "warnings": ""}
+    row.update({k: json.dumps(v) if isinstance(v, (list, dict)) else v for k, v in planned.overrides.items()})
+    # warnings go into the row (column "warnings") instead of interleaving on the terminal. The
+    # local process pool and the local Dask cluster run one run per process at a time; on a Dask
+    # worker with several threads a warning may land in a neighbour run's row.
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        _execute_into(row, base, planned, signals_dir)
+    row["warnings"] = "; ".join(dict.fromkeys(str(w.message) for w in caught))
+    row["wall_time"] = time.perf_counter() - t0
+    return row
+
+
+def _execute_into(row: dict[str, Any], base: str, planned: PlannedRun, signals_dir: str | None) -> None:
     from .config import load_config
     from .errors import DivergenceError
     from .outputs import run_summary
     from .runner import run
 
-    t0 = time.perf_counter()
-    row: dict[str, Any] = {"run_id": planned.run_id, "status": "ok", "message": ""}
-    row.update({k: json.dumps(v) if isinstance(v, (list, dict)) else v for k, v in planned.overrides.items()})
     try:
         cfg = load_config(base, planned.overrides)
         try:
@@ -206,8 +219,6 @@ def execute(base: str, planned: PlannedRun, signals_dir: str | None = None) -> d
             result.save(Path(signals_dir) / planned.run_id)
     except Exception as e:  # noqa: BLE001 - a failing run is data, not a crash of the study
         row.update(status="error", message=f"{type(e).__name__}: {e}")
-    row["wall_time"] = time.perf_counter() - t0
-    return row
 
 
 def _read(path: Path):
