@@ -3,7 +3,7 @@ import pytest
 
 from fosmc.batch import decimate_result, perturbed_configs, simulate_batch
 from fosmc.config import load_config
-from fosmc.runner import run
+from fosmc.build import run
 
 
 def _base(**kw):
@@ -69,4 +69,4 @@ def test_batch_runs_differ_in_disturbance_and_seed():
     taus = [o.result.tau[-1] for o in batch.outcomes]
     # a larger constant disturbance needs a larger compensating torque at the end of the run
     assert taus[0][0] > taus[1][0] > taus[2][0]
-    assert [o.result.metadata["seed"] for o in batch.outcomes] == [0, 1, 2]
+    assert [o.result.info.seed for o in batch.outcomes] == [0, 1, 2]

@@ -11,7 +11,9 @@ from extras import require
 pd = require("pandas")
 require("pyarrow")
 
-from fosmc.experiments.claims import CLAIMS, mismatch, predicted_ratio, run_claims, sliding_bounds  # noqa: E402
+from fosmc.config import load_config  # noqa: E402
+from fosmc.controllers.integral_surface import feedthrough_ratio, sliding_bounds  # noqa: E402
+from fosmc.experiments.claims import CLAIMS, mismatch, row_configs, run_claims  # noqa: E402
 
 
 def test_bounds_match_their_closed_forms():
@@ -21,8 +23,8 @@ def test_bounds_match_their_closed_forms():
     assert b["T2"] == pytest.approx(1 / (10 * 0.1) + 1 / (10 * 0.01), rel=1e-12)
     assert b["T3"] == pytest.approx(1 / (5 * 0.1) + 1 / (25 * 0.1), rel=1e-12)
     a = 1e-4 ** 0.01 / math.gamma(1.01)
-    assert predicted_ratio(1e-4, 1.0) == pytest.approx(1e-4 * 100 * 1.1 / (1 - a), rel=1e-12)
-    assert predicted_ratio(1e-4, 1.5) == math.inf
+    assert feedthrough_ratio(1.0, 0.99, 100.0, 1.1, 1e-4)[1] == pytest.approx(1e-4 * 100 * 1.1 / (1 - a), rel=1e-12)
+    assert feedthrough_ratio(1.5, 0.99, 100.0, 1.1, 1e-4)[1] == math.inf
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +57,7 @@ def test_robustness_divergences_sit_beyond_the_predicted_mismatch_edge(quick_cla
     out, res = quick_claims
     df = pd.read_parquet(out / "robustness" / "results.parquet")
     p = df[df["controller.kind"] == "afoifxtsm"].copy()
-    p["m"] = [mismatch(r) for _, r in p.iterrows()]
+    p["m"] = [mismatch(c) for c in row_configs(CLAIMS["robustness"].study(True), p)]
     edge = res["claims"]["robustness"]["predicted_edge"]
     assert (p.loc[p["status"] != "ok", "m"] > 1.0).all()  # only plants lighter than the model diverge
     assert (p.loc[p["m"] < 0.95 * edge, "status"] == "ok").all()
@@ -63,10 +65,10 @@ def test_robustness_divergences_sit_beyond_the_predicted_mismatch_edge(quick_cla
 
 def test_mismatch_is_one_for_the_nominal_plant():
     row = {"uncertainty.seed": 0, "uncertainty.mass": 0.0, "uncertainty.inertia": 0.0, "uncertainty.payload_mass": 0.0,
-           "uncertainty.payload_com": "[1.0, 0.0, 0.0]"}
+           "uncertainty.payload_com": [1.0, 0.0, 0.0]}
     # true masses (0.5, 1.5) vs nominal (0.4, 1.2): the plant is heavier, lambda_max(M^-1 M0) < 1
-    assert mismatch(row) < 1.0
-    assert np.isfinite(mismatch(row))
+    assert mismatch(load_config("paper", row)) < 1.0
+    assert np.isfinite(mismatch(load_config("paper", row)))
 
 
 def test_unknown_claim_is_refused(tmp_path):

@@ -27,7 +27,7 @@ def test_run_writes_result_summary_and_plots(tmp_path):
     assert len(s["e_rms"]) == 2 and s["t1_bound"] is None
     assert (out / "errors.png").stat().st_size > 10_000 and (out / "torque_1.png").exists()
     r = Result.load(out)
-    assert r.metadata["config"]["controller"]["kind"] == "aftfosmc"
+    assert r.info.config["controller"]["kind"] == "aftfosmc"
     assert "kind = \"aftfosmc\"" in (out / "config.toml").read_text()
 
 

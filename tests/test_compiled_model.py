@@ -9,10 +9,10 @@ from fosmc.controllers import AFoIFxTSM
 from fosmc.disturbances import make_disturbance
 from fosmc.models import CompiledModel, TwoLinkArm, forward_dynamics
 from fosmc.models.two_link import two_link_mass_bias
-from fosmc.plants import CompiledModelPlant
+from fosmc.plants import CompiledPlant
 from fosmc.references import make_reference
-from fosmc.runner import build_scenario
-from fosmc.simulate import simulate
+from fosmc.build import build_scenario
+from loops import loop
 
 
 @kernel
@@ -41,10 +41,10 @@ def test_generic_loop_on_the_paper_scenario():
     nominal = CompiledModel(two_link_mass_bias, sc.controller.nominal.packed, 2)
     ctrl = AFoIFxTSM(nominal, dt=cfg.sim.dt, horizon=cfg.sim.t_final)
     kw = dict(dt=cfg.sim.dt, t_final=cfg.sim.t_final, q0=cfg.initial.q0, dq0=cfg.initial.dq0)
-    a = simulate(CompiledModelPlant(true), ctrl, sc.reference, sc.disturbance, engine="compiled", **kw)
-    b = simulate(CompiledModelPlant(true), ctrl, sc.reference, sc.disturbance, engine="python", **kw)
-    special = simulate(sc.plant, sc.controller, sc.reference, sc.disturbance, **kw)
-    assert a.metadata["engine"] == "compiled"
+    a = loop(CompiledPlant(true), ctrl, sc.reference, sc.disturbance, engine="compiled", **kw)
+    b = loop(CompiledPlant(true), ctrl, sc.reference, sc.disturbance, engine="python", **kw)
+    special = loop(sc.plant, sc.controller, sc.reference, sc.disturbance, **kw)
+    assert a.info.engine == "compiled"
     np.testing.assert_allclose(a.tau, b.tau, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-12)
     # the two-link loop solves M a = r by Cramer's rule, the generic one by Cholesky
@@ -57,7 +57,7 @@ def _pendulum_run(engine, t_final=2.0):
     ref = make_reference("sinusoid", 1, offset=[0.3], amplitude=[0.5], frequency=[2.0], phase=[0.0])
     dist = make_disturbance("constant", 1, value=[0.2])
     ctrl = AFoIFxTSM(nominal, dt=1e-4, horizon=t_final)
-    return simulate(CompiledModelPlant(true), ctrl, ref, dist, dt=1e-4, t_final=t_final, q0=[0.0], dq0=[0.0],
+    return loop(CompiledPlant(true), ctrl, ref, dist, dt=1e-4, t_final=t_final, q0=[0.0], dq0=[0.0],
                     engine=engine)
 
 
@@ -74,7 +74,7 @@ def test_generic_rk4_matches_an_adaptive_ode_solver():
     tau = np.array([3.0])
     rhs = lambda t, x: np.concatenate([x[1:], forward_dynamics(model, x[:1], x[1:], tau)])  # noqa: E731
     exact = solve_ivp(rhs, (0, 1.0), [0.2, 0.0], rtol=1e-12, atol=1e-12).y[:, -1]
-    plant = CompiledModelPlant(model)
+    plant = CompiledPlant(model)
     q, dq = np.array([0.2]), np.array([0.0])
     for _ in range(1000):
         qn, dqn = np.empty(1), np.empty(1)

@@ -9,7 +9,7 @@ from fosmc.controllers import (
     AFTFOSMC, AblationController, AblationGains, Adaptation, AFoIFxTSM, AFTFOSMCGains,
     ControllerOptions, FoIFxTSM, KnownBounds, SurfaceGains, t1_bound,
 )
-from fosmc.errors import GainError
+from fosmc.errors import GainError, OptionError
 from fosmc.models import TwoLinkArm
 from fosmc.signed_power import sig_array
 
@@ -206,14 +206,22 @@ def test_t1_bound_value():
     (lambda: Adaptation(eta2=0.0), r"gain eta2 = 0.0 .* 0.0 < eta2"),
     (lambda: Adaptation(xi0=(0.0, -1.0, 0.0)), r"gain xi0\[1\] = -1.0 .* 0.0 <= xi0\[1\]"),
     (lambda: KnownBounds(xi1=-0.1), r"gain xi1 = -0.1"),
-    (lambda: AFTFOSMCGains(gamma=1.5), r"gain gamma \(mu11\) = 1.5"),
+    (lambda: AFTFOSMCGains(gamma=1.5), r"gain gamma = 1.5"),
     (lambda: AblationGains(beta=0.0), r"gain beta = 0.0"),
+])
+def test_gain_validation_messages(make, match):
+    with pytest.raises(GainError, match=match):
+        make()
+
+
+@pytest.mark.parametrize(("make", "match"), [
     (lambda: ControllerOptions(switching="sat"), r"boundary_layer = 0.0 .*needed by 'sat'"),
     (lambda: ControllerOptions(switching="relay"), r"switching = 'relay' .* one of"),
     (lambda: ControllerOptions(fractional_method="fft"), r"fractional_method = 'fft'"),
 ])
-def test_gain_validation_messages(make, match):
-    with pytest.raises(GainError, match=match):
+def test_option_validation_messages(make, match):
+    """Settings that are not gains raise OptionError, not GainError."""
+    with pytest.raises(OptionError, match=match):
         make()
 
 

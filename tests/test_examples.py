@@ -53,14 +53,14 @@ def test_fosmc_run_on_each_example_and_plant(tmp_path, folder, kind):
     assert len(summary["e_rms"]) == n and all(np.isfinite(summary["e_rms"]))
     assert (out / "errors.png").stat().st_size > 10_000 and (out / f"torque_{n}.png").exists()
     r = Result.load(out)
-    assert r.metadata["joint_names"] == [f"joint{i + 1}" for i in range(n)]
+    assert list(r.info.joint_names) == [f"joint{i + 1}" for i in range(n)]
     assert np.abs(r.e1[-1]).max() < np.abs(r.e1[0]).max()  # tracking error shrinks
 
 
 def test_mujoco_and_pinocchio_plants_agree_on_the_6dof_example():
     """Same robot, same uncertainty (no Coulomb: MuJoCo models it as a constraint), two engines."""
     require("mujoco"), require("pinocchio")
-    from fosmc.runner import run
+    from fosmc.build import run
 
     base = {"sim.t_final": 0.5, "uncertainty.coulomb": 0.0, "disturbance.hold": "step"}
     mj = load_config(EXAMPLES / "arm6" / "config.toml", base)
@@ -80,7 +80,7 @@ def test_file_plants_need_a_model_path():
 
 def test_shapes_of_an_n_joint_config_are_checked():
     require("mujoco")
-    from fosmc.runner import run
+    from fosmc.build import run
 
     with pytest.raises(ShapeError, match=r"initial.q0 must have shape \(6,\)"):
         run(load_config(EXAMPLES / "arm6" / "config.toml", {"initial.q0": [0.0, 0.0], "sim.t_final": 0.01}))
@@ -114,11 +114,11 @@ def test_model_inspect_reports_wrong_lengths():
 
 def test_the_config_in_the_own_robot_guide_runs(tmp_path):
     require("mujoco")
-    from fosmc.runner import run
+    from fosmc.build import run
 
     text = (EXAMPLES.parent / "docs" / "own-robot.md").read_text()
     block = text.split("```toml\n", 1)[1].split("```", 1)[0]
     (tmp_path / "my_robot.xml").write_text((EXAMPLES / "arm3" / "arm3.xml").read_text())
     (tmp_path / "config.toml").write_text(block)
     result = run(load_config(tmp_path / "config.toml", {"sim.t_final": 0.2}))
-    assert result.q.shape == (2001, 3) and result.metadata["status"] == "ok"
+    assert result.q.shape == (2001, 3) and result.info.status == "ok"

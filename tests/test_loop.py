@@ -7,14 +7,14 @@ from fosmc.config import load_config
 from fosmc.errors import DivergenceError
 from fosmc.plants import RK4Plant
 from fosmc.result import SIGNALS
-from fosmc.runner import build_scenario
-from fosmc.simulate import simulate
+from fosmc.build import build_scenario
+from loops import loop
 
 
 def _run(overrides, engine, plant=None, **kw):
     cfg = load_config("paper", {"sim.t_final": 0.3, **overrides})
     sc = build_scenario(cfg)
-    return simulate(plant or sc.plant, sc.controller, sc.reference, sc.disturbance, dt=cfg.sim.dt,
+    return loop(plant or sc.plant, sc.controller, sc.reference, sc.disturbance, dt=cfg.sim.dt,
                     t_final=cfg.sim.t_final, q0=cfg.initial.q0, dq0=cfg.initial.dq0, engine=engine, **kw)
 
 
@@ -26,7 +26,7 @@ def _run(overrides, engine, plant=None, **kw):
 def test_compiled_loop_equals_python_loop(overrides):
     a = _run(overrides, "compiled")
     b = _run(overrides, "python")
-    assert a.metadata["engine"] == "compiled" and b.metadata["engine"] == "python"
+    assert a.info.engine == "compiled" and b.info.engine == "python"
     for name in SIGNALS:
         np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-12, atol=1e-12, err_msg=name)
 
@@ -44,7 +44,7 @@ def test_compiled_loop_divergence_matches_python_loop():
 
 def test_compiled_engine_needs_a_compiled_plant():
     sc = build_scenario(load_config("paper"))
-    with pytest.raises(ValueError, match="engine = 'compiled' needs a CompiledTwoLinkPlant"):
+    with pytest.raises(ValueError, match=r"engine = 'compiled' .*the plant \(RK4Plant\) is stepped from Python"):
         _run({}, "compiled", plant=RK4Plant(sc.true_model))
     with pytest.raises(ValueError, match="engine = 'jit' is not one of"):
         _run({}, "jit")
@@ -54,7 +54,7 @@ def test_partial_result_records_its_engine():
     for engine in ("compiled", "python"):
         with pytest.raises(DivergenceError) as info:
             _run({}, engine, max_abs_state=1.9)
-        assert info.value.result.metadata["engine"] == engine
+        assert info.value.result.info.engine == engine
 
 
 def test_compiled_kernels_match_the_same_code_interpreted():
@@ -66,7 +66,7 @@ def test_compiled_kernels_match_the_same_code_interpreted():
     import sys
 
     code = (
-        "import json; from fosmc.config import load_config; from fosmc.runner import run; "
+        "import json; from fosmc.config import load_config; from fosmc.build import run; "
         "r = run(load_config('paper', {'sim.t_final': 0.03})); print(json.dumps([r.q.tolist(), r.tau.tolist()]))"
     )
     env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from fosmc import metrics
-from fosmc.result import Result
+from fosmc.result import Result, RunInfo
 
 
 def test_rms_of_sinusoids_over_whole_periods():
@@ -41,7 +41,7 @@ def test_summary_keys_and_values():
     z = np.zeros((n, 2))
     tau = np.column_stack([np.full(n, 2.0), np.full(n, -3.0)])
     xi = np.tile([0.1, 0.2, 0.3], (n, 1))
-    r = Result(t, e, z, z, z, e, tau, z, e, e, xi, {"label": "x"})
+    r = Result(t, e, z, z, z, e, tau, z, e, e, xi, RunInfo(label="x"))
     s = metrics.summary(r, settle_threshold=1e-2, transient=0.5, t1=0.3)
     assert set(s) >= {"e_rms", "sum_rms", "settling_time", "tau_peak", "tau_rms", "chattering", "xi_final", "t1_bound"}
     assert s["sum_rms"] == pytest.approx(sum(s["e_rms"]))

@@ -5,7 +5,7 @@ import pytest
 
 from fosmc.errors import ConfigError
 from fosmc.models import TwoLinkArm, forward_dynamics, inverse_dynamics
-from fosmc.plants import CompiledTwoLinkPlant, RK4Plant
+from fosmc.plants import CompiledPlant, RK4Plant
 
 RNG = np.random.default_rng(1)
 STATES = [(RNG.uniform(-np.pi, np.pi, 2), RNG.uniform(-3, 3, 2)) for _ in range(50)]
@@ -85,7 +85,7 @@ def test_forward_and_inverse_dynamics_invert_each_other(arm):
 
 def test_compiled_rk4_equals_numpy_rk4():
     arm = TwoLinkArm()
-    fast, slow = CompiledTwoLinkPlant(arm), RK4Plant(arm)
+    fast, slow = CompiledPlant(arm), RK4Plant(arm)
     for q, dq in STATES:
         tau = RNG.normal(size=2) * 10
         td = RNG.normal(size=(3, 2))
@@ -106,7 +106,7 @@ def test_rk4_plant_matches_an_adaptive_ode_solver():
     rhs = lambda t, x: np.concatenate([x[2:], forward_dynamics(arm, x[:2], x[2:], tau + dist(t))])  # noqa: E731
     x0 = np.array([0.5, 2.0, 0.0, 0.0])
     ref = solve_ivp(rhs, (0, 1.0), x0, rtol=1e-12, atol=1e-12).y[:, -1]
-    plant = CompiledTwoLinkPlant(arm)
+    plant = CompiledPlant(arm)
     h = 1e-3
     q, dq = x0[:2].copy(), x0[2:].copy()
     for k in range(1000):

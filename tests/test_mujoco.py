@@ -13,8 +13,8 @@ from fosmc.models import TwoLinkArm  # noqa: E402
 from fosmc.models.mujoco_model import MujocoModel  # noqa: E402
 from fosmc.models.uncertainty import Uncertainty  # noqa: E402
 from fosmc.plants.mujoco_plant import MujocoPlant  # noqa: E402
-from fosmc.plants.rk4 import CompiledTwoLinkPlant  # noqa: E402
-from fosmc.runner import run  # noqa: E402
+from fosmc.plants.rk4 import CompiledPlant  # noqa: E402
+from fosmc.build import run  # noqa: E402
 
 PAPER_MJCF = EXAMPLES / "paper-arm" / "arm.xml"
 
@@ -68,7 +68,7 @@ def test_closed_loop_on_mujoco_matches_the_closed_form_plant():
     mj = load_config("paper", {**common, "plant.kind": "mujoco", "plant.model": str(PAPER_MJCF)})
     cf = load_config("paper", {**common, "plant.masses": [0.4, 1.2], "disturbance.hold": "step"})
     a, b = run(mj), run(cf)
-    assert a.metadata["disturbance_hold"] == "step" and a.e1.shape == (100_001, 2)
+    assert a.info.disturbance_hold == "step" and a.e1.shape == (100_001, 2)
     assert np.abs(a.e1 - b.e1).max() <= 1e-8
     assert np.abs(a.e1[-1]).max() < 1e-3  # and the run tracks
 
@@ -77,7 +77,7 @@ def test_mujoco_plant_step_equals_closed_form_rk4_with_viscous_friction():
     arm = TwoLinkArm((0.4, 1.2), viscous=(0.3, 0.6))
     model = MujocoModel.from_mjcf(PAPER_MJCF).perturbed(Uncertainty(viscous=(0.3, 0.6)))
     h = 1e-3
-    mj_plant, cf_plant = MujocoPlant(model, h), CompiledTwoLinkPlant(arm)
+    mj_plant, cf_plant = MujocoPlant(model, h), CompiledPlant(arm)
     rng = np.random.default_rng(2)
     for q, dq in states(2, 30):
         tau, td = rng.normal(scale=5, size=2), rng.normal(size=2)

@@ -5,7 +5,7 @@ import pytest
 
 from fosmc.config import load_config
 from fosmc.errors import ConfigError
-from fosmc.runner import run
+from fosmc.build import run
 
 
 def test_noisy_run_is_seeded_and_logs_the_true_state():
@@ -13,7 +13,7 @@ def test_noisy_run_is_seeded_and_logs_the_true_state():
     a, b = run(load_config("paper", base)), run(load_config("paper", base))
     c = run(load_config("paper", {**base, "seed": 1}))
     clean = run(load_config("paper", {"sim.t_final": 0.3}))
-    assert a.metadata["engine"] == "python" and a.metadata["noise_q"] == 1e-4
+    assert a.info.engine == "compiled" and a.info.noise_q == 1e-4
     np.testing.assert_array_equal(a.tau, b.tau)
     assert not np.array_equal(a.tau, c.tau) and not np.array_equal(a.tau, clean.tau)
     np.testing.assert_array_equal(a.e1, a.q - a.qd)  # logged error is the true one
@@ -22,7 +22,7 @@ def test_noisy_run_is_seeded_and_logs_the_true_state():
 
 def test_noise_reaches_the_controller_exactly():
     """Replaying the controller on (true state + the same noise draws) reproduces the torques."""
-    from fosmc.runner import build_scenario
+    from fosmc.build import build_scenario
     from fosmc.references import sample
 
     cfg = load_config("paper", {"sim.t_final": 0.05, "sim.noise_q": 1e-3, "sim.noise_dq": 2e-3, "seed": 7})

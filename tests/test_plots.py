@@ -3,7 +3,7 @@ from matplotlib.figure import Figure
 
 from fosmc import plots
 from fosmc.config import load_config
-from fosmc.runner import run
+from fosmc.build import run
 
 
 def test_envelope_keeps_extremes():

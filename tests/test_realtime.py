@@ -5,7 +5,7 @@ import pytest
 
 from fosmc.config import load_config
 from fosmc.realtime import RealTimeController
-from fosmc.runner import build_scenario, run
+from fosmc.build import build_scenario, run
 
 
 def _closed_loop(rt, sc, cfg, steps):

@@ -2,7 +2,7 @@ import numpy as np
 
 from fosmc.config import load_config
 from fosmc.result import SIGNALS, Result
-from fosmc.runner import run
+from fosmc.build import run
 
 
 def test_save_load_round_trip(tmp_path):
@@ -11,6 +11,6 @@ def test_save_load_round_trip(tmp_path):
     back = Result.load(tmp_path / "r")
     for name in SIGNALS:
         np.testing.assert_array_equal(getattr(back, name), getattr(r, name))
-    assert back.metadata["config"] == r.metadata["config"]
-    assert back.metadata["versions"] == r.metadata["versions"]
+    assert back.info.config == r.info.config
+    assert back.info.versions == r.info.versions
     assert back.status == "ok" and back.label == "AFoIFxTSM"

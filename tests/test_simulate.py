@@ -8,10 +8,10 @@ from fosmc.controllers import AFoIFxTSM
 from fosmc.disturbances import paper_disturbance
 from fosmc.errors import DivergenceError, ShapeError, StepSizeWarning
 from fosmc.models import TwoLinkArm
-from fosmc.plants import CompiledTwoLinkPlant, RK4Plant
+from fosmc.plants import CompiledPlant, RK4Plant
 from fosmc.references import paper_reference
-from fosmc.runner import build_scenario, run
-from fosmc.simulate import simulate
+from fosmc.build import build_scenario, run
+from loops import loop
 
 
 def _paper(t_final=0.3, dt=1e-4, **kw):
@@ -23,15 +23,15 @@ def _paper(t_final=0.3, dt=1e-4, **kw):
 def test_compiled_and_python_plants_agree_on_the_paper_scenario():
     ctrl, kw = _paper()
     true = TwoLinkArm()
-    a = simulate(CompiledTwoLinkPlant(true), ctrl, paper_reference(), paper_disturbance(), **kw)
-    b = simulate(RK4Plant(true), ctrl, paper_reference(), paper_disturbance(), **kw)
+    a = loop(CompiledPlant(true), ctrl, paper_reference(), paper_disturbance(), **kw)
+    b = loop(RK4Plant(true), ctrl, paper_reference(), paper_disturbance(), **kw)
     np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-12)
     np.testing.assert_allclose(a.tau, b.tau, rtol=1e-9, atol=1e-9)
 
 
 def test_logged_signals_are_consistent():
     ctrl, kw = _paper()
-    r = simulate(CompiledTwoLinkPlant(TwoLinkArm()), ctrl, paper_reference(), paper_disturbance(), **kw)
+    r = loop(CompiledPlant(TwoLinkArm()), ctrl, paper_reference(), paper_disturbance(), **kw)
     K = 3001
     assert r.t.shape == (K,) and r.q.shape == (K, 2) and r.xi.shape == (K, 3)
     np.testing.assert_allclose(r.t[1] - r.t[0], 1e-4)
@@ -47,7 +47,7 @@ def test_divergence_reports_time_and_signal_and_keeps_the_partial_result():
     ctrl, kw = _paper(t_final=1.0, dt=1e-3, max_abs_torque=1e7)
     with pytest.warns(StepSizeWarning, match=r"sim.dt = 0.001 s is likely to make the sampled loop diverge"):
         with pytest.raises(DivergenceError, match=r"simulation diverged at t = [0-9.]+ s \(step \d+\): tau\[\d\] = .* exceeds the bound 1e\+07") as info:
-            simulate(CompiledTwoLinkPlant(TwoLinkArm()), ctrl, paper_reference(), paper_disturbance(), **kw)
+            loop(CompiledPlant(TwoLinkArm()), ctrl, paper_reference(), paper_disturbance(), **kw)
     err = info.value
     assert 0 < err.time < 1.0 and err.signal.startswith("tau[")
     r = err.result
@@ -58,7 +58,7 @@ def test_divergence_reports_time_and_signal_and_keeps_the_partial_result():
 def test_state_bound_names_the_state():
     ctrl, kw = _paper(max_abs_state=1.9)
     with pytest.raises(DivergenceError, match=r"at t = 0.0001 s \(step 1\): q\[1\] = 2 exceeds the bound 1.9") as info:
-        simulate(CompiledTwoLinkPlant(TwoLinkArm()), ctrl, paper_reference(), paper_disturbance(), **kw)
+        loop(CompiledPlant(TwoLinkArm()), ctrl, paper_reference(), paper_disturbance(), **kw)
     assert info.value.result.t.size == 2
 
 
@@ -70,30 +70,30 @@ def test_non_finite_state_is_caught():
 
     ctrl, kw = _paper()
     with pytest.raises(DivergenceError, match=r"dq\[0\] is not finite"):
-        simulate(NaNPlant(), ctrl, paper_reference(), paper_disturbance(), **kw)
+        loop(NaNPlant(), ctrl, paper_reference(), paper_disturbance(), **kw)
 
 
 def test_bad_shapes_and_steps():
     ctrl, kw = _paper()
     with pytest.raises(ShapeError, match=r"initial.q0 must have shape \(2,\)"):
-        simulate(RK4Plant(TwoLinkArm()), ctrl, paper_reference(), paper_disturbance(), **{**kw, "q0": [0.5]})
+        loop(RK4Plant(TwoLinkArm()), ctrl, paper_reference(), paper_disturbance(), **{**kw, "q0": [0.5]})
     with pytest.raises(ValueError, match=r"sim.dt = -0.1 is out of range"):
-        simulate(RK4Plant(TwoLinkArm()), ctrl, paper_reference(), paper_disturbance(), **{**kw, "dt": -0.1})
+        loop(RK4Plant(TwoLinkArm()), ctrl, paper_reference(), paper_disturbance(), **{**kw, "dt": -0.1})
 
 
 def test_progress_is_reported():
     ctrl, kw = _paper(t_final=0.05)
     seen = []
-    simulate(CompiledTwoLinkPlant(TwoLinkArm()), ctrl, paper_reference(), paper_disturbance(), progress=seen.append, **kw)
+    loop(CompiledPlant(TwoLinkArm()), ctrl, paper_reference(), paper_disturbance(), progress=seen.append, **kw)
     assert seen[0] == 0.0 and seen[-1] == 1.0 and len(seen) > 10
 
 
 def test_run_from_config_records_metadata():
     cfg = load_config("paper", {"sim.t_final": 0.05})
     r = run(cfg)
-    assert r.metadata["config"]["controller"]["beta"] == 0.99
-    assert set(r.metadata["versions"]) >= {"fosmc", "numpy", "numba", "scipy"}
-    assert r.metadata["t1_bound"] == pytest.approx(0.3378, abs=1e-4)
+    assert r.info.config["controller"]["beta"] == 0.99
+    assert set(r.info.versions) >= {"fosmc", "numpy", "numba", "scipy"}
+    assert r.info.t1_bound == pytest.approx(0.3378, abs=1e-4)
 
 
 def test_scenario_uses_separate_nominal_and_true_models():

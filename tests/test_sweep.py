@@ -17,7 +17,7 @@ require("pyarrow")
 from fosmc.config import load_config  # noqa: E402
 from fosmc.errors import ConfigError  # noqa: E402
 from fosmc.metrics import rms  # noqa: E402
-from fosmc.runner import run  # noqa: E402
+from fosmc.build import run  # noqa: E402
 from fosmc.sweep import StudySpec, load_study, plan, sweep  # noqa: E402
 
 
@@ -72,7 +72,7 @@ def test_failing_runs_are_rows_and_the_study_goes_on(tmp_path):
 def test_resume_after_a_kill_loses_nothing_and_duplicates_nothing(tmp_path):
     study = tmp_path / "study.toml"
     study.write_text('[study]\nname = "resume"\nbase = "paper"\nworkers = 1\n'
-                     '[study.set]\n"sim.t_final" = 2.0\n"disturbance.hold" = "step"\n'
+                     '[study.set]\n"sim.t_final" = 20.0\n'
                      '[study.grid]\n"controller.sigma4" = [' + ", ".join(str(5.0 + i) for i in range(30)) + "]\n")
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "fosmc.cli", "sweep", str(study), "--out", str(out)]

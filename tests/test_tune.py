@@ -9,7 +9,7 @@ require("optuna")
 from fosmc.config import load_config  # noqa: E402
 from fosmc.errors import ConfigError  # noqa: E402
 from fosmc.outputs import run_summary  # noqa: E402
-from fosmc.runner import run  # noqa: E402
+from fosmc.build import run  # noqa: E402
 from fosmc.tune import Objective, tune  # noqa: E402
 
 

@@ -6,7 +6,7 @@ import pytest
 from fosmc.errors import ConfigError
 from fosmc.models import TwoLinkArm
 from fosmc.models.uncertainty import Friction, Inertial, Uncertainty
-from fosmc.plants.rk4 import CompiledTwoLinkPlant, RK4Plant
+from fosmc.plants.rk4 import CompiledPlant, RK4Plant
 
 
 def cloud_inertial(points, masses):
@@ -96,7 +96,7 @@ def test_friction_torque_and_the_compiled_plant_with_friction():
         np.testing.assert_allclose(arm.bias(q, v), TwoLinkArm().bias(q, v) + f.torque(v), atol=1e-13)
         tau, td = rng.normal(size=2), rng.normal(size=(3, 2))
         out_c, out_p = (np.empty(2), np.empty(2)), (np.empty(2), np.empty(2))
-        CompiledTwoLinkPlant(arm).step(q, v, tau, td, 1e-3, *out_c)
+        CompiledPlant(arm).step(q, v, tau, td, 1e-3, *out_c)
         RK4Plant(arm).step(q, v, tau, td, 1e-3, *out_p)
         np.testing.assert_allclose(out_c[0], out_p[0], atol=1e-14)
         np.testing.assert_allclose(out_c[1], out_p[1], atol=1e-12)
@@ -106,7 +106,7 @@ def test_viscous_friction_dissipates_exactly_the_friction_work():
     """Unforced arm without gravity: E(0) - E(T) = integral of dq^T B dq (energy balance)."""
     B = np.array([0.4, 0.8])
     arm = TwoLinkArm(g=0.0, viscous=tuple(B))
-    plant, q, v, h = CompiledTwoLinkPlant(arm), np.array([0.3, 0.5]), np.array([2.0, -1.0]), 1e-3
+    plant, q, v, h = CompiledPlant(arm), np.array([0.3, 0.5]), np.array([2.0, -1.0]), 1e-3
     energy, power = [], []
     for _ in range(3000):
         energy.append(0.5 * v @ arm.mass_matrix(q) @ v)

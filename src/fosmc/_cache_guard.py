@@ -14,17 +14,22 @@ import hashlib
 from pathlib import Path
 
 _KERNEL_FILES = (
+    "_jit.py",
     "signed_power.py",
     "fractional/kernels.py",
-    "controllers/kernels.py",
+    "fractional/methods.py",
+    "controllers/blocks.py",
+    "controllers/layout.py",
+    "controllers/integral_surface.py",
+    "controllers/aftfosmc.py",
+    "models/base.py",
     "models/two_link.py",
-    "loop.py",
-    "models/compiled.py",
-    "plants/rk4.py",
-    "simulate.py",
+    "plants/kernels.py",
+    "engines/step.py",
+    "engines/compiled.py",
     "realtime.py",
     "references.py",
-    "_jit.py",
+    "disturbances.py",
 )
 
 

@@ -1,7 +1,11 @@
-"""The one place that sets how fosmc's compiled kernels are built.
+"""The one place that sets how fosmc's compiled kernels are built, and how a compiled loop calls
+a control law it does not know at compile time.
+
+Kernel options (``kernel``):
 
 * ``cache=True``: compiled code is stored on disk, so a new process does not recompile
-  (see ``_cache_guard`` for why stale entries are dropped).
+  (see ``_cache_guard`` for why stale entries are dropped; it runs when this module is imported,
+  which every compiled module does first).
 * ``nogil=True``: batches run kernels on several threads at once.
 * ``_nrt=False``: the kernels allocate nothing, so numba's reference-counted runtime is not
   needed; without it, passing and slicing arrays costs no atomic reference-count updates,
@@ -13,15 +17,33 @@
   gets bit-identical results; inlined into callers with other flags they would round
   differently, and the sliding-mode loop amplifies last-bit differences.
 * ``inline=True`` inlines the kernel into its callers at numba's IR level.
+
+Control laws and compiled models (``compile_law``, ``handle``, ``call_law``, ``call_mass_bias``): a law's kernel is a plain Python
+function ``step(P, L, S, X)`` (see :mod:`fosmc.controllers.law`) compiled here with one fixed
+signature. Compiled code calls it, and a compiled model's ``mass_bias`` kernel, through its
+address, an integer: the loops are compiled once for every law and model (a function passed as a numba argument would make numba compile the loop
+again for each law and in each process), and crossing from Python costs nothing extra (a
+numba first-class function argument costs about 10 us to unbox). With ``NUMBA_DISABLE_JIT=1``
+the handle is the Python function itself and the same code runs interpreted.
 """
 
 from __future__ import annotations
 
-from numba import njit
+import functools
+
+import numpy as np
+from numba import config as _numba_config
+from numba import njit, types
+
+from ._cache_guard import ensure_fresh_cache
+
+ensure_fresh_cache()
 
 # Reassociation and FMA contraction let LLVM vectorise the sums over exponential modes. No
 # 'nnan'/'ninf': non-finite values still propagate, so divergence is still detected.
 _FASTMATH = {"reassoc", "contract", "nsz", "arcp"}
+
+JIT_DISABLED = bool(_numba_config.DISABLE_JIT)
 
 
 def kernel(fn=None, *, inline: bool = False, fast: bool = False):
@@ -33,3 +55,136 @@ def kernel(fn=None, *, inline: bool = False, fast: bool = False):
     if fn is None:
         return lambda f: njit(**options)(f)
     return njit(**options)(fn)
+
+
+_VEC = types.Array(types.float64, 1, "C")
+_RO_VEC = types.Array(types.float64, 1, "C", readonly=True)
+# P (parameters) and L (layout and codes) are read-only: a kernel that wrote into them would not compile
+LAW_ARGS = (_RO_VEC, types.Array(types.int64, 1, "C", readonly=True), _VEC, _VEC)  # S (state), X (in/out)
+LAW_SIGNATURE = types.void(*LAW_ARGS)
+# a model's mass_bias(p, q, dq, M, b) kernel (fosmc.models.compiled)
+MASS_BIAS_ARGS = (_RO_VEC, _VEC, _VEC, types.Array(types.float64, 2, "C"), _VEC)
+
+
+@functools.cache
+def compile_law(step):
+    """The compiled kernel of a law: ``step(P, L, S, X)`` with float64/int64 contiguous vectors."""
+    if JIT_DISABLED:
+        return step
+    return njit(LAW_SIGNATURE, cache=True, nogil=True, _nrt=False)(step)
+
+
+def handle(compiled, args=LAW_ARGS) -> int:
+    """What compiled code needs to call ``compiled`` (a numba dispatcher) with argument types
+    ``args``: the address of that overload, compiled here if it is not yet. With the JIT
+    disabled, the Python function itself."""
+    if JIT_DISABLED:
+        return getattr(compiled, "py_func", compiled)  # type: ignore[return-value]
+    if tuple(args) not in compiled.overloads:
+        compiled.compile(tuple(args))
+    cres = compiled.overloads[tuple(args)]
+    return cres.library.get_pointer_to_function(cres.fndesc.llvm_func_name)
+
+
+def handle_array(handles) -> np.ndarray:
+    """Handles as the int64 vector compiled code reads (objects when the JIT is disabled)."""
+    return np.array(handles, dtype=object if JIT_DISABLED else np.int64)
+
+
+if JIT_DISABLED:
+
+    def call_law(h, P, L, S, X):
+        h(P, L, S, X)
+
+    def call_mass_bias(h, p, q, dq, M, b):
+        h(p, q, dq, M, b)
+
+    def view1(vec, start, length):
+        return vec[start : start + length]
+
+    def view2(vec, start, rows, cols):
+        return vec[start : start + rows * cols].reshape((rows, cols))
+
+else:
+    from numba.core import cgutils
+    from numba.extending import intrinsic
+    from numba.np.arrayobj import populate_array
+
+    def _compatible(given, wanted) -> bool:
+        return (isinstance(given, types.Array) and given.ndim == wanted.ndim and given.layout == "C"
+                and given.dtype == wanted.dtype and (given.mutable or not wanted.mutable))
+
+    def _address_call(wanted: tuple):
+        """An intrinsic ``f(handle, *args)`` calling the compiled function at address ``handle``
+        with numba's own calling convention (as a direct call between two compiled functions
+        would: the callee's exceptions propagate). Arguments are cast to ``wanted``."""
+
+        def typer(typingctx, h, *given):
+            if not isinstance(h, types.Integer) or len(given) != len(wanted):
+                return None
+            if not all(_compatible(g, w) for g, w in zip(given, wanted)):
+                return None
+
+            def codegen(context, builder, signature, args):
+                fnty = context.call_conv.get_function_type(types.void, wanted)
+                fnptr = builder.inttoptr(args[0], fnty.as_pointer())
+                vals = [context.cast(builder, v, g, w) for v, g, w in zip(args[1:], signature.args[1:], wanted)]
+                status, _ = context.call_conv.call_function(builder, fnptr, types.void, wanted, vals)
+                with cgutils.if_unlikely(builder, status.is_error):
+                    context.call_conv.return_status_propagate(builder, status)
+                return context.get_dummy_value()
+
+            return types.void(h, *given), codegen
+
+        return typer
+
+    def _call_law(typingctx, h, P, L, S, X):
+        return _address_call(LAW_ARGS)(typingctx, h, P, L, S, X)
+
+    def _call_mass_bias(typingctx, h, p, q, dq, M, b):
+        return _address_call(MASS_BIAS_ARGS)(typingctx, h, p, q, dq, M, b)
+
+    call_law = intrinsic(_call_law)
+    call_law.__doc__ = "``call_law(handle, P, L, S, X)``: run the law kernel at ``handle``."
+    call_mass_bias = intrinsic(_call_mass_bias)
+    call_mass_bias.__doc__ = "``call_mass_bias(handle, p, q, dq, M, b)``: run the model kernel at ``handle``."
+
+    def _view(context, builder, vec_type, vec, first, shape, strides, out_type):
+        src = context.make_array(vec_type)(context, builder, vec)
+        out = context.make_array(out_type)(context, builder)
+        itemsize = context.get_constant(types.intp, context.get_abi_sizeof(context.get_data_type(vec_type.dtype)))
+        populate_array(out, data=builder.gep(src.data, [first], inbounds=True),
+                       shape=cgutils.pack_array(builder, shape),
+                       strides=cgutils.pack_array(builder, [builder.mul(s, itemsize) for s in strides]),
+                       itemsize=itemsize, meminfo=src.meminfo, parent=src.parent)
+        return out._getvalue()
+
+    @intrinsic
+    def view1(typingctx, vec, start, length):
+        """``vec[start : start + length]`` without the bounds normalisation of a slice (the
+        layouts in L are built to fit their vectors)."""
+        if not (isinstance(vec, types.Array) and vec.ndim == 1 and vec.layout == "C"):
+            return None
+
+        def codegen(context, builder, signature, args):
+            first, size = (context.cast(builder, v, t, types.intp) for v, t in zip(args[1:], signature.args[1:]))
+            return _view(context, builder, signature.args[0], args[0], first, [size], [context.get_constant(types.intp, 1)],
+                         signature.return_type)
+
+        return vec(vec, start, length), codegen
+
+    @intrinsic
+    def view2(typingctx, vec, start, rows, cols):
+        """``vec[start : start + rows * cols]`` as a C-contiguous (rows, cols) view, without the
+        runtime call that ``reshape`` makes (a contiguous 1-D vector is all this ever views)."""
+        if not (isinstance(vec, types.Array) and vec.ndim == 1 and vec.layout == "C"):
+            return None
+        out_type = types.Array(vec.dtype, 2, "C", readonly=not vec.mutable)
+
+        def codegen(context, builder, signature, args):
+            first, n_rows, n_cols = (context.cast(builder, v, t, types.intp)
+                                     for v, t in zip(args[1:], signature.args[1:]))
+            return _view(context, builder, signature.args[0], args[0], first, [n_rows, n_cols],
+                         [n_cols, context.get_constant(types.intp, 1)], out_type)
+
+        return out_type(vec, start, rows, cols), codegen

@@ -44,9 +44,9 @@ def run(config: str, sets: tuple[str, ...], out: str, plots: bool) -> None:
     Writes result.npz/result.json, config.toml, summary.json and plots into --out. A diverging
     run saves what it computed and exits with status 1.
     """
+    from .build import run as run_config
     from .config import load_config
     from .outputs import write_run
-    from .runner import run as run_config
 
     try:
         cfg = load_config(config, _overrides(sets))

@@ -1,29 +1,33 @@
-"""Frozen, validated run configurations, loaded from TOML.
+"""Frozen, validated run configurations, loaded from TOML: the only place that speaks dotted
+keys (``controller.beta``) and turns lower-level errors into a :class:`~fosmc.errors.ConfigError`
+naming the key. It imports nothing that builds or runs a simulation (nor numba).
 
-Unknown keys are rejected and every error names its dotted key. Built-in configs (``paper``,
-...) live in ``fosmc/configs/*.toml`` and are addressed by name wherever a path is accepted.
+Unknown keys are rejected. Built-in configs (``paper``, ...) live in ``fosmc/configs/*.toml``
+and are addressed by name wherever a path is accepted.
 
-One flat ``[controller]`` table serves every ``controller.kind``. The reconstructed baseline
-``aftfosmc`` reads the proposed method's gains under SPEC 7.1's mapping: lambda = mu1,
-gamma = mu11, alpha = beta, k2 = sigma4, rho = gamma1, k1 = sigma5. ``ablation`` forces
-sigma1 = sigma2 = mu2 = 0 and gamma2 = 1. Gains a kind does not use are ignored by it.
+One flat ``[controller]`` table serves every ``controller.kind``: each control law reads the
+keys it needs through its own ``from_config`` (:mod:`fosmc.controllers.registry`). A key no law
+reads is an error; a key the chosen law does not read, given a value other than its default,
+is a :class:`~fosmc.errors.ConfigWarning` naming the key and the law (switching
+``controller.kind`` on a config written for another law works, and says what no longer
+applies). The validated table holds every key the chosen law reads, defaults filled in, plus the
+other keys as given.
 """
 
 from __future__ import annotations
 
 import tomllib
+import warnings
 from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
 import tomli_w
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from .controllers.gains import Adaptation, KnownBounds, SurfaceGains
-from .errors import ConfigError, GainError
-from .models.two_link import TwoLinkArm
-
-_G, _A, _B, _ARM = SurfaceGains(), Adaptation(), KnownBounds(), TwoLinkArm()
+from .controllers import registry
+from .controllers.keys import ControllerKeys
+from .errors import ConfigError, ConfigWarning
 
 
 
@@ -46,44 +50,81 @@ class PlantConfig(_Strict):
     nominal_model: str | None = Field(None, description="the controller's model if not plant.model (.urdf or .xml)")
     gravity: list[float] | None = Field(None, description="world gravity (m/s^2); default: Pinocchio's / the MJCF's")
     contacts: bool = Field(False, description="keep MuJoCo contacts enabled")
-    # the paper's closed-form arm (kind = "two_link")
-    masses: tuple[float, float] = _ARM.masses
-    l1: float = _ARM.l1
-    r1: float = _ARM.r1
-    r2: float = _ARM.r2
-    J1: float = _ARM.J1
-    J2: float = _ARM.J2
-    g: float = _ARM.g
+    # the paper's closed-form arm (kind = "two_link"): Table 2 with the true masses m^ (the
+    # defaults of fosmc.models.TwoLinkArm; a test keeps both equal)
+    masses: tuple[float, float] = (0.5, 1.5)
+    l1: float = 1.0
+    r1: float = 0.5
+    r2: float = 0.85
+    J1: float = 5.0
+    J2: float = 5.0
+    g: float = 9.8
     m11: Literal["corrected", "printed"] = "corrected"
 
 
-class ControllerConfig(_Strict):
-    kind: Literal["afoifxtsm", "foifxtsm", "aftfosmc", "ablation"] = "afoifxtsm"
-    sigma1: float = _G.sigma1
-    sigma2: float = _G.sigma2
-    sigma3: float = _G.sigma3
-    alpha1: float = _G.alpha1
-    alpha2: float = _G.alpha2
-    beta: float = _G.beta
-    mu1: float = _G.mu1
-    mu2: float = _G.mu2
-    mu11: float = _G.mu11
-    mu22: float = _G.mu22
-    sigma4: float = _G.sigma4
-    sigma5: float = _G.sigma5
-    gamma1: float = _G.gamma1
-    gamma2: float = _G.gamma2
-    eta1: float = _A.eta1
-    eta2: float = _A.eta2
-    eta3: float = _A.eta3
-    xi0: tuple[float, float, float] = _A.xi0
-    xi: tuple[float, float, float] = (_B.xi1, _B.xi2, _B.xi3)
-    switching: Literal["sign", "sat", "tanh"] = "sign"
-    boundary_layer: float = 0.0
-    fractional_method: Literal["soe", "gl", "gl-direct", "pi-direct", "oustaloup"] = "soe"
-    caputo: bool = False
-    soe_tolerance: float = 1e-8
+SHARED_CONTROLLER_KEYS = ("kind", "nominal_masses")
+
+
+class ControllerConfig(BaseModel):
+    """``kind`` (a registered law), ``nominal_masses`` (the controller's two-link model, for
+    ``plant.kind = "two_link"``) and the law keys, read by the chosen law (module docstring)."""
+
+    model_config = ConfigDict(extra="allow", frozen=True)
+    kind: str = "afoifxtsm"
     nominal_masses: tuple[float, float] = (0.4, 1.2)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _read_by_the_law(cls, data: Any) -> Any:
+        if not isinstance(data, dict):
+            return data
+        resolved, message = resolve_controller(data)
+        if message:
+            warnings.warn(message, ConfigWarning, stacklevel=2)
+        return resolved
+
+    def ignored(self) -> str | None:
+        """The warning for keys the chosen law does not read (None when there are none)."""
+        return resolve_controller(self.model_dump())[1]
+
+
+def resolve_controller(table: dict[str, Any]) -> tuple[dict[str, Any], str | None]:
+    """The ``[controller]`` table as the chosen law reads it: (every key the law reads, with
+    defaults, then the other given keys; the ignored-keys warning or None)."""
+    table = dict(table)
+    kind = table.get("kind", "afoifxtsm")
+    if not isinstance(kind, str):
+        raise ConfigError(f"controller.kind = {kind!r}: expected the name of a control law ({', '.join(registry.kinds())})")
+    law = registry.get(kind)
+    known = registry.all_keys()
+    unknown = [k for k in table if k not in known and k not in SHARED_CONTROLLER_KEYS]
+    if unknown:
+        allowed = ", ".join(sorted([*known, *SHARED_CONTROLLER_KEYS]))
+        raise ConfigError("; ".join(f"controller.{k}: unknown key (allowed here: {allowed})" for k in unknown))
+    law_table = {k: v for k, v in table.items() if k not in SHARED_CONTROLLER_KEYS}
+    reader = ControllerKeys(law_table)
+    law.from_config(reader)
+    resolved = {k: table[k] for k in SHARED_CONTROLLER_KEYS if k in table}
+    resolved["kind"] = kind
+    resolved.update(reader.read)
+    unread = {k: v for k, v in law_table.items() if k not in reader.read}
+    resolved.update(unread)
+    changed = [k for k, v in unread.items() if not _same(v, known[k])]
+    message = None
+    if changed:
+        listed = ", ".join(f"controller.{k} = {unread[k]!r}" for k in changed)
+        message = (f"controller.kind = {kind!r} ({law.label or law.__name__}) does not read {listed}: "
+                   f"{'this key has' if len(changed) == 1 else 'these keys have'} no effect on the run")
+    return resolved, message
+
+
+def _same(value: Any, default: Any) -> bool:
+    """Equal as config values (1 and 1.0 are; true and 1 are not)."""
+    if isinstance(value, (list, tuple)) and isinstance(default, (list, tuple)):
+        return len(value) == len(default) and all(_same(a, b) for a, b in zip(value, default))
+    if isinstance(value, bool) or isinstance(default, bool):
+        return value is default
+    return value == default
 
 
 class ReferenceConfig(_Strict):
@@ -141,7 +182,7 @@ class Config(_Strict):
     seed: int = 0
     sim: SimConfig = SimConfig()
     plant: PlantConfig = PlantConfig()
-    controller: ControllerConfig = ControllerConfig()
+    controller: ControllerConfig = Field(default_factory=ControllerConfig)
     reference: ReferenceConfig = ReferenceConfig()
     disturbance: DisturbanceConfig = DisturbanceConfig()
     uncertainty: UncertaintyConfig = UncertaintyConfig()
@@ -153,6 +194,12 @@ class Config(_Strict):
 
     def to_toml(self) -> str:
         return tomli_w.dumps(_drop_none(self.to_dict()))
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """What this config was warned about when it was validated (keys that have no effect)."""
+        message = self.controller.ignored()
+        return (message,) if message else ()
 
     def with_overrides(self, overrides: dict[str, Any]) -> "Config":
         data = self.to_dict()
@@ -180,6 +227,9 @@ def _allowed_keys(model: type[BaseModel], loc: tuple) -> list[str]:
 def _format_validation(err: ValidationError) -> str:
     lines = []
     for e in err.errors():
+        if isinstance(e.get("ctx", {}).get("error"), ConfigError):  # raised by a law's reading of its keys
+            lines.append(str(e["ctx"]["error"]))
+            continue
         key = ".".join(str(p) for p in e["loc"])
         if e["type"] == "extra_forbidden":
             allowed = ", ".join(_allowed_keys(Config, e["loc"]))
@@ -195,22 +245,10 @@ def config_from_dict(data: dict[str, Any]) -> Config:
         cfg = Config.model_validate(data)
     except ValidationError as err:
         raise ConfigError(_format_validation(err)) from None
-    check_gains(cfg)
     if cfg.plant.kind != "two_link" and not cfg.plant.model:
         raise ConfigError(f"plant.model is required for plant.kind = {cfg.plant.kind!r} "
                           f"(a {'URDF' if cfg.plant.kind == 'pinocchio' else 'MJCF'} path)")
     return cfg
-
-
-def check_gains(cfg: Config) -> None:
-    """Build the controller's gain objects so that range errors surface at load time."""
-    from .runner import controller_parts
-
-    try:
-        controller_parts(cfg.controller)
-    except GainError as e:
-        key = e.name.split("(")[-1].rstrip(")") if "(" in e.name else e.name
-        raise ConfigError(f"controller.{key} = {e.value!r} is out of range: must satisfy {e.allowed}") from None
 
 
 def _set_dotted(data: dict[str, Any], key: str, value: Any) -> None:

@@ -1,7 +1,10 @@
 """External torque disturbances tau_d(t): sums of sinusoids plus a constant, per joint.
 
 tau_d,i(t) = offset_i + sum_k amplitudes[i, k] sin(frequencies[i, k] t + phases[i, k]).
-``evaluate(t)`` returns shape ``(T, n)``.
+``evaluate(t)`` returns shape ``(T, n)``. Each distinct (frequency, phase) is evaluated once
+per time (the paper's two joints share sin 10t), terms with zero amplitude are skipped, and
+each joint adds its terms in the order k = 0, 1, ...: the values are those of the formula
+evaluated term by term.
 """
 
 from __future__ import annotations
@@ -10,7 +13,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._jit import kernel
 from .errors import ConfigError
+
+
+_BLOCK = 4096
+
+
+@kernel
+def _combine(offset, amplitudes, term, sines, out):
+    """out[j, i] = offset_i + sum_k amplitudes[i, k] sines[term[i, k], j] (terms with term -1 skipped)."""
+    n, m = amplitudes.shape
+    for j in range(out.shape[0]):
+        for i in range(n):
+            acc = offset[i]
+            for k in range(m):
+                u = term[i, k]
+                if u >= 0:
+                    acc = acc + amplitudes[i, k] * sines[u, j]
+            out[j, i] = acc
 
 
 @dataclass(frozen=True, eq=False)
@@ -25,12 +46,26 @@ class SinusoidalDisturbance:
         return self.offset.size
 
     def evaluate(self, t):
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        out = np.broadcast_to(self.offset, (t.size, self.n)).copy()
-        for i in range(self.n):
-            for k in range(self.amplitudes.shape[1]):
+        t = np.ascontiguousarray(np.atleast_1d(np.asarray(t, dtype=float)))
+        n, m = self.amplitudes.shape
+        unique: dict[tuple[float, float], int] = {}
+        term = np.full((n, m), -1, dtype=np.int64)
+        for i in range(n):
+            for k in range(m):
                 if self.amplitudes[i, k] != 0.0:
-                    out[:, i] += self.amplitudes[i, k] * np.sin(self.frequencies[i, k] * t + self.phases[i, k])
+                    term[i, k] = unique.setdefault((float(self.frequencies[i, k]), float(self.phases[i, k])), len(unique))
+        out = np.empty((t.size, n))
+        offset = np.ascontiguousarray(self.offset, dtype=float)
+        amplitudes = np.ascontiguousarray(self.amplitudes, dtype=float)
+        sines = np.empty((len(unique), min(t.size, _BLOCK)))
+        for a in range(0, t.size, _BLOCK):  # in blocks, so the sines stay in cache
+            tb = t[a : a + _BLOCK]
+            sb = sines[:, : tb.size]
+            for (f, ph), u in unique.items():  # numpy's vectorised sine: twice as fast as a scalar loop
+                np.multiply(f, tb, out=sb[u])
+                sb[u] += ph
+                np.sin(sb[u], out=sb[u])
+            _combine(offset, amplitudes, term, sb, out[a : a + _BLOCK])
         return out
 
 

@@ -17,13 +17,29 @@ class ConfigError(FosmcError, ValueError):
 
 
 class GainError(FosmcError, ValueError):
-    """A controller gain is outside the range the paper's stability proof needs."""
+    """A controller gain is outside the range its law's stability proof needs.
+
+    ``name`` is the gain's field name in its gains dataclass (``"beta"``, ``"xi0[1]"``); the
+    config boundary reports it under the config key that set it (``controller.beta``).
+    """
 
     def __init__(self, name: str, value: float, allowed: str):
         self.name = name
         self.value = value
         self.allowed = allowed
         super().__init__(f"gain {name} = {value!r} is out of range: must satisfy {allowed}")
+
+
+class OptionError(FosmcError, ValueError):
+    """A setting that is not a gain (switching function, operator method, step, tolerance) has
+    a value outside its allowed set or range. ``name`` is the setting, ``allowed`` the rule."""
+
+    def __init__(self, name: str, value: Any, allowed: str, *, reason: str | None = None):
+        self.name = name
+        self.value = value
+        self.allowed = allowed
+        rule = reason or (f"is not {allowed}" if allowed.startswith("one of") else f"is out of range: must be {allowed}")
+        super().__init__(f"{name} = {value!r} {rule}")
 
 
 class ShapeError(FosmcError, ValueError):
@@ -48,6 +64,10 @@ class DivergenceError(FosmcError, RuntimeError):
         self.signal = signal
         self.result = result
         super().__init__(message)
+
+
+class ConfigWarning(UserWarning):
+    """A config key was given a value that the chosen control law does not read."""
 
 
 class StepSizeWarning(UserWarning):

@@ -1,4 +1,4 @@
-"""Writing one run's outputs: result files, summary.json and the standard plots."""
+"""Writing one run's outputs: result files, summary.json, config.toml and the standard plots."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from . import metrics, plots
+from . import metrics
 from .config import Config
 from .result import Result
 
@@ -16,19 +16,23 @@ def run_summary(result: Result, cfg: Config) -> dict[str, Any]:
         result,
         settle_threshold=cfg.metrics.settle_threshold,
         transient=cfg.metrics.transient,
-        t1=result.metadata.get("t1_bound"),
+        t1=result.info.t1_bound,
     )
 
 
-def write_run(result: Result, cfg: Config, out: str | Path, *, with_plots: bool = True) -> dict[str, Any]:
-    """Save result, summary.json, config.toml and (optionally) the standard PNG plots into ``out``."""
+def write_run(result: Result, cfg: Config, out: str | Path, *, with_plots: bool = True,
+              summary: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Save result, summary.json, config.toml and (optionally) the standard PNG plots into
+    ``out``; returns the summary (``summary`` if given, else computed)."""
     out = Path(out)
     result.save(out)
     (out / "config.toml").write_text(cfg.to_toml())
-    summary = run_summary(result, cfg)
-    summary["message"] = result.metadata.get("message", "")
+    summary = dict(run_summary(result, cfg) if summary is None else summary)
+    summary["message"] = result.info.message
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     if with_plots:
+        from . import plots  # matplotlib: only when plots are written
+
         for name, fig in plots.standard_figures(result).items():
             plots.save_figure(fig, out / name)
     return summary

@@ -129,7 +129,10 @@ class QuinticReference:
         return self.start + d * p, d * dp, d * ddp
 
 
-@kernel
+PRECOMPUTED = -1  # for the loops: a reference without a compiled form, sampled beforehand
+
+
+@kernel(inline=True)
 def reference_eval(kind, rp, t, qd, dqd, ddqd):
     """Compiled q_d, q_d', q_d'' at one time t for a reference packed by ``packed()``."""
     n = int(rp[0])

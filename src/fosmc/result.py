@@ -1,7 +1,9 @@
 """The result of one simulation, and its on-disk format.
 
-A result directory holds ``result.npz`` (every logged signal, time-major) and ``result.json``
-(metadata: status, message, the full config, seed, package versions, controller label). Signals:
+A result directory holds ``result.npz`` (every logged signal, time-major, uncompressed: a
+10 s paper run is 20 MB and saves in about 20 ms, where compression took 0.65 s for a third
+of the size) and ``result.json`` (the :class:`RunInfo`: status, message, engine, the full
+config, seed, package versions, label). Signals:
 
 ===========  ===========  ===========================================
 name         shape        meaning
@@ -20,7 +22,9 @@ xi           (K, 3)       adaptive estimates used at t_k
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -30,7 +34,47 @@ import numpy as np
 SIGNALS = ("t", "q", "dq", "qd", "dqd", "e1", "tau", "tau_d", "s", "e2", "xi")
 
 
-@dataclass
+@dataclass(frozen=True)
+class RunInfo:
+    """What a result knows about its run. ``status`` is ``ok`` or ``diverged`` (then
+    ``message`` says when and why); ``engine`` is ``compiled`` or ``python``; ``config`` is the
+    config as a dict (None for scenarios built by hand); ``warnings`` are the warnings fosmc
+    issued for the run."""
+
+    status: str = "ok"
+    message: str = ""
+    label: str = ""
+    engine: str = ""
+    dt: float = float("nan")
+    t_final: float = float("nan")
+    n_joints: int = 0
+    disturbance_hold: str = ""
+    noise_q: float = 0.0
+    noise_dq: float = 0.0
+    seed: int | None = None
+    t1_bound: float | None = None
+    joint_names: tuple[str, ...] = ()
+    config: dict[str, Any] | None = field(default=None, repr=False)
+    versions: dict[str, str] = field(default_factory=dict, repr=False)
+    warnings: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["joint_names"] = list(self.joint_names)
+        d["warnings"] = list(self.warnings)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "RunInfo":
+        names = {f.name for f in dataclasses.fields(cls)}
+        kw = {k: v for k, v in d.items() if k in names}
+        for key in ("joint_names", "warnings"):
+            if key in kw:
+                kw[key] = tuple(kw[key])
+        return cls(**kw)
+
+
+@dataclass(frozen=True, eq=False)
 class Result:
     t: np.ndarray
     q: np.ndarray
@@ -43,30 +87,39 @@ class Result:
     s: np.ndarray
     e2: np.ndarray
     xi: np.ndarray
-    metadata: dict[str, Any] = field(default_factory=dict)
+    info: RunInfo = RunInfo()
 
     @property
     def status(self) -> str:
-        return self.metadata.get("status", "ok")
+        return self.info.status
 
     @property
     def label(self) -> str:
-        return self.metadata.get("label", "")
+        return self.info.label
 
     @property
     def dt(self) -> float:
         return float(self.t[1] - self.t[0]) if self.t.size > 1 else float("nan")
 
-    def truncated(self, k: int) -> "Result":
-        """The first k samples."""
-        arrays = {name: getattr(self, name)[:k].copy() for name in SIGNALS}
-        return Result(**arrays, metadata=dict(self.metadata))
+    def replace(self, **info_changes) -> "Result":
+        """The same signals with some RunInfo fields changed (e.g. ``label=``)."""
+        return dataclasses.replace(self, info=dataclasses.replace(self.info, **info_changes))
+
+    def signals(self) -> dict[str, np.ndarray]:
+        return {name: getattr(self, name) for name in SIGNALS}
 
     def save(self, directory: str | Path) -> Path:
+        """Write result.npz and result.json into ``directory``; each file is written to a
+        temporary name first and renamed, so a killed save never leaves a half-written file."""
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(directory / "result.npz", **{name: getattr(self, name) for name in SIGNALS})
-        (directory / "result.json").write_text(json.dumps(self.metadata, indent=2, default=_json_default))
+        tmp = directory / "result.npz.tmp"
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **self.signals())
+        os.replace(tmp, directory / "result.npz")
+        tmp = directory / "result.json.tmp"
+        tmp.write_text(json.dumps(self.info.to_dict(), indent=2, default=_json_default))
+        os.replace(tmp, directory / "result.json")
         return directory
 
     @classmethod
@@ -74,8 +127,8 @@ class Result:
         directory = Path(directory)
         with np.load(directory / "result.npz") as data:
             arrays = {name: data[name] for name in SIGNALS}
-        metadata = json.loads((directory / "result.json").read_text())
-        return cls(**arrays, metadata=metadata)
+        info = RunInfo.from_dict(json.loads((directory / "result.json").read_text()))
+        return cls(**arrays, info=info)
 
 
 def _json_default(obj: Any) -> Any:

@@ -9,9 +9,6 @@ from __future__ import annotations
 import numpy as np
 from ._jit import kernel
 
-SWITCHING_CODES = {"sign": 0, "sat": 1, "tanh": 2}
-
-
 @kernel(inline=True)
 def sig(x: float, a: float) -> float:
     """Signed power |x|^a sign(x) of a scalar; 0 at x = 0."""
@@ -46,7 +43,8 @@ def abs_pow_times(x: float, a: float, v: float) -> float:
 
 @kernel(inline=True)
 def switch(s: float, code: int, width: float) -> float:
-    """Switching function: 0 sign(s), 1 sat(s/width), 2 tanh(s/width)."""
+    """Switching function by code (the index in ``fosmc.controllers.options.SWITCHING``):
+    0 sign(s), 1 sat(s/width), 2 tanh(s/width)."""
     if code == 0:
         if s > 0.0:
             return 1.0

@@ -1,194 +1,236 @@
-"""The one fixed-step sampled-data loop (SPEC 8.2).
+"""The one fixed-step sampled-data loop: ``simulate(scenario, *, engine, progress) -> Result``.
 
-At every sample t_k = k dt the controller reads (q_k, dq_k) and the reference, computes tau_k,
-and the plant advances over [t_k, t_k + dt] by RK4 with tau_k held (zero-order hold) and
-tau_d(t) evaluated at the RK4 stage times. The controller also runs at the last sample so that
-every signal has K = N + 1 samples.
+At every sample t_k = k dt the controller reads (q_k, dq_k) (plus measurement noise, if any)
+and the reference, computes tau_k, and the plant advances over [t_k, t_k + dt] by RK4 with tau_k
+held (zero-order hold) and tau_d at the RK4 stage times (or held, see ``disturbance_hold``).
+The controller also runs at the last sample so that every signal has K = N + 1 samples.
+
+Engines (the per-sample steps are shared, :mod:`fosmc.engines.step`):
+
+* ``compiled``: the whole loop in one compiled function (:mod:`fosmc.engines.compiled`), when
+  the plant and the controller's nominal model both declare a compiled form;
+* ``python``: the same steps called once per sample from Python around a Python plant or
+  nominal model (:mod:`fosmc.engines.python`);
+* ``auto`` (default): ``compiled`` where possible. Both give the same numbers.
 """
 
 from __future__ import annotations
 
+import functools
 import math
+import platform
+import sys
 import warnings
-from typing import Any, Callable
+from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
-from .errors import DivergenceError, ShapeError, StepSizeWarning
-from .loop import SIGNAL_NAMES, _first_bad, model_loop, two_link_loop
-from .models.two_link import TwoLinkArm
-from .plants.rk4 import CompiledModelPlant, CompiledTwoLinkPlant
+from .controllers.layout import io_size
+from .errors import DivergenceError, OptionError, ShapeError, StepSizeWarning
+from .models.base import compiled_form_of
+from .references import PRECOMPUTED
 from .references import sample as sample_reference
-from .result import Result
+from .result import Result, RunInfo
+from .scenario import Scenario
 
 ENGINES = ("auto", "compiled", "python")
-HOLDS = ("stage", "step")
 
 
-def compiled_available(plant, controller) -> bool:
-    """True when plant and nominal model can run inside a compiled loop: the two-link arm's own
-    loop, or the model-generic loop for CompiledModel plants (any nominal model with a callback)."""
-    if isinstance(plant, CompiledTwoLinkPlant) and isinstance(controller.nominal, TwoLinkArm):
-        return True
-    return isinstance(plant, CompiledModelPlant) and hasattr(controller.nominal, "callback")
+@dataclass(eq=False)
+class LoopArrays:
+    """Every array one run reads and writes (time-major), and the law's state S and io X."""
+
+    t: np.ndarray
+    ref_kind: int  # the reference's compiled kind, or PRECOMPUTED (then qd, dqd, ddqd are its samples)
+    rp: np.ndarray  # the compiled reference's parameters
+    qd: np.ndarray
+    dqd: np.ndarray
+    ddqd: np.ndarray  # (0, n) for a compiled reference: the loop evaluates it at each sample
+    e1: np.ndarray
+    td_all: np.ndarray  # (2N + 1, n): tau_d at t_k and t_k + dt/2
+    noise_q: np.ndarray  # (N + 1, n), or (0, n) without noise
+    noise_dq: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    tau: np.ndarray
+    s: np.ndarray
+    e2: np.ndarray
+    xi: np.ndarray
+    S: np.ndarray
+    X: np.ndarray
 
 
-def simulate(
-    plant,
-    controller,
-    reference,
-    disturbance,
-    *,
-    dt: float,
-    t_final: float,
-    q0,
-    dq0,
-    max_abs_state: float = 1e4,
-    max_abs_torque: float = 1e9,
-    metadata: dict[str, Any] | None = None,
-    progress: Callable[[float], None] | None = None,
-    engine: str = "auto",
-    disturbance_hold: str = "auto",
-    measurement_noise: tuple[float, float] = (0.0, 0.0),
-    noise_seed: int = 0,
-) -> Result:
-    """Run one closed loop and return its :class:`Result`.
+def compiled_unavailable(sc: Scenario, hold: str) -> str | None:
+    """Why ``sc`` cannot run in the compiled engine (None when it can)."""
+    if compiled_form_of(sc.plant) is None:
+        return f"the plant ({type(sc.plant).__name__}) is stepped from Python"
+    if compiled_form_of(sc.controller.nominal) is None:
+        return f"the nominal model ({type(sc.controller.nominal).__name__}) is evaluated from Python"
+    return None
 
-    Raises :class:`DivergenceError` (with ``.result`` holding everything computed so far) when
-    q, dq, tau or s becomes non-finite or |q|, |dq| exceed ``max_abs_state`` or |tau| exceeds
-    ``max_abs_torque``. Warns (:class:`StepSizeWarning`) when ``dt`` is in the region where the
+
+def resolve_hold(requested: str, plant) -> str:
+    holds = tuple(getattr(plant, "disturbance_holds", ("stage", "step")))
+    if requested == "auto":
+        return holds[0]
+    if requested not in holds:
+        raise OptionError("disturbance.hold", requested, f"one of {('auto', *holds)}",
+                          reason=f"is not possible with {type(plant).__name__}: it holds the disturbance over each "
+                                 f"step (use {' or '.join(repr(h) for h in ('auto', *holds))})")
+    return requested
+
+
+@functools.cache
+def _core_versions() -> dict[str, str]:
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {"python": platform.python_version()}
+    for dist in ("fosmc", "numpy", "scipy", "numba"):
+        try:
+            out[dist] = version(dist)
+        except PackageNotFoundError:  # pragma: no cover - a source checkout without metadata
+            out[dist] = "?"
+    return out
+
+
+def versions() -> dict[str, str]:
+    """Versions of Python, fosmc, numpy, scipy, numba, and of Pinocchio/MuJoCo when loaded."""
+    out = dict(_core_versions())
+    for name in ("pinocchio", "mujoco"):
+        if (mod := sys.modules.get(name)) is not None:
+            out[name] = getattr(mod, "__version__", "?")
+    return out
+
+
+def simulate(scenario: Scenario, *, engine: str = "auto", progress: Callable[[float], None] | None = None) -> Result:
+    """Run one closed loop and return its :class:`~fosmc.result.Result`.
+
+    Raises :class:`~fosmc.errors.DivergenceError` (with ``.result`` holding everything computed
+    so far) when q, dq, tau or s becomes non-finite, or |q|, |dq| exceed
+    ``scenario.run.max_abs_state`` or |tau| exceeds ``max_abs_torque``. Warns
+    (:class:`~fosmc.errors.StepSizeWarning`) when the step is in the region where the
     controller's sampled loop is known to ring or diverge. ``progress`` is called with the
-    completed fraction about every 2 % of the run.
-
-    ``engine``: ``compiled`` runs the whole loop in one compiled function (two-link arm with a
-    two-link nominal model), ``python`` steps plant and controller from Python (any plant),
-    ``auto`` picks ``compiled`` where it is available. Both give the same numbers.
-
-    ``disturbance_hold``: ``stage`` evaluates tau_d at the RK4 stage times, ``step`` holds
-    tau_d(t_k) over the step (what a MuJoCo plant does), ``auto`` takes the plant's
-    ``disturbance_hold`` attribute (``stage`` if it has none).
-
-    ``measurement_noise = (std_q, std_dq)``: the controller reads q + N(0, std_q^2) and
-    dq + N(0, std_dq^2), white per sample and joint, seeded by ``noise_seed``; the logged q, dq
-    are the true state. Noisy runs use the Python-driven engine.
+    completed fraction about every 2 % of the run. ``engine``: see the module docstring.
     """
+    sc, spec = scenario, scenario.run
     if engine not in ENGINES:
-        raise ValueError(f"engine = {engine!r} is not one of {ENGINES}")
-    plant_hold = getattr(plant, "disturbance_hold", "stage")
-    hold = plant_hold if disturbance_hold == "auto" else disturbance_hold
-    if hold not in HOLDS:
-        raise ValueError(f"disturbance.hold = {disturbance_hold!r} is not one of {('auto', *HOLDS)}")
-    if hold == "stage" and plant_hold == "step":
-        raise ValueError(f"disturbance.hold = 'stage' is not possible with {type(plant).__name__}: "
-                         "it holds the disturbance over each step (use 'step' or 'auto')")
-    std_q, std_dq = (float(v) for v in measurement_noise)
-    if not (std_q >= 0 and std_dq >= 0 and math.isfinite(std_q + std_dq)):
-        raise ValueError(f"sim.noise_q, sim.noise_dq = {measurement_noise!r} are out of range: must be >= 0")
-    noisy = std_q > 0 or std_dq > 0
-    can_compile = compiled_available(plant, controller) and hold == "stage" and not noisy
-    use_compiled = can_compile if engine == "auto" else engine == "compiled"
-    if use_compiled and not can_compile:
-        raise ValueError("engine = 'compiled' needs a CompiledTwoLinkPlant with a TwoLinkArm nominal model, "
-                         "or a CompiledModelPlant with a compiled nominal model, disturbance_hold = 'stage' "
-                         "and no measurement noise")
-    if not (dt > 0 and math.isfinite(dt)):
-        raise ValueError(f"sim.dt = {dt!r} is out of range: must be > 0")
-    if not (t_final > 0 and math.isfinite(t_final)):
-        raise ValueError(f"sim.t_final = {t_final!r} is out of range: must be > 0")
-    n = controller.n
-    N = int(round(t_final / dt))
-    q0 = np.asarray(q0, dtype=float)
-    dq0 = np.asarray(dq0, dtype=float)
+        raise OptionError("engine", engine, f"one of {ENGINES}")
+    ctrl = sc.controller
+    hold = resolve_hold(spec.disturbance_hold, sc.plant)
+    reason = compiled_unavailable(sc, hold)
+    use_compiled = reason is None if engine == "auto" else engine == "compiled"
+    if use_compiled and reason is not None:
+        raise OptionError("engine", engine, "'python' here: 'compiled' needs a CompiledPlant and a nominal model "
+                          f"with a compiled form, and {reason}")
+    n, dt, N = ctrl.n, spec.dt, spec.steps
+    q0, dq0 = np.asarray(spec.q0, dtype=float), np.asarray(spec.dq0, dtype=float)
     for name, v in (("initial.q0", q0), ("initial.dq0", dq0)):
         if v.shape != (n,):
             raise ShapeError(f"{name} must have shape ({n},), got {v.shape}")
-    if message := controller.step_size_check(dt):
+    notes = []
+    if message := ctrl.step_size_check(dt):
         warnings.warn(message, StepSizeWarning, stacklevel=2)
+        notes.append(message)
+    if sc.config is not None:
+        notes = [*getattr(sc.config, "warnings", ()), *notes]
 
-    t = np.arange(N + 1) * dt
-    qd, dqd, ddqd = sample_reference(reference, t)
-    stage_t = np.arange(2 * N + 1) * (dt / 2)
-    td_all = np.ascontiguousarray(disturbance.evaluate(stage_t))
-    if qd.shape != (N + 1, n) or td_all.shape != (2 * N + 1, n):
-        raise ShapeError(f"reference and disturbance must have {n} joints, like the controller")
-
-    q = np.empty((N + 1, n))
-    dq = np.empty((N + 1, n))
-    tau = np.zeros((N + 1, n))
-    s = np.zeros((N + 1, n))
-    e2 = np.zeros((N + 1, n))
-    xi = np.zeros((N + 1, 3))
-    q[0], dq[0] = q0, dq0
-    state = controller.init_state()
-    meta = dict(metadata or {})
-    meta.setdefault("label", controller.label)
-    meta.update(dt=dt, t_final=N * dt, n_joints=n, status="ok", message="", disturbance_hold=hold)
-
-    def build(k_end: int) -> Result:
-        return Result(t[:k_end], q[:k_end], dq[:k_end], qd[:k_end], dqd[:k_end], q[:k_end] - qd[:k_end],
-                      tau[:k_end], td_all[: 2 * k_end - 1 : 2], s[:k_end], e2[:k_end], xi[:k_end], meta)
-
-    def fail(k: int, signal: str, i: int, value: float, bound: float, k_end: int):
-        reason = "is not finite" if not math.isfinite(value) else f"= {value:.4g} exceeds the bound {bound:g}"
-        msg = f"simulation diverged at t = {t[k]:.6g} s (step {k}): {signal}[{i}] {reason}"
-        meta.update(status="diverged", message=msg)
-        raise DivergenceError(msg, time=float(t[k]), signal=f"{signal}[{i}]", result=build(k_end))
-
-    every = max(N // 50, 1)
-    meta["engine"] = "compiled" if use_compiled else "python"
+    a = _arrays(sc, N, n, q0, dq0)
+    status = np.zeros(4, dtype=np.int64)
+    hold_code = ("stage", "step").index(hold)
     if use_compiled:
-        st = state
-        status = np.zeros(4, dtype=np.int64)
+        _run_compiled(sc, a, hold_code, status, progress)
+    else:
+        from .engines import python as python_engine
+
         if progress is not None:
             progress(0.0)
-        if isinstance(plant, CompiledTwoLinkPlant):
-            loop, head, tail = two_link_loop, (), ()
-        else:
-            loop, head, tail = model_loop, (plant.model.callback, controller.nominal.callback), plant.scratch()
-        for k0 in range(0, N + 1, every):
-            loop(
-                *head, k0, min(k0 + every, N + 1), plant.model.packed, controller.nominal.packed,
-                *controller.kernel_args(), st.frac, st.frac_caputo, st.z, st.g_prev, st.xi, st.x0, st.counter,
-                st.work, st.M0, st.b0, *tail, qd, dqd, ddqd, td_all, q, dq, tau, s, e2, xi, float(max_abs_state),
-                float(max_abs_torque), status,
-            )
-            if status[0]:
-                k, sig_code, i = int(status[1]), int(status[2]), int(status[3])
-                name = SIGNAL_NAMES[sig_code]
-                arr = {"tau": tau, "s": s, "q": q, "dq": dq}[name][k]
-                bound = {"tau": max_abs_torque, "s": math.inf}.get(name, max_abs_state)
-                fail(k, name, i, arr[i], bound, k + 1)
-            if progress is not None:
-                progress(min(k0 + every, N + 1) / (N + 1))
-        return build(N + 1)
-    step_plant = plant.step
-    step_ctrl = controller.step_into
-    held = np.empty((3, n))
-    if noisy:
-        rng = np.random.default_rng(noise_seed)
-        noise_q, noise_dq = std_q * rng.standard_normal((N + 1, n)), std_dq * rng.standard_normal((N + 1, n))
-        meta.update(noise_q=std_q, noise_dq=std_dq)
-    for k in range(N + 1):
-        if noisy:
-            step_ctrl(state, q[k] + noise_q[k], dq[k] + noise_dq[k], qd[k], dqd[k], ddqd[k], tau[k], s[k], e2[k], xi[k])
-        else:
-            step_ctrl(state, q[k], dq[k], qd[k], dqd[k], ddqd[k], tau[k], s[k], e2[k], xi[k])
-        for name, arr, bound in (("tau", tau[k], max_abs_torque), ("s", s[k], math.inf)):
-            if (i := _first_bad(arr, bound)) >= 0:
-                fail(k, name, i, arr[i], bound, k + 1)
-        if k == N:
-            break
-        if hold == "step":
-            held[:] = td_all[2 * k]
-            td_k = held
-        else:
-            td_k = td_all[2 * k : 2 * k + 3]
-        step_plant(q[k], dq[k], tau[k], td_k, dt, q[k + 1], dq[k + 1])
-        for name, arr in (("q", q[k + 1]), ("dq", dq[k + 1])):
-            if (i := _first_bad(arr, max_abs_state)) >= 0:
-                fail(k + 1, name, i, arr[i], max_abs_state, k + 2)
-        if progress is not None and k % every == 0:
-            progress(k / N)
-    if progress is not None:
+        python_engine.run(sc, a, hold_code, status, progress)
+    if progress is not None and not status[0]:
         progress(1.0)
-    return build(N + 1)
+
+    cfg = sc.config
+    info = RunInfo(
+        status="ok", label=ctrl.label, engine="compiled" if use_compiled else "python", dt=dt, t_final=N * dt,
+        n_joints=n, disturbance_hold=hold, noise_q=spec.noise_q, noise_dq=spec.noise_dq,
+        seed=None if cfg is None else cfg.seed, t1_bound=ctrl.t1_bound(),
+        joint_names=tuple(getattr(getattr(sc.plant, "model", ctrl.nominal), "joint_names", ())),
+        config=None if cfg is None else cfg.to_dict(), versions=versions(), warnings=tuple(notes),
+    )
+    if status[0]:
+        raise _divergence(a, info, status, spec)
+    return _result(a, N + 1, info)
+
+
+def _arrays(sc: Scenario, N: int, n: int, q0, dq0) -> LoopArrays:
+    spec = sc.run
+    dt = spec.dt
+    t = np.arange(N + 1) * dt
+    if hasattr(sc.reference, "packed"):
+        ref_kind, rp = sc.reference.packed()
+        rp = np.ascontiguousarray(rp, dtype=float)
+        qd, dqd, ddqd = np.empty((N + 1, n)), np.empty((N + 1, n)), np.empty((0, n))
+        ref_n = sc.reference.n
+    else:
+        ref_kind, rp = PRECOMPUTED, np.zeros(0)
+        qd, dqd, ddqd = sample_reference(sc.reference, t)
+        ref_n = qd.shape[1]
+    td_all = np.ascontiguousarray(sc.disturbance.evaluate(np.arange(2 * N + 1) * (dt / 2)))
+    if ref_n != n or td_all.shape != (2 * N + 1, n):
+        raise ShapeError(f"reference and disturbance must have {n} joints, like the controller")
+    if spec.noisy:
+        rng = np.random.default_rng(spec.noise_seed)
+        noise_q = spec.noise_q * rng.standard_normal((N + 1, n))
+        noise_dq = spec.noise_dq * rng.standard_normal((N + 1, n))
+    else:
+        noise_q = noise_dq = np.zeros((0, n))
+    q, dq = np.empty((N + 1, n)), np.empty((N + 1, n))
+    q[0], dq[0] = q0, dq0
+    # every row up to a stop is written by the loop (a result never shows the rows after it)
+    empty = lambda cols: np.empty((N + 1, cols))  # noqa: E731
+    return LoopArrays(t, int(ref_kind), rp, qd, dqd, ddqd, empty(n), td_all, noise_q, noise_dq, q, dq, empty(n),
+                      empty(n), empty(n), empty(3), sc.controller.init_state().S, np.zeros(io_size(n)))
+
+
+def _run_compiled(sc: Scenario, a: LoopArrays, hold: int, status: np.ndarray, progress) -> None:
+    from ._jit import handle_array
+    from .engines.compiled import closed_loop
+
+    ctrl, spec = sc.controller, sc.run
+    n = ctrl.n
+    plant, nominal = compiled_form_of(sc.plant), compiled_form_of(ctrl.nominal)
+    codes = np.array([plant.code, nominal.code, hold, a.ref_kind], dtype=np.int64)
+    handles = handle_array([ctrl.handle, plant.handle, nominal.handle])
+    bounds = np.array([spec.max_abs_state, spec.max_abs_torque], dtype=float)
+    scratch = (np.empty((8, n)), np.empty((n, n)), np.empty((3, n)))
+    K = a.q.shape[0]
+    # without progress reports the loop runs in one call; with them, in chunks of 2 %
+    every = K if progress is None else max((K - 1) // 50, 1)
+    for k0 in range(0, K, every):
+        if progress is not None:
+            progress(k0 / K)
+        closed_loop(k0, min(k0 + every, K), spec.dt, codes, handles, bounds, plant.params, nominal.params, a.rp,
+                    ctrl.P, ctrl.L, a.S, a.X, *scratch, a.td_all, a.noise_q, a.noise_dq, a.q, a.dq, a.qd, a.dqd,
+                    a.ddqd, a.e1, a.tau, a.s, a.e2, a.xi, status)
+        if status[0]:
+            return
+
+
+def _result(a: LoopArrays, k_end: int, info: RunInfo) -> Result:
+    return Result(a.t[:k_end], a.q[:k_end], a.dq[:k_end], a.qd[:k_end], a.dqd[:k_end], a.e1[:k_end], a.tau[:k_end],
+                  a.td_all[: 2 * k_end - 1 : 2], a.s[:k_end], a.e2[:k_end], a.xi[:k_end], info)
+
+
+def _divergence(a: LoopArrays, info: RunInfo, status: np.ndarray, spec) -> DivergenceError:
+    from .engines.step import SIGNAL_NAMES
+
+    k, code, i = int(status[1]), int(status[2]), int(status[3])
+    name = SIGNAL_NAMES[code]
+    value = {"tau": a.tau, "s": a.s, "q": a.q, "dq": a.dq}[name][k, i]
+    bound = {"tau": spec.max_abs_torque, "s": math.inf}.get(name, spec.max_abs_state)
+    reason = "is not finite" if not math.isfinite(value) else f"= {value:.4g} exceeds the bound {bound:g}"
+    msg = f"simulation diverged at t = {a.t[k]:.6g} s (step {k}): {name}[{i}] {reason}"
+    from dataclasses import replace
+
+    result = _result(a, k + 1, replace(info, status="diverged", message=msg))
+    return DivergenceError(msg, time=float(a.t[k]), signal=f"{name}[{i}]", result=result)

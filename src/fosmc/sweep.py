@@ -27,7 +27,6 @@ run that diverges or fails is a row with its status and message; the study goes 
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import itertools
 import json
@@ -35,11 +34,8 @@ import math
 import os
 import time
 import tomllib
-import warnings
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from importlib import resources
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any, Callable
 
@@ -174,53 +170,6 @@ def load_study(source: str | Path, overrides: dict[str, Any] | None = None) -> S
         raise ConfigError("; ".join(msgs)) from None
 
 
-def _flatten(summary: dict[str, Any]) -> dict[str, Any]:
-    row: dict[str, Any] = {}
-    for key, value in summary.items():
-        if isinstance(value, (list, tuple)):
-            for j, v in enumerate(value, start=1):
-                row[f"{key}_{j}"] = np.nan if v is None else float(v)
-        elif isinstance(value, (int, float)) or value is None:
-            row[key] = np.nan if value is None else float(value)
-    return row
-
-
-def execute(base: str, planned: PlannedRun, signals_dir: str | None = None) -> dict[str, Any]:
-    """One run as a table row; never raises for a failing run (top level: runs in a worker)."""
-    t0 = time.perf_counter()
-    row: dict[str, Any] = {"run_id": planned.run_id, "status": "ok", "message": "", "warnings": ""}
-    row.update({k: json.dumps(v) if isinstance(v, (list, dict)) else v for k, v in planned.overrides.items()})
-    # warnings go into the row (column "warnings") instead of interleaving on the terminal. The
-    # local process pool and the local Dask cluster run one run per process at a time; on a Dask
-    # worker with several threads a warning may land in a neighbour run's row.
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        _execute_into(row, base, planned, signals_dir)
-    row["warnings"] = "; ".join(dict.fromkeys(str(w.message) for w in caught))
-    row["wall_time"] = time.perf_counter() - t0
-    return row
-
-
-def _execute_into(row: dict[str, Any], base: str, planned: PlannedRun, signals_dir: str | None) -> None:
-    from .config import load_config
-    from .errors import DivergenceError
-    from .outputs import run_summary
-    from .runner import run
-
-    try:
-        cfg = load_config(base, planned.overrides)
-        try:
-            result = run(cfg)
-        except DivergenceError as e:
-            result = e.result
-            row.update(status="diverged", message=str(e))
-        row.update(_flatten(run_summary(result, cfg)))
-        if signals_dir is not None:
-            result.save(Path(signals_dir) / planned.run_id)
-    except Exception as e:  # noqa: BLE001 - a failing run is data, not a crash of the study
-        row.update(status="error", message=f"{type(e).__name__}: {e}")
-
-
 def _read(path: Path):
     import pandas as pd
 
@@ -238,32 +187,13 @@ def _write(rows: list[dict[str, Any]], old, path: Path) -> None:
     os.replace(tmp, path)
 
 
-@contextlib.contextmanager
-def executor(scheduler: str | None, workers: int):
-    """A concurrent.futures executor: local processes, or a Dask cluster (``"local-cluster"``
-    starts one on this machine, anything else is a scheduler address such as tcp://host:8786)."""
-    if scheduler is None:
-        # spawn: workers must not inherit numba/threads state from a forked parent
-        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-            yield pool
-        return
-    try:
-        from distributed import Client, LocalCluster
-    except ImportError:
-        raise ConfigError("--scheduler needs Dask: pip install 'fosmc[distributed]'") from None
-    if scheduler == "local-cluster":
-        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
-                Client(cluster) as client:
-            yield client.get_executor()
-    else:
-        with Client(scheduler) as client:
-            yield client.get_executor()
-
-
 def sweep(spec: StudySpec, out: str | Path, *, workers: int | None = None, signals: bool = False,
           scheduler: str | None = None, progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
-    """Run (or resume) ``spec`` into ``out``; returns counts and the table path. ``scheduler``:
-    None for local processes, ``"local-cluster"`` or a Dask scheduler address."""
+    """Run (or resume) ``spec`` into ``out``; returns counts and the table path. Runs go through
+    :func:`fosmc.many.iter_runs`: local worker processes, or Dask when ``scheduler`` is
+    ``"local-cluster"`` or a scheduler address."""
+    from .many import Job, iter_runs
+
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     path = out / RESULTS
@@ -272,7 +202,6 @@ def sweep(spec: StudySpec, out: str | Path, *, workers: int | None = None, signa
     done = set(old["run_id"]) if old is not None else set()
     todo = [p for p in planned if p.run_id not in done]
     (out / "study.json").write_text(json.dumps(spec.model_dump(mode="json"), indent=2))
-    signals_dir = str(out / "signals") if signals else None
     n_workers = workers or spec.workers or os.cpu_count() or 1
     rows: list[dict[str, Any]] = []
     total, finished = len(todo), 0
@@ -280,20 +209,20 @@ def sweep(spec: StudySpec, out: str | Path, *, workers: int | None = None, signa
         progress(0, total)
     last_flush = time.monotonic()
     t0 = time.perf_counter()
-    if todo:
-        with executor(scheduler, min(n_workers, total)) as pool:
-            pending: set[Future] = {pool.submit(execute, spec.base, p, signals_dir) for p in todo}
-            while pending:
-                complete, pending = wait(pending, timeout=FLUSH_SECONDS, return_when=FIRST_COMPLETED)
-                for fut in complete:
-                    rows.append(fut.result())
-                    finished += 1
-                if complete and progress is not None:
-                    progress(finished, total)
-                if rows and (time.monotonic() - last_flush >= FLUSH_SECONDS or not pending):
-                    _write(rows, old, path)
-                    last_flush = time.monotonic()
+    jobs = [Job(base=spec.base, overrides=p.overrides, key=p.run_id) for p in todo]
+    backend = "processes" if scheduler is None else "dask"
+    for record in iter_runs(jobs, backend=backend, workers=n_workers, scheduler=scheduler,
+                            save_dir=str(out / "signals") if signals else None, poll=FLUSH_SECONDS):
+        if record is not None:
+            rows.append(record.row())
+            finished += 1
+            if progress is not None:
+                progress(finished, total)
+        if rows and (time.monotonic() - last_flush >= FLUSH_SECONDS or finished == total):
+            _write(rows, old, path)
+            last_flush = time.monotonic()
     table = _read(path)
     status = table["status"].value_counts().to_dict() if table is not None else {}
-    return {"path": str(path), "backend": scheduler or "processes", "planned": len(planned), "skipped": len(planned) - len(todo), "ran": len(todo),
+    return {"path": str(path), "backend": scheduler or "processes", "planned": len(planned),
+            "skipped": len(planned) - len(todo), "ran": len(todo),
             "status": {str(k): int(v) for k, v in status.items()}, "wall_time": time.perf_counter() - t0}

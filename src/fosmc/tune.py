@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from .config import Config
-from .errors import ConfigError, DivergenceError, StepSizeWarning
+from .errors import ConfigError, StepSizeWarning
 
 # name: (low, high, log) -- inside the open ranges the proofs need (controllers/gains.py)
 SEARCH_SPACE: dict[str, tuple[float, float, bool]] = {
@@ -52,7 +52,7 @@ class Objective:
 
 def check_space(params: list[str], ranges: dict[str, tuple[float, float]]) -> dict[str, tuple[float, float, bool]]:
     """The search space for ``params`` with user ``ranges``, each checked against the admissible range."""
-    from .controllers.gains import SurfaceGains
+    from .controllers.integral_surface import SurfaceGains
 
     unknown = [p for p in [*params, *ranges] if p not in SEARCH_SPACE]
     if unknown:
@@ -79,8 +79,7 @@ def tune(base: Config, out: str | Path, *, trials: int, params: list[str] | None
     """Add ``trials`` trials to the study in ``out/tune.db`` and write best.toml and trials.csv."""
     import optuna
 
-    from .outputs import run_summary
-    from .runner import run
+    from .many import Job, execute
 
     if trials < 1:
         raise ConfigError(f"tune --trials = {trials} is out of range: must be >= 1")
@@ -95,18 +94,16 @@ def tune(base: Config, out: str | Path, *, trials: int, params: list[str] | None
 
     def evaluate(trial: optuna.Trial) -> float:
         gains = {p: trial.suggest_float(p, lo, hi, log=log) for p, (lo, hi, log) in space.items()}
-        try:
-            cfg = base.with_overrides({f"controller.{k}": v for k, v in gains.items()})
-            summary = run_summary(run(cfg), cfg)
-        except (DivergenceError, ConfigError) as e:
-            trial.set_user_attr("failure", str(e))
-            raise optuna.TrialPruned(str(e)) from None
-        finally:
-            done[0] += 1
-            if progress is not None:
-                progress(done[0], trials)
-        trial.set_user_attr("sum_rms", summary["sum_rms"])
-        return objective.value(summary)
+        job = Job(config=base, overrides={f"controller.{k}": v for k, v in gains.items()})
+        record = execute(job, catch_warnings=False)  # trials run on threads: warnings stay process-wide
+        done[0] += 1
+        if progress is not None:
+            progress(done[0], trials)
+        if record.status != "ok":
+            trial.set_user_attr("failure", record.message)
+            raise optuna.TrialPruned(record.message)
+        trial.set_user_attr("sum_rms", record.summary["sum_rms"])
+        return objective.value(record.summary)
 
     with warnings.catch_warnings():
         # the search visits gains where the sampled loop rings by design: such trials are scored

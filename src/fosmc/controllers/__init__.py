@@ -1,19 +1,19 @@
-"""Controllers: FoIFxTSM, AFoIFxTSM (the paper), AFTFOSMC (R-B) and the ablation R-A."""
+"""Control laws: FoIFxTSM, AFoIFxTSM (the paper), AFTFOSMC (R-B) and the ablation R-A.
 
-from .aftfosmc import AFTFOSMC
-from .base import ControllerOptions, ControllerState, StepOutput
-from .gains import AblationGains, Adaptation, AFTFOSMCGains, KnownBounds, SurfaceGains
-from .integral_surface import AblationController, AFoIFxTSM, FoIFxTSM, t1_bound
+Each law is one module (gains, config mapping, kernel); :mod:`fosmc.controllers.registry`
+maps ``controller.kind`` to it; :mod:`fosmc.controllers.law` says what a law provides.
+"""
 
-CONTROLLERS = {
-    "afoifxtsm": AFoIFxTSM,
-    "foifxtsm": FoIFxTSM,
-    "aftfosmc": AFTFOSMC,
-    "ablation": AblationController,
-}
+from .aftfosmc import AFTFOSMC, AFTFOSMCGains
+from .gains import Adaptation
+from .integral_surface import (
+    AblationController, AblationGains, AFoIFxTSM, FoIFxTSM, KnownBounds, SurfaceGains, t1_bound,
+)
+from .law import Controller, ControllerState, StepOutput
+from .options import ControllerOptions
 
 __all__ = [
-    "AFoIFxTSM", "FoIFxTSM", "AFTFOSMC", "AblationController", "CONTROLLERS",
+    "AFoIFxTSM", "FoIFxTSM", "AFTFOSMC", "AblationController", "Controller",
     "ControllerOptions", "ControllerState", "StepOutput",
     "SurfaceGains", "AblationGains", "AFTFOSMCGains", "Adaptation", "KnownBounds", "t1_bound",
 ]

@@ -1,32 +1,110 @@
-"""AFTFOSMC baseline, reconstruction R-B (SPEC 7.1; the source paper was not available).
+"""AFTFOSMC baseline, reconstruction R-B (the source paper was not available).
 
 s_b = e1' + lam I^{1-alpha}[e1^[gamma]]
 tau = -M0 [N + lam D^alpha[e1^[gamma]] + (xi1 + xi2 ||q|| + xi3 ||q'||^2) sign(s_b) + k2 s_b^[rho] + k1 s_b]
-with the adaptive law (27) on s_b. Finite-time (not fixed-time) reaching.
+with the adaptive law (27) on s_b. Finite-time (not fixed-time) reaching: the linear term k1 s_b
+takes the place of the proposed law's super-linear sigma5 s^[gamma2].
+
+Config keys: ``controller.lam``, ``gamma``, ``alpha``, ``k1``, ``k2``, ``rho`` (and eta1..eta3,
+xi0, the options). The defaults map the proposed method's gains, which is also how configs
+written before these keys existed are read: when a key of its own is not given, the law reads
+the proposed method's key in its place, lam <- mu1, gamma <- mu11, alpha <- beta, k1 <- sigma5,
+k2 <- sigma4, rho <- gamma1.
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
+
 import numpy as np
 
-from .base import ControllerBase, ControllerOptions
-from .gains import Adaptation, AFTFOSMCGains
-from .kernels import AFTFOSMC_LAW
+from .._lazy import lazy_module
+from .gains import Adaptation, check_range
+from .integral_surface import Codes, FractionalSMC, Params, State
+from .options import ControllerOptions
+
+K = lazy_module("fosmc.controllers.blocks")
+
+OLD_NAMES = {"lam": "mu1", "gamma": "mu11", "alpha": "beta", "k1": "sigma5", "k2": "sigma4", "rho": "gamma1"}
 
 
-class AFTFOSMC(ControllerBase):
+@dataclass(frozen=True)
+class AFTFOSMCGains:
+    """Gains of R-B; defaults: the proposed method's mu1, mu11, beta, sigma5, sigma4, gamma1."""
+
+    lam: float = 10.0
+    gamma: float = 0.9
+    alpha: float = 0.99
+    k1: float = 100.0
+    k2: float = 10.0
+    rho: float = 0.5
+
+    def __post_init__(self) -> None:
+        check_range("lam", self.lam, 0.0)
+        check_range("gamma", self.gamma, 0.0, 1.0)
+        check_range("alpha", self.alpha, 0.0, 1.0)
+        check_range("k1", self.k1, 0.0, low_closed=True)
+        check_range("k2", self.k2, 0.0)
+        check_range("rho", self.rho, 0.0, 1.0)
+
+    def packed(self) -> np.ndarray:
+        return np.array([self.lam, self.gamma, self.alpha, self.k2, self.rho, self.k1])
+
+
+def aftfosmc_step(P, L, S, X):
+    """One control step of R-B; gains [lam, gamma, alpha, k2, rho, k1]. e2 does not exist for
+    this law and is logged as NaN; the Z and G_PREV blocks are unused."""
+    n = L[0]
+    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out, e2_out, xi_out = K.io(X, n)
+    g = K.param(P, L, Params.GAINS)
+    eta = K.param(P, L, Params.ETA)
+    step = K.param(P, L, Params.STEP)
+    fp = K.param(P, L, Params.FRACTIONAL)
+    h, sw_width = step[0], step[1]
+    adaptive = K.code(L, Codes.ADAPTIVE) != 0
+    sw_code = K.code(L, Codes.SWITCHING)
+    caputo = K.code(L, Codes.CAPUTO) != 0
+    code = K.code(L, Codes.METHOD)
+    fstate = K.state2(S, L, State.FRAC)
+    fstate_c = K.state2(S, L, State.FRAC_CAPUTO)
+    xi = K.state(S, L, State.XI)
+    x0 = K.state(S, L, State.X0)
+    counter = K.state(S, L, State.COUNTER)
+    work = K.state2(S, L, State.WORK)
+    lam, gam, k2, rho_e, k1 = g[0], g[1], g[3], g[4], g[5]
+    de1, y = work[K.DE1], work[K.E2]
+    for i in range(n):
+        de1[i] = dq[i] - dqd[i]
+        y[i] = K.sig(q[i] - qd[i], gam)
+    K.fractional_pair(code, fp, fstate, fstate_c, caputo, x0, counter, work, K.E2)
+    frac_i, frac_d, w = work[K.FI], work[K.FD], work[K.W]
+    rho, nq, ndq2 = K.robust_gain(xi, q, dq)
+    for i in range(n):
+        si = de1[i] + lam * frac_i[i]
+        s_out[i] = si
+        e2_out[i] = math.nan
+        w[i] = lam * frac_d[i] - ddqd[i] + rho * K.switch(si, sw_code, sw_width) + k2 * K.sig(si, rho_e) + k1 * si
+    K.finish(M0, b0, w, tau, adaptive, eta, h, xi, xi_out, s_out, nq, ndq2, counter)
+
+
+class AFTFOSMC(FractionalSMC):
     kind = "aftfosmc"
     label = "AFTFOSMC (R-B)"
-    law = AFTFOSMC_LAW
+    kernel = staticmethod(aftfosmc_step)
 
     def __init__(self, nominal, gains: AFTFOSMCGains = AFTFOSMCGains(), adaptation: Adaptation = Adaptation(),
                  options: ControllerOptions | None = None, *, dt: float, horizon: float):
-        options = options or ControllerOptions()
         super().__init__(nominal, options, order=gains.alpha, dt=dt, horizon=horizon)
         self.gains = gains
         self.adaptation = adaptation
-        self._g = gains.packed()
-        self._eta = adaptation.rates()
 
-    def _initial_xi(self) -> np.ndarray:
-        return np.array(self.adaptation.xi0, dtype=float)
+    @classmethod
+    def from_config(cls, keys):
+        """controller.lam, gamma, alpha, k1, k2, rho (each falling back to the proposed method's
+        key, OLD_NAMES), eta1..eta3, xi0, the options."""
+        return {"gains": keys.build(AFTFOSMCGains, old_names=OLD_NAMES), "adaptation": keys.build(Adaptation),
+                "options": keys.build(ControllerOptions)}
+
+    def _gains_vector(self) -> np.ndarray:
+        return self.gains.packed()

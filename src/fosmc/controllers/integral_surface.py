@@ -1,4 +1,4 @@
-"""FoIFxTSM (eqs. 12-14), AFoIFxTSM (eqs. 25-27) and the ablation R-A (SPEC 7.2).
+"""FoIFxTSM (eqs. 12-14), AFoIFxTSM (eqs. 25-27) and the ablation R-A: one surface, one kernel.
 
 Surface (9):  s = e2 + sigma1 int e2^[alpha1] + sigma2 int e2^[alpha2] + sigma3 I^{1-beta} e2,
               e2 = e1' + mu1 e1^[mu11] + mu2 e1^[mu22],  e1 = q - q_d.
@@ -6,18 +6,112 @@ tau1 (13):    -M0 [N + sigma1 e2^[alpha1] + sigma2 e2^[alpha2] + sigma3 D^beta e
                    + mu1 mu11 |e1|^(mu11-1) e1' + mu2 mu22 |e1|^(mu22-1) e1']
 tau2 (14) / tau3 (26): -M0 [(xi1 + xi2 ||q|| + xi3 ||q'||^2) sign(s) + sigma4 s^[gamma1] + sigma5 s^[gamma2]]
 (27):         xi_hat' = eta * (||s||, ||s|| ||q||, ||s|| ||q'||^2)
+
+FoIFxTSM uses known bounds xi (8); AFoIFxTSM estimates them by (27). The ablation R-A removes
+the integral and super-linear terms (sigma1 = sigma2 = mu2 = 0, gamma2 = 1): a reconstruction of
+an AFTFOSMC-like baseline from the proposed surface.
+
+Discretisation (the paper leaves it open): the integrals of e2^[alpha] by the trapezoid rule,
+I^{1-beta} and D^beta by the chosen streaming operator at the control period, xi_hat by
+explicit Euler after use, the torque held over the period.
 """
 
 from __future__ import annotations
 
+import enum
 import math
+from dataclasses import astuple, dataclass
 
 import numpy as np
-from scipy.special import gamma as gamma_fn
 
-from .base import ControllerBase, ControllerOptions
-from .gains import AblationGains, Adaptation, KnownBounds, SurfaceGains
-from .kernels import INTEGRAL_SURFACE
+from .._lazy import lazy_module
+from .gains import Adaptation, check_range
+from .law import Controller
+from .options import ControllerOptions
+
+K = lazy_module("fosmc.controllers.blocks")
+
+
+@dataclass(frozen=True)
+class SurfaceGains:
+    """Gains of the fractional integral surface (9) and the reaching law (13)-(14)/(26); Table 1 defaults."""
+
+    sigma1: float = 5.0
+    sigma2: float = 25.0
+    sigma3: float = 1.0
+    alpha1: float = 0.9
+    alpha2: float = 1.1
+    beta: float = 0.99
+    mu1: float = 10.0
+    mu2: float = 10.0
+    mu11: float = 0.9
+    mu22: float = 1.01
+    sigma4: float = 10.0
+    sigma5: float = 100.0
+    gamma1: float = 0.5
+    gamma2: float = 1.1
+
+    def __post_init__(self) -> None:
+        for name in ("sigma1", "sigma2", "sigma3", "sigma4", "sigma5", "mu1", "mu2"):
+            check_range(name, getattr(self, name), 0.0)
+        check_range("alpha1", self.alpha1, 0.0, 1.0)
+        check_range("alpha2", self.alpha2, 1.0)
+        check_range("beta", self.beta, 0.0, 1.0)
+        check_range("mu11", self.mu11, 0.0, 1.0)
+        check_range("mu22", self.mu22, 1.0)
+        check_range("gamma1", self.gamma1, 0.0, 1.0)
+        check_range("gamma2", self.gamma2, 1.0)
+
+    def packed(self) -> np.ndarray:
+        return np.array(astuple(self), dtype=float)
+
+
+@dataclass(frozen=True)
+class AblationGains:
+    """R-A: the surface without integral and super-linear terms (sigma1 = sigma2 = mu2 = 0, gamma2 = 1)."""
+
+    sigma3: float = 1.0
+    beta: float = 0.99
+    mu1: float = 10.0
+    mu11: float = 0.9
+    sigma4: float = 10.0
+    sigma5: float = 100.0
+    gamma1: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name in ("sigma3", "sigma4", "mu1"):
+            check_range(name, getattr(self, name), 0.0)
+        check_range("sigma5", self.sigma5, 0.0, low_closed=True)
+        check_range("beta", self.beta, 0.0, 1.0)
+        check_range("mu11", self.mu11, 0.0, 1.0)
+        check_range("gamma1", self.gamma1, 0.0, 1.0)
+
+    def packed(self) -> np.ndarray:
+        """In the SurfaceGains layout, with the removed terms set to zero."""
+        return np.array(
+            [0.0, 0.0, self.sigma3, 0.5, 2.0, self.beta, self.mu1, 0.0, self.mu11, 2.0,
+             self.sigma4, self.sigma5, self.gamma1, 1.0]
+        )
+
+
+@dataclass(frozen=True)
+class KnownBounds:
+    """Bound (8) on the lumped uncertainty, ||U|| <= xi1 + xi2 ||q|| + xi3 ||dq||^2, for FoIFxTSM
+    (config key ``controller.xi = [xi1, xi2, xi3]``).
+
+    Not printed in the paper; the defaults are an assumption sized for the Section 5 scenario.
+    """
+
+    xi1: float = 1.0
+    xi2: float = 0.1
+    xi3: float = 0.1
+
+    def __post_init__(self) -> None:
+        for name in ("xi1", "xi2", "xi3"):
+            check_range(name, getattr(self, name), 0.0, low_closed=True)
+
+    def values(self) -> np.ndarray:
+        return np.array([self.xi1, self.xi2, self.xi3])
 
 
 def t1_bound(sigma4: float, sigma5: float, gamma1: float, gamma2: float, n: int) -> float:
@@ -27,12 +121,23 @@ def t1_bound(sigma4: float, sigma5: float, gamma1: float, gamma2: float, n: int)
     ) / (sigma5 * (gamma2 - 1))
 
 
+def sliding_bounds(g: SurfaceGains = SurfaceGains(), n: int = 2) -> dict[str, float]:
+    """T1 (eq. 23) and scalar Lemma-1 bounds of the two sliding phases, T2 (e2 -> 0 reaching
+    e1 = 0 through mu1, mu2) and T3 (s -> 0 through sigma1, sigma2), and their sum Ts1 (defaults:
+    Table 1, two joints)."""
+    t1 = t1_bound(g.sigma4, g.sigma5, g.gamma1, g.gamma2, n)
+    t2 = 1 / (g.mu1 * (1 - g.mu11)) + 1 / (g.mu2 * (g.mu22 - 1))
+    t3 = 1 / (g.sigma1 * (1 - g.alpha1)) + 1 / (g.sigma2 * (g.alpha2 - 1))
+    return {"T1": t1, "T2": t2, "T3": t3, "Ts1": t1 + t2 + t3}
+
+
 def feedthrough_ratio(sigma3: float, beta: float, sigma5: float, gamma2: float, dt: float) -> tuple[float, float]:
     """(a, r): a = sigma3 dt^(1-beta)/Gamma(2-beta) is the share of the last step's change of e2
     that sigma3 D^beta e2 feeds back at once; r = dt sigma5 gamma2 / (1 - a) compares the
-    per-step gain of the super-linear reaching term with the damping 1 - a that is left.
+    per-step gain of the super-linear reaching term with the damping 1 - a that is left
+    (infinite when a >= 1).
     """
-    a = sigma3 * dt ** (1 - beta) / gamma_fn(2 - beta)
+    a = sigma3 * dt ** (1 - beta) / math.gamma(2 - beta)
     r = math.inf if a >= 1 else dt * sigma5 * gamma2 / (1 - a)
     return a, r
 
@@ -42,30 +147,142 @@ RINGING_RATIO = 0.5
 DIVERGENCE_RATIO = 1.0
 
 
-class _IntegralSurfaceController(ControllerBase):
-    adaptive = True
-    law = INTEGRAL_SURFACE
+class Codes(enum.IntEnum):
+    ADAPTIVE = 0
+    SWITCHING = 1
+    CAPUTO = 2
+    METHOD = 3
 
-    def __init__(self, nominal, gains, xi_or_eta, options: ControllerOptions | None = None, *, dt: float, horizon: float):
-        options = options or ControllerOptions()
-        super().__init__(nominal, options, order=gains.beta, dt=dt, horizon=horizon)
-        self.gains = gains
-        self._g = gains.packed()
-        self._set_robust(xi_or_eta)
 
-    def _set_robust(self, obj) -> None:
-        self.adaptation = obj
-        self._eta = obj.rates()
+class Params(enum.IntEnum):
+    GAINS = 0  # SurfaceGains.packed() layout
+    ETA = 1
+    STEP = 2  # [h, boundary_layer]
+    FRACTIONAL = 3  # the operator design's parameter vector
+
+
+class State(enum.IntEnum):
+    FRAC = 0  # (n, state_size) operator history of e2
+    FRAC_CAPUTO = 1  # (n or 0, state_size) history of e2 - e2(0), with caputo only
+    Z = 2  # (2, n) integrals of e2^[alpha1], e2^[alpha2]
+    G_PREV = 3  # (2, n) their integrands at the previous step
+    XI = 4  # (3,) robust-gain estimates (fixed bounds for FoIFxTSM)
+    X0 = 5  # (n,) e2(0), with caputo only
+    COUNTER = 6  # (1,) steps taken
+    WORK = 7  # (WORK_ROWS, n) scratch
+
+
+def integral_surface_step(P, L, S, X):
+    """One control step of (9), (13) and (14)/(26); gains in the SurfaceGains layout
+    [sigma1, sigma2, sigma3, alpha1, alpha2, beta, mu1, mu2, mu11, mu22, sigma4, sigma5, gamma1, gamma2]."""
+    n = L[0]
+    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out, e2_out, xi_out = K.io(X, n)
+    g = K.param(P, L, Params.GAINS)
+    eta = K.param(P, L, Params.ETA)
+    step = K.param(P, L, Params.STEP)
+    fp = K.param(P, L, Params.FRACTIONAL)
+    h, sw_width = step[0], step[1]
+    adaptive = K.code(L, Codes.ADAPTIVE) != 0
+    sw_code = K.code(L, Codes.SWITCHING)
+    caputo = K.code(L, Codes.CAPUTO) != 0
+    code = K.code(L, Codes.METHOD)
+    fstate = K.state2(S, L, State.FRAC)
+    fstate_c = K.state2(S, L, State.FRAC_CAPUTO)
+    z = K.state2(S, L, State.Z)
+    g_prev = K.state2(S, L, State.G_PREV)
+    xi = K.state(S, L, State.XI)
+    x0 = K.state(S, L, State.X0)
+    counter = K.state(S, L, State.COUNTER)
+    work = K.state2(S, L, State.WORK)
+    sigma1, sigma2, sigma3 = g[0], g[1], g[2]
+    alpha1, alpha2 = g[3], g[4]
+    mu1, mu2, mu11, mu22 = g[6], g[7], g[8], g[9]
+    sigma4, sigma5, gamma1, gamma2 = g[10], g[11], g[12], g[13]
+    e1, de1, e2 = work[K.E1], work[K.DE1], work[K.E2]
+    dterm = work[K.SHIFT2]
+    for i in range(n):
+        e1[i] = q[i] - qd[i]
+        de1[i] = dq[i] - dqd[i]
+        p11, p22 = K.sig_pair(e1[i], mu11, mu22)
+        e2[i] = de1[i] + mu1 * p11 + mu2 * p22
+        # mu1 mu11 |e1|^(mu11-1) e1' + mu2 mu22 |e1|^(mu22-1) e1' = (...)/|e1|; 0 at e1 = 0 (paper's rule)
+        dterm[i] = 0.0 if e1[i] == 0.0 else (mu1 * mu11 * p11 + mu2 * mu22 * p22) / e1[i] * de1[i]
+    K.fractional_pair(code, fp, fstate, fstate_c, caputo, x0, counter, work, K.E2)
+    frac_i, frac_d, w = work[K.FI], work[K.FD], work[K.W]
+    rho, nq, ndq2 = K.robust_gain(xi, q, dq)
+    for i in range(n):
+        g1, g2 = K.sig_pair(e2[i], alpha1, alpha2)
+        if counter[0] > 0.0:
+            z[0, i] += 0.5 * h * (g_prev[0, i] + g1)
+            z[1, i] += 0.5 * h * (g_prev[1, i] + g2)
+        g_prev[0, i] = g1
+        g_prev[1, i] = g2
+        si = e2[i] + sigma1 * z[0, i] + sigma2 * z[1, i] + sigma3 * frac_i[i]
+        s_out[i] = si
+        e2_out[i] = e2[i]
+        r1, r2 = K.sig_pair(si, gamma1, gamma2)
+        w[i] = (
+            sigma1 * g1 + sigma2 * g2 + sigma3 * frac_d[i] + dterm[i] - ddqd[i]
+            + rho * K.switch(si, sw_code, sw_width) + sigma4 * r1 + sigma5 * r2
+        )
+    K.finish(M0, b0, w, tau, adaptive, eta, h, xi, xi_out, s_out, nq, ndq2, counter)
+
+
+class FractionalSMC(Controller):
+    """What the fractional sliding-mode laws share: the RL operator pair of order ``order`` at
+    the control period, the options, and the state of :class:`State`."""
+
+    kernel = staticmethod(integral_surface_step)
+    adaptive: bool = True
+
+    def __init__(self, nominal, options: ControllerOptions | None, *, order: float, dt: float, horizon: float):
+        from ..fractional.operator import design
+
+        super().__init__(nominal, dt=dt, horizon=horizon)
+        self.options = options or ControllerOptions()
+        o = self.options
+        self.operator = design(order, self.dt, self.horizon + 2 * self.dt, method=o.fractional_method,
+                               tolerance=o.soe_tolerance)
+
+    def _gains_vector(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def _rates(self) -> np.ndarray:
+        return np.asarray(self.adaptation.rates(), dtype=float)
 
     def _initial_xi(self) -> np.ndarray:
         return np.array(self.adaptation.xi0, dtype=float)
+
+    def codes(self):
+        o = self.options
+        return {Codes.ADAPTIVE: int(self.adaptive), Codes.SWITCHING: o.switching_code, Codes.CAPUTO: int(o.caputo),
+                Codes.METHOD: self.operator.code}
+
+    def parameters(self):
+        return {Params.GAINS: self._gains_vector(), Params.ETA: self._rates(),
+                Params.STEP: np.array([self.dt, self.options.boundary_layer]), Params.FRACTIONAL: self.operator.params}
+
+    def initial_state(self):
+        n, op = self.n, self.operator
+        return {State.FRAC: op.init_state(n), State.FRAC_CAPUTO: op.init_state(n if self.options.caputo else 0),
+                State.Z: np.zeros((2, n)), State.G_PREV: np.zeros((2, n)), State.XI: self._initial_xi(),
+                State.X0: np.zeros(n), State.COUNTER: np.zeros(1), State.WORK: np.zeros((K.WORK_ROWS, n))}
+
+
+class _IntegralSurface(FractionalSMC):
+    def __init__(self, nominal, gains, options: ControllerOptions | None, *, dt: float, horizon: float):
+        super().__init__(nominal, options, order=gains.beta, dt=dt, horizon=horizon)
+        self.gains = gains
+
+    def _gains_vector(self) -> np.ndarray:
+        return self.gains.packed()
 
     def t1_bound(self) -> float | None:
         g = self.gains
         return t1_bound(g.sigma4, g.sigma5, g.gamma1, g.gamma2, self.n)
 
     def step_size_check(self, dt: float) -> str | None:
-        g = self._g
+        g = self._gains_vector()
         sigma3, beta, sigma5, gamma2 = g[2], g[5], g[11], g[13]
         a, r = feedthrough_ratio(sigma3, beta, sigma5, gamma2, dt)
         if r < RINGING_RATIO:
@@ -78,7 +295,7 @@ class _IntegralSurfaceController(ControllerBase):
         )
 
 
-class AFoIFxTSM(_IntegralSurfaceController):
+class AFoIFxTSM(_IntegralSurface):
     """Adaptive fixed-time fractional-order integral sliding mode controller, eqs. (25)-(27)."""
 
     kind = "afoifxtsm"
@@ -86,10 +303,17 @@ class AFoIFxTSM(_IntegralSurfaceController):
 
     def __init__(self, nominal, gains: SurfaceGains = SurfaceGains(), adaptation: Adaptation = Adaptation(),
                  options: ControllerOptions | None = None, *, dt: float, horizon: float):
-        super().__init__(nominal, gains, adaptation, options, dt=dt, horizon=horizon)
+        super().__init__(nominal, gains, options, dt=dt, horizon=horizon)
+        self.adaptation = adaptation
+
+    @classmethod
+    def from_config(cls, keys):
+        """controller.sigma1 ... gamma2 (SurfaceGains), eta1..eta3, xi0 (Adaptation), the options."""
+        return {"gains": keys.build(SurfaceGains), "adaptation": keys.build(Adaptation),
+                "options": keys.build(ControllerOptions)}
 
 
-class FoIFxTSM(_IntegralSurfaceController):
+class FoIFxTSM(_IntegralSurface):
     """Known-bound fixed-time fractional-order integral sliding mode controller, eqs. (12)-(14)."""
 
     kind = "foifxtsm"
@@ -98,17 +322,26 @@ class FoIFxTSM(_IntegralSurfaceController):
 
     def __init__(self, nominal, gains: SurfaceGains = SurfaceGains(), bounds: KnownBounds = KnownBounds(),
                  options: ControllerOptions | None = None, *, dt: float, horizon: float):
-        super().__init__(nominal, gains, bounds, options, dt=dt, horizon=horizon)
+        super().__init__(nominal, gains, options, dt=dt, horizon=horizon)
+        self.bounds = bounds
 
-    def _set_robust(self, obj) -> None:
-        self.bounds = obj
-        self._eta = np.zeros(3)
+    @classmethod
+    def from_config(cls, keys):
+        """controller.sigma1 ... gamma2 (SurfaceGains), xi = [xi1, xi2, xi3] (KnownBounds), the options."""
+        d = KnownBounds()
+        xi = keys.get("xi", (d.xi1, d.xi2, d.xi3), tuple[float, float, float])
+        bounds = keys.make(KnownBounds, dict(zip(("xi1", "xi2", "xi3"), xi)),
+                           {"xi1": "xi[0]", "xi2": "xi[1]", "xi3": "xi[2]"})
+        return {"gains": keys.build(SurfaceGains), "bounds": bounds, "options": keys.build(ControllerOptions)}
+
+    def _rates(self) -> np.ndarray:
+        return np.zeros(3)
 
     def _initial_xi(self) -> np.ndarray:
         return self.bounds.values()
 
 
-class AblationController(_IntegralSurfaceController):
+class AblationController(_IntegralSurface):
     """R-A: AFoIFxTSM without its integral and fixed-time terms (a reconstruction of the baseline)."""
 
     kind = "ablation"
@@ -116,10 +349,20 @@ class AblationController(_IntegralSurfaceController):
 
     def __init__(self, nominal, gains: AblationGains = AblationGains(), adaptation: Adaptation = Adaptation(),
                  options: ControllerOptions | None = None, *, dt: float, horizon: float):
-        super().__init__(nominal, gains, adaptation, options, dt=dt, horizon=horizon)
+        super().__init__(nominal, gains, options, dt=dt, horizon=horizon)
+        self.adaptation = adaptation
+
+    @classmethod
+    def from_config(cls, keys):
+        """controller.sigma3, beta, mu1, mu11, sigma4, sigma5, gamma1 (AblationGains), eta1..eta3,
+        xi0, the options."""
+        return {"gains": keys.build(AblationGains), "adaptation": keys.build(Adaptation),
+                "options": keys.build(ControllerOptions)}
 
     def t1_bound(self) -> None:
         return None  # gamma2 = 1: no fixed-time reaching bound
 
     def step_size_check(self, dt: float) -> str | None:
         return None if self.gains.sigma5 == 0 else super().step_size_check(dt)
+
+

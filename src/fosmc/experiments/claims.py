@@ -13,7 +13,10 @@ resumes like any study), draws its figure, and writes ``out/report.md`` with the
 * ``robustness``  Monte Carlo of +-30 % mass/inertia and payloads, AFoIFxTSM vs AFTFOSMC.
 
 Each study is a built-in study file (``fosmc sweep NAME`` runs the same table without the analysis).
-Verdicts are computed from the tables, whichever way they come out; nothing is hard-coded.
+Verdicts are computed from the tables, whichever way they come out; nothing is hard-coded: the
+formulas (bounds, the step-size ratio) are the library's, and every scenario constant (the
+reference, initial state, gains, step, nominal model) is read from the config each row ran
+(:func:`row_configs`), so a ``study.set`` override cannot silently invalidate a verdict.
 """
 
 from __future__ import annotations
@@ -28,11 +31,11 @@ from typing import Any, Callable
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..controllers.gains import SurfaceGains
-from ..sweep import StudySpec, load_study, sweep
+from ..controllers.integral_surface import RINGING_RATIO, feedthrough_ratio, sliding_bounds
+from ..sweep import StudySpec, load_study, plan, sweep
 
 SETTLE = 1e-4  # rad: the band of the fixed-time study (10x tighter than Table 3's 1e-3)
-RINGING_RATIO = 2.0  # steady-state peak torque over the same sigma3's smallest-h run
+RINGING_PEAK_FACTOR = 2.0  # "ringing": steady-state peak torque above this factor times the same sigma3's finest-step run
 
 
 @dataclass(frozen=True)
@@ -41,20 +44,31 @@ class Claim:
     title: str
     paper: str
     study: Callable[[bool], StudySpec]
-    analyse: Callable[[Any, Path], tuple[str, dict[str, Any]]]
+    analyse: Callable[[Any, Path, StudySpec], tuple[str, dict[str, Any]]]
+
+
+def row_configs(spec: StudySpec, df) -> list:
+    """The config each row of ``spec``'s table ran (found by its run_id in the study's plan)."""
+    from ..config import load_config
+
+    planned = {p.run_id: p.overrides for p in plan(spec)}
+    return [load_config(spec.base, planned[str(run_id)]) for run_id in df["run_id"]]
+
+
+def _gains(cfg):
+    """The controller built from ``cfg`` (its law's gains, nominal model, step)."""
+    from ..build import build_scenario
+
+    return build_scenario(cfg).controller
 
 
 # --- fixed time -------------------------------------------------------------------------------
-QD0 = np.array([0.65, 1.75])  # the paper's q_d(0): the study's q0 is QD0 + e0
+def initial_error(cfg) -> float:
+    """max |q(0) - q_d(0)| of a config (the size of the initial error)."""
+    from ..build import reference_of
 
-
-def sliding_bounds(g: SurfaceGains = SurfaceGains(), n: int = 2) -> dict[str, float]:
-    """T1 (eq. 23) and scalar Lemma-1 bounds of the two sliding phases (SPEC section 5)."""
-    t1 = (2 ** ((1 - g.gamma1) / 2) / (g.sigma4 * (1 - g.gamma1))
-          + 2 ** ((1 - g.gamma2) / 2) * n ** ((g.gamma2 - 1) / 2) / (g.sigma5 * (g.gamma2 - 1)))
-    t2 = 1 / (g.mu1 * (1 - g.mu11)) + 1 / (g.mu2 * (g.mu22 - 1))
-    t3 = 1 / (g.sigma1 * (1 - g.alpha1)) + 1 / (g.sigma2 * (g.alpha2 - 1))
-    return {"T1": t1, "T2": t2, "T3": t3, "Ts1": t1 + t2 + t3}
+    qd0 = reference_of(cfg).evaluate(np.zeros(1))[0][0]
+    return float(np.abs(np.asarray(cfg.initial.q0) - qd0).max())
 
 
 def _study(name: str, quick: bool, t_final: float, keep: dict[str, list[int]] | None = None) -> StudySpec:
@@ -76,11 +90,14 @@ def _settle(df) -> np.ndarray:
     return df[cols].max(axis=1, skipna=False).to_numpy()
 
 
-def _fixed_time_analyse(df, out: Path) -> tuple[str, dict[str, Any]]:
+def _fixed_time_analyse(df, out: Path, spec: StudySpec) -> tuple[str, dict[str, Any]]:
     df = df.copy()
-    df["e0"] = [float(np.abs(np.array(json.loads(v)) - QD0).max()) for v in df["initial.q0"]]
+    configs = row_configs(spec, df)
+    df["e0"] = [initial_error(c) for c in configs]
     df["settle"] = _settle(df)
-    b = sliding_bounds()
+    proposed = next((c for c in configs if c.controller.kind == "afoifxtsm"), configs[0])
+    ctrl = _gains(proposed)
+    b = sliding_bounds(ctrl.gains, ctrl.n)
     fig = Figure(figsize=(6.5, 4.0), layout="constrained")
     ax = fig.subplots()
     facts = {}
@@ -127,7 +144,7 @@ def _beta_study(quick: bool) -> StudySpec:
     return _study("beta", quick, 2.0, {"controller.beta": [0, 3, 6]})  # quick: 0.5, 0.8, 0.99
 
 
-def _beta_analyse(df, out: Path) -> tuple[str, dict[str, Any]]:
+def _beta_analyse(df, out: Path, spec: StudySpec) -> tuple[str, dict[str, Any]]:
     d = df.sort_values("controller.beta")
     ok = d[d["status"] == "ok"]
     fig = Figure(figsize=(10, 3.6), layout="constrained")
@@ -165,7 +182,7 @@ def _chattering_study(quick: bool) -> StudySpec:
     return _study("chattering", quick, 3.0, {ETA_KEY: [0, 5]})  # quick: eta_bar = 0.1, 20
 
 
-def _chattering_analyse(df, out: Path) -> tuple[str, dict[str, Any]]:
+def _chattering_analyse(df, out: Path, spec: StudySpec) -> tuple[str, dict[str, Any]]:
     d = df.copy()
     d["chat"] = d[["chattering_1", "chattering_2"]].mean(axis=1)
     d["drift"] = d[["xi_rate_1", "xi_rate_2", "xi_rate_3"]].max(axis=1)
@@ -208,22 +225,25 @@ def _step_map_study(quick: bool) -> StudySpec:
     return _study("step_map", quick, 2.0, {"sim.dt": [1, 5, 7], "controller.sigma3": [1, 2]})  # 1e-4, 5e-4, 1e-3
 
 
-def predicted_ratio(h: float, sigma3: float, g: SurfaceGains = SurfaceGains()) -> float:
-    """r = h sigma5 gamma2 / (1 - a) with a = sigma3 h^(1-beta) / Gamma(2-beta) (inf when a >= 1)."""
-    a = sigma3 * h ** (1 - g.beta) / math.gamma(2 - g.beta)
-    return math.inf if a >= 1 else h * g.sigma5 * g.gamma2 / (1 - a)
+def predicted_ratio(cfg) -> float:
+    """The step-size ratio r of :func:`~fosmc.controllers.integral_surface.feedthrough_ratio`
+    for the gains and step of ``cfg`` (inf when a >= 1)."""
+    g = _gains(cfg).gains
+    return feedthrough_ratio(g.sigma3, g.beta, g.sigma5, g.gamma2, cfg.sim.dt)[1]
 
 
-def _step_map_analyse(df, out: Path) -> tuple[str, dict[str, Any]]:
+def _step_map_analyse(df, out: Path, spec: StudySpec) -> tuple[str, dict[str, Any]]:
     d = df.copy()
     d["peak"] = d[["tau_peak_steady_1", "tau_peak_steady_2"]].max(axis=1)
-    outcome = {}
+    d["ratio"] = [predicted_ratio(c) for c in row_configs(spec, d)]
+    outcome, ratio = {}, {}
     for s3, grp in d.groupby("controller.sigma3"):
         base = grp.sort_values("sim.dt").iloc[0]["peak"]
         for _, r in grp.iterrows():
             label = ("diverged" if r["status"] != "ok" else
-                     "ringing" if r["peak"] > RINGING_RATIO * base else "converged")
+                     "ringing" if r["peak"] > RINGING_PEAK_FACTOR * base else "converged")
             outcome[(float(r["sim.dt"]), float(s3))] = label
+            ratio[(float(r["sim.dt"]), float(s3))] = float(r["ratio"])
     hs, s3s = sorted({k[0] for k in outcome}), sorted({k[1] for k in outcome})
     code = {"converged": 0, "ringing": 1, "diverged": 2}
     grid = np.array([[code[outcome[(h, s)]] for h in hs] for s in s3s])
@@ -235,18 +255,19 @@ def _step_map_analyse(df, out: Path) -> tuple[str, dict[str, Any]]:
               origin="lower")
     for i, s in enumerate(s3s):
         for j, h in enumerate(hs):
-            r = predicted_ratio(h, s)
+            r = ratio[(h, s)]
             ax.text(j, i, f"r={r:.2f}" if math.isfinite(r) else "a≥1", ha="center", va="center", fontsize=7)
     ax.set_xticks(range(len(hs)), [f"{h:g}" for h in hs])
     ax.set_yticks(range(len(s3s)), [f"{s:g}" for s in s3s])
     ax.set_xlabel("h (s)")
     ax.set_ylabel("sigma3")
-    ax.set_title("green converged, orange ringing, red diverged; r = predicted ratio (warn at 0.5)")
+    ax.set_title(f"green converged, orange ringing, red diverged; r = predicted ratio (warn at {RINGING_RATIO:g})")
     fig.savefig(out / "step_map.png", dpi=130)
-    agree = [(outcome[k] == "converged") == (predicted_ratio(*k) < 0.5) for k in outcome]
+    agree = [(outcome[k] == "converged") == (ratio[k] < RINGING_RATIO) for k in outcome]
     first_bad = {s: min((h for h in hs if outcome[(h, s)] != "converged"), default=None) for s in s3s}
     verdict = (f"Converged/ringing/diverged over {len(hs)} steps × {len(s3s)} values of σ3 (ringing: steady peak torque "
-               f"> {RINGING_RATIO:g}× the same σ3's finest step). The heuristic r < 0.5 predicts converged vs not in "
+               f"> {RINGING_PEAK_FACTOR:g}× the same σ3's finest step). The heuristic r < {RINGING_RATIO:g} predicts "
+               "converged vs not in "
                f"{sum(agree)} of {len(agree)} cells. First non-converged step per σ3: "
                + ", ".join(f"σ3 = {s:g}: {'none' if h is None else f'{h:g} s'}" for s, h in first_bad.items())
                + ". The limit SPEC §8.2 reports (h = 1e-3 diverges, 5e-4 rings at σ3 = 1) is the fractional term's "
@@ -260,25 +281,24 @@ def _robustness_study(quick: bool) -> StudySpec:
     return spec.model_copy(update={"n": 10}) if quick else spec
 
 
-def mismatch(row) -> float:
-    """lambda_max(M^-1 M0) of the paper arm at q0 for one robustness row (how much lighter the
-    plant is than the controller's model, in the worst direction)."""
-    from ..models import TwoLinkArm
-    from ..models.uncertainty import Uncertainty
+def mismatch(cfg) -> float:
+    """lambda_max(M^-1 M0) at the initial state of a config: how much lighter the plant (true
+    model) is than the controller's nominal model, in the worst direction."""
+    from ..build import build_models
 
-    u = Uncertainty(seed=int(row["uncertainty.seed"]), mass=float(row["uncertainty.mass"]),
-                    inertia=float(row["uncertainty.inertia"]), payload_mass=float(row["uncertainty.payload_mass"]),
-                    payload_com=tuple(json.loads(row["uncertainty.payload_com"])))
-    q0 = np.array([0.5, 2.0])
-    M = TwoLinkArm().perturbed(u).mass_matrix(q0)
-    M0 = TwoLinkArm((0.4, 1.2)).mass_matrix(q0)
+    true_model, _, nominal = build_models(cfg)
+    q0 = np.asarray(cfg.initial.q0, dtype=float)
+    M, M0 = true_model.mass_matrix(q0), nominal.mass_matrix(q0)
     return float(np.max(np.linalg.eigvals(np.linalg.solve(M, M0)).real))
 
 
-def _robustness_analyse(df, out: Path) -> tuple[str, dict[str, Any]]:
+def _robustness_analyse(df, out: Path, spec: StudySpec) -> tuple[str, dict[str, Any]]:
     d = df.copy()
-    d["mismatch"] = [mismatch(row) for _, row in d.iterrows()]
-    a_share = SurfaceGains().sigma3 * 1e-4 ** (1 - SurfaceGains().beta) / math.gamma(2 - SurfaceGains().beta)
+    configs = row_configs(spec, d)
+    d["mismatch"] = [mismatch(c) for c in configs]
+    proposed = next((c for c in configs if c.controller.kind == "afoifxtsm"), configs[0])
+    g = _gains(proposed).gains
+    a_share = feedthrough_ratio(g.sigma3, g.beta, g.sigma5, g.gamma2, proposed.sim.dt)[0]
     fig = Figure(figsize=(13, 3.6), layout="constrained")
     a1, a2, a3 = fig.subplots(1, 3)
     stats = {}
@@ -358,7 +378,7 @@ def run_claims(out: str | Path, names: list[str] | None = None, *, quick: bool =
         info = sweep(spec, where, workers=workers, scheduler=scheduler,
                      progress=(lambda d, t, _n=name: progress(_n, d, t)) if progress else None)
         df = pd.read_parquet(info["path"])
-        verdict, data = claim.analyse(df, where)
+        verdict, data = claim.analyse(df, where, spec)
         facts[name] = {"verdict": verdict, **data, "runs": int(len(df)), "status": info["status"]}
         sections.append(
             f"## {claim.title}\n\nPaper: {claim.paper}.\n\nRan `fosmc claims {name}{' --quick' if quick else ''}`: "

@@ -17,10 +17,10 @@ import numpy as np
 
 from .. import metrics, plots
 from ..config import load_config
-from ..errors import DivergenceError
-from ..outputs import run_summary
+from ..many import run_many
+from ..outputs import write_run
 from ..result import Result
-from ..runner import run, versions
+from ..simulate import versions
 
 PRINTED_TABLE3 = {
     "AFoIFxTSM": {"e11_rms": 0.0079, "e12_rms": 0.0136, "sum_rms": 0.0215, "sum_rms_as_printed": 0.0125},
@@ -210,28 +210,27 @@ def reproduce(out: str | Path, *, progress: Callable[[str, int, int], None] | No
     results: dict[str, Result] = {}
     summaries: dict[str, dict[str, Any]] = {}
     failures: dict[str, str] = {}
-    for i, spec in enumerate(RUNS):
-        if progress:
-            progress(spec.key, i, len(RUNS))
-        overrides = dict(spec.overrides)
-        if t_final is not None:
-            overrides["sim.t_final"] = t_final
-        cfg = load_config("paper", overrides)
+    configs = [load_config("paper", {**spec.overrides, **({} if t_final is None else {"sim.t_final": t_final})})
+               for spec in RUNS]
+
+    def announce(done: int, total: int) -> None:  # runs go one at a time, in the order of RUNS
+        if progress and done < total:
+            progress(RUNS[done].key, done, total)
+
+    announce(0, len(RUNS))
+    records = run_many(configs, backend="serial", logging="full", progress=announce)
+    for spec, cfg, rec in zip(RUNS, configs, records):
         run_dir = out / "runs" / spec.key
-        try:
-            r = run(cfg)
-        except DivergenceError as e:
-            e.result.save(run_dir)
-            failures[spec.key] = str(e)
+        if rec.status != "ok":
+            if rec.result is not None:
+                rec.result.save(run_dir)
+            failures[spec.key] = rec.message
             continue
-        r.metadata["label"] = spec.label
+        r = rec.result.replace(label=spec.label)
         results[spec.key] = r
-        r.save(run_dir)
-        (run_dir / "config.toml").write_text(cfg.to_toml())
-        s = run_summary(r, cfg)
-        s["e_rms_9s"] = metrics.rms(r.e1[r.t <= 9.0 + 1e-9]).tolist()
+        s = dict(rec.summary, label=spec.label, e_rms_9s=metrics.rms(r.e1[r.t <= 9.0 + 1e-9]).tolist())
         summaries[spec.key] = s
-        (run_dir / "summary.json").write_text(json.dumps(s, indent=2))
+        write_run(r, cfg, run_dir, with_plots=False, summary=s)
     if progress:
         progress("figures", len(RUNS), len(RUNS))
     for key in ("proposed", "aftfosmc", "beta_0.9", "beta_0.8"):
@@ -254,5 +253,5 @@ def reproduce(out: str | Path, *, progress: Callable[[str, int, int], None] | No
     chatter = {"AFoIFxTSM": _chattering_windows(results["proposed"]),
                "AFTFOSMC (R-B)": _chattering_windows(results["aftfosmc"])}
     (out / "chattering.json").write_text(json.dumps(chatter, indent=2))
-    _report(out, rows, summaries, fig3, failures, wall, results["proposed"].metadata["t1_bound"], chatter)
+    _report(out, rows, summaries, fig3, failures, wall, results["proposed"].info.t1_bound, chatter)
     return {"table3": rows, "fig3": fig3, "chattering": chatter, "failures": failures, "wall_time": wall}

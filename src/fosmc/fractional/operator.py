@@ -41,16 +41,9 @@ import numpy as np
 from scipy.special import gamma
 
 from . import kernels
+from .methods import METHODS
 from .oustaloup import oustaloup_zpk, tustin_sections
 from .soe_design import gl_weights, gl_weights_soe, kernel_soe
-
-METHODS: dict[str, int] = {
-    "soe": kernels.SOE,
-    "gl": kernels.GL,
-    "gl-direct": kernels.GL_DIRECT,
-    "pi-direct": kernels.PI_DIRECT,
-    "oustaloup": kernels.OUSTALOUP,
-}
 
 
 def check_order(name: str, value: float, *, low: float, high: float | None) -> float:

@@ -7,23 +7,48 @@ follow from them.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from ..errors import ConfigError, ShapeError
 
+# how a compiled loop evaluates a model (CompiledForm.code)
+TWO_LINK = 0  # the closed-form arm, inlined (fosmc.models.two_link)
+MASS_BIAS_KERNEL = 1  # a mass_bias(p, q, dq, M, b) kernel called by address (fosmc.models.compiled)
+
+
+@dataclass(frozen=True, eq=False)
+class CompiledForm:
+    """What a model offers a compiled loop: ``code`` (TWO_LINK or MASS_BIAS_KERNEL), its packed
+    parameters and, for MASS_BIAS_KERNEL, the kernel's handle (:func:`fosmc._jit.handle`)."""
+
+    code: int
+    params: np.ndarray
+    handle: int = 0
+
 
 @runtime_checkable
 class RigidBodyModel(Protocol):
+    """``compiled_form`` is the model's capability to run inside a compiled loop: a
+    :class:`CompiledForm`, or None for models evaluated from Python (Pinocchio, MuJoCo)."""
+
     n: int
     joint_names: tuple[str, ...]
+    compiled_form: CompiledForm | None
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray: ...
     def coriolis_matrix(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray: ...
     def gravity(self, q: np.ndarray) -> np.ndarray: ...
     def bias(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray: ...
     def mass_and_bias(self, q: np.ndarray, dq: np.ndarray, M_out: np.ndarray, b_out: np.ndarray) -> None: ...
+
+
+def compiled_form_of(obj) -> CompiledForm | None:
+    """The compiled form a model or plant declares; objects that declare none (user stand-ins
+    written to the protocol's methods only) are evaluated from Python."""
+    return getattr(obj, "compiled_form", None)
 
 
 def check_vector(name: str, x: np.ndarray, n: int) -> np.ndarray:

@@ -1,12 +1,12 @@
 """Closed-form models written as one compiled kernel, usable inside the compiled loop.
 
 The kernel interface is a numba function ``mass_bias(p, q, dq, M, b)`` that fills the mass
-matrix ``M`` (n x n) and the bias ``b = C(q, dq) dq + G(q)`` (n,) for the parameter vector ``p``,
-allocating nothing. ``CompiledModel(kernel, params, n)`` turns such a kernel into a full
-:class:`~fosmc.models.base.RigidBodyModel` (the Coriolis matrix, which the kernel does not
-provide, comes from Christoffel symbols of finite differences of M) and into a C callback
-(``callback``) that the compiled loop calls through a function pointer, so one compiled loop
-(cached on disk once) serves every such model.
+matrix ``M`` (n x n) and the bias ``b = C(q, dq) dq + G(q)`` (n,) for the parameter vector ``p``
+(read-only), allocating nothing. ``CompiledModel(kernel, params, n)`` turns such a kernel into a
+full :class:`~fosmc.models.base.RigidBodyModel` (the Coriolis matrix, which the kernel does not
+provide, comes from Christoffel symbols of finite differences of M) whose compiled form the
+compiled loop calls by address, so one compiled loop (cached on disk once) serves every such
+model.
 
 Any ``numba.njit`` function with that signature will do (no caching needed):
 
@@ -21,29 +21,13 @@ Any ``numba.njit`` function with that signature will do (no caching needed):
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Callable
 
 import numpy as np
-from numba import carray, cfunc, types
 
-from .base import check_vector
-
-CALLBACK_SIGNATURE = types.void(
-    types.CPointer(types.float64), types.CPointer(types.float64), types.CPointer(types.float64),
-    types.CPointer(types.float64), types.CPointer(types.float64), types.int64, types.int64,
-)
-
-
-def make_callback(mass_bias: Callable) -> Any:
-    """A C callback (p, q, dq, M, b, n, len(p)) around a ``mass_bias`` kernel."""
-
-    @cfunc(CALLBACK_SIGNATURE, nopython=True)
-    def callback(p_ptr, q_ptr, dq_ptr, M_ptr, b_ptr, n, n_par):
-        mass_bias(carray(p_ptr, (n_par,)), carray(q_ptr, (n,)), carray(dq_ptr, (n,)), carray(M_ptr, (n, n)),
-                  carray(b_ptr, (n,)))
-
-    return callback
+from .base import MASS_BIAS_KERNEL, CompiledForm, check_vector
 
 
 @dataclass(frozen=True, eq=False)
@@ -54,7 +38,7 @@ class CompiledModel:
     params: np.ndarray
     n: int
     joint_names: tuple[str, ...] = ()
-    _callback: Any = field(default=None, repr=False)
+    _form: list = field(default_factory=list, repr=False)  # the compiled form, made on first use
 
     def __post_init__(self) -> None:
         p = np.ascontiguousarray(self.params, dtype=float)
@@ -70,11 +54,11 @@ class CompiledModel:
         return self.params
 
     @property
-    def callback(self) -> Any:
-        """The C callback of the kernel (compiled on first use, once per model object)."""
-        if self._callback is None:
-            object.__setattr__(self, "_callback", make_callback(self.kernel))
-        return self._callback
+    def compiled_form(self) -> CompiledForm:
+        """The kernel compiled for the loops' argument types, called by address."""
+        if not self._form:
+            self._form.append(CompiledForm(MASS_BIAS_KERNEL, self.params, _handle(self.kernel)))
+        return self._form[0]
 
     def mass_and_bias(self, q, dq, M_out, b_out) -> None:
         self.kernel(self.params, q, dq, M_out, b_out)
@@ -100,3 +84,10 @@ class CompiledModel:
         dM = np.array(dM)  # dM[k, i, j] = dM_ij / dq_k
         gamma = 0.5 * (dM.transpose(1, 2, 0) + dM.transpose(1, 0, 2) - dM)  # gamma[i, j, k] = c_ijk
         return np.einsum("ijk,k->ij", gamma, np.asarray(dq, float))
+
+
+@functools.cache
+def _handle(kernel: Callable) -> int:
+    from .._jit import MASS_BIAS_ARGS, handle
+
+    return handle(kernel, MASS_BIAS_ARGS)

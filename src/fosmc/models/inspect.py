@@ -13,7 +13,7 @@ from ..errors import ConfigError
 def inspect_model(path: str | Path, q=None, dq=None, gravity=None) -> dict[str, Any]:
     """Joints, M, C (matrix), G and the bias C dq + G at (q, dq) (zeros by default), from
     Pinocchio for a ``.urdf`` and from MuJoCo for anything else (MJCF)."""
-    from ..runner import load_model, model_backend
+    from ..build import load_model, model_backend
 
     model = load_model(str(path), gravity=gravity)
     n = model.n

@@ -45,6 +45,8 @@ def _quat_to_mat(mujoco, quat) -> np.ndarray:
 class MujocoModel:
     """A :class:`~fosmc.models.base.RigidBodyModel` backed by a ``mujoco.MjModel``."""
 
+    compiled_form = None  # evaluated from Python: runs use the Python-driven engine
+
     def __init__(self, model: Any, *, source: str = "", friction: Friction | None = None):
         mj = import_mujoco()
         self._mj = mj

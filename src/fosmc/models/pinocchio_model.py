@@ -9,7 +9,7 @@ A URDF does not say where gravity points: ``gravity`` (m/s^2, world frame) defau
 Pinocchio's (0, 0, -9.81).
 
 A model object owns one Pinocchio ``Data`` as scratch, so it must not be shared between
-threads; build one per run (``fosmc.runner.build_scenario`` does).
+threads; build one per run (``fosmc.build.build_scenario`` does).
 """
 
 from __future__ import annotations
@@ -41,6 +41,8 @@ def import_pinocchio() -> Any:
 
 class PinocchioModel:
     """A :class:`~fosmc.models.base.RigidBodyModel` backed by a ``pinocchio.Model``."""
+
+    compiled_form = None  # evaluated from Python: runs use the Python-driven engine
 
     def __init__(self, model: Any, *, source: str = "", friction: Friction | None = None):
         pin = import_pinocchio()

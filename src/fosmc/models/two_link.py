@@ -17,14 +17,13 @@ joint axis, gravity along -y: the frame of ``examples/paper-arm``'s URDF and MJC
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass, field
 
 import numpy as np
 from .._jit import kernel
 
 from ..errors import ConfigError
-from .base import check_vector
+from .base import TWO_LINK, CompiledForm, check_vector
 from .uncertainty import Friction, Inertial, Uncertainty
 
 M11_VARIANTS = ("corrected", "printed")
@@ -94,13 +93,6 @@ def two_link_rk4(p, q, dq, tau, td, h, q_out, dq_out):
     q_out[1] = q1 + h / 6.0 * (v1 + 2.0 * v21 + 2.0 * v31 + v41)
     dq_out[0] = v0 + h / 6.0 * (a10 + 2.0 * a20 + 2.0 * a30 + a40)
     dq_out[1] = v1 + h / 6.0 * (a11 + 2.0 * a21 + 2.0 * a31 + a41)
-
-
-@functools.cache
-def _two_link_callback():
-    from .compiled import make_callback
-
-    return make_callback(two_link_mass_bias)
 
 
 @dataclass(frozen=True)
@@ -188,9 +180,9 @@ class TwoLinkArm:
         two_link_mass_bias(self.packed, q, dq, M_out, b_out)
 
     @property
-    def callback(self):
-        """C callback of the kernel, for the model-generic compiled loop (built once per process)."""
-        return _two_link_callback()
+    def compiled_form(self) -> CompiledForm:
+        """Inlined into the compiled loops as closed-form kernels (no handle needed)."""
+        return CompiledForm(TWO_LINK, self.packed)
 
     def _eval(self, q, dq) -> tuple[np.ndarray, np.ndarray]:
         M, b = np.empty((2, 2)), np.empty(2)

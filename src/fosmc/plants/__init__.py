@@ -1,5 +1,5 @@
-"""Plants advance the true dynamics over one control step with the torque held (zero-order hold)."""
+"""Plants advance the true dynamics over one integration step with the torque held (zero-order hold)."""
 
-from .rk4 import CompiledModelPlant, CompiledTwoLinkPlant, RK4Plant, make_plant
+from .rk4 import CompiledPlant, RK4Plant, make_plant
 
-__all__ = ["RK4Plant", "CompiledTwoLinkPlant", "CompiledModelPlant", "make_plant"]
+__all__ = ["RK4Plant", "CompiledPlant", "make_plant"]

@@ -24,7 +24,8 @@ from ..models.mujoco_model import MujocoModel
 class MujocoPlant:
     """Steps a :class:`MujocoModel` (its own copy, so the caller's model is not changed)."""
 
-    disturbance_hold = "step"
+    compiled_form = None  # stepped from Python
+    disturbance_holds = ("step",)  # MuJoCo evaluates no user force at its RK4 stages
 
     def __init__(self, model: MujocoModel, dt: float):
         mj = model._mj

@@ -1,7 +1,11 @@
-"""Classical RK4 over one control step: q'' = M(q)^-1 (tau + tau_d(t) - C(q, q') q' - G(q)).
+"""Classical RK4 over one integration step: q'' = M(q)^-1 (tau + tau_d(t) - C(q, q') q' - G(q)).
 
 ``tau`` is held over the step; ``tau_d`` is evaluated at the stage times t, t + h/2, t + h
 (rows 0, 1, 2 of ``td``), so the disturbance enters continuously.
+
+A plant declares what the engines may do with it: ``compiled_form`` (its model's
+:class:`~fosmc.models.base.CompiledForm`, or None when it is stepped from Python) and
+``disturbance_holds`` (``stage``: tau_d at the RK4 stage times; ``step``: tau_d(t_k) held).
 """
 
 from __future__ import annotations
@@ -10,11 +14,7 @@ import functools
 
 import numpy as np
 
-from .._jit import kernel
-from ..loop import model_rk4
-from ..models.base import RigidBodyModel, forward_dynamics
-from ..models.compiled import CompiledModel
-from ..models.two_link import TwoLinkArm, two_link_rk4
+from ..models.base import RigidBodyModel, compiled_form_of, forward_dynamics
 
 
 class RK4Plant:
@@ -22,6 +22,9 @@ class RK4Plant:
 
     Uses the model's own ``forward_dynamics(q, dq, tau)`` where it has one (Pinocchio's ABA),
     else solves M qdd = tau - bias."""
+
+    compiled_form = None
+    disturbance_holds = ("stage", "step")
 
     def __init__(self, model: RigidBodyModel):
         self.model = model
@@ -39,40 +42,28 @@ class RK4Plant:
         dq_out[:] = dq + h / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
 
 
-class CompiledTwoLinkPlant:
-    """The same RK4 step for the two-link arm, compiled."""
+class CompiledPlant:
+    """The compiled RK4 step of a model with a compiled form (the closed-form two-link arm, or
+    a :class:`~fosmc.models.compiled.CompiledModel`): the kernel the compiled loop runs."""
 
-    def __init__(self, model: TwoLinkArm):
+    disturbance_holds = ("stage", "step")
+
+    def __init__(self, model):
+        form = compiled_form_of(model)
+        if form is None:
+            raise TypeError(f"{type(model).__name__} has no compiled form; use RK4Plant")
         self.model = model
-        self._p = model.packed
+        self.compiled_form = form
+        n = model.n
+        self._scratch = (np.empty((8, n)), np.empty((n, n)))
 
     def step(self, q, dq, tau, td, h, q_out, dq_out) -> None:
-        two_link_rk4(self._p, q, dq, tau, td, h, q_out, dq_out)
+        from .kernels import step_plant
 
-
-@kernel
-def _model_rk4_step(mass_bias, p, q, dq, tau, td, h, q_out, dq_out, w, Mw):
-    model_rk4(mass_bias, p, q, dq, tau, td, h, q_out, dq_out, w, Mw)
-
-
-class CompiledModelPlant:
-    """RK4 for a CompiledModel through its callback: the kernel the compiled loop uses."""
-
-    def __init__(self, model: CompiledModel):
-        self.model = model
-
-    def scratch(self) -> tuple[np.ndarray, np.ndarray]:
-        n = self.model.n
-        return np.empty((8, n)), np.empty((n, n))
-
-    def step(self, q, dq, tau, td, h, q_out, dq_out) -> None:
-        _model_rk4_step(self.model.callback, self.model.packed, q, dq, tau, td, h, q_out, dq_out, *self.scratch())
+        f = self.compiled_form
+        step_plant(f.code, f.handle, f.params, q, dq, tau, td, h, q_out, dq_out, *self._scratch)
 
 
 def make_plant(model: RigidBodyModel):
-    """The fastest plant available for ``model``."""
-    if isinstance(model, TwoLinkArm):
-        return CompiledTwoLinkPlant(model)
-    if isinstance(model, CompiledModel):
-        return CompiledModelPlant(model)
-    return RK4Plant(model)
+    """The fastest plant available for ``model``: compiled where it has a compiled form."""
+    return CompiledPlant(model) if compiled_form_of(model) is not None else RK4Plant(model)

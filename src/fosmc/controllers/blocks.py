@@ -1,0 +1,132 @@
+"""Compiled building blocks of the control-law kernels (imports numba).
+
+Law modules reach these as ``K.<name>`` through a lazily imported module (:mod:`fosmc._lazy`),
+so that reading a config never imports numba.
+
+Views into the law's vectors (layout: :mod:`fosmc.controllers.layout`):
+
+* ``code(L, i)``, ``param(P, L, i)``, ``state(S, L, i)`` (1-D), ``state2(S, L, i)`` (2-D);
+* ``io(X, n)``: the step's inputs and outputs, one vector laid out as
+  ``[q, dq, qd, dqd, ddqd, M0 (n x n), b0, | tau, s, e2, xi (3)]``: the measured state, the
+  reference sample, the nominal model at the measured state (M0 and b0 = C0 dq + G0), then
+  what the law writes: torque, sliding variable, e2 (NaN for laws without it) and the three
+  robust-gain estimates used (zeros for laws without them).
+
+Since N = -M0^-1 b0 - qdd_d, every law of the form tau = -M0 [N + w] is computed as
+tau = b0 - M0 (w - qdd_d) (``apply_mass``): no matrix inverse is needed.
+
+The fractional sliding-mode laws share a scratch matrix of ``WORK_ROWS`` rows (``_E1`` ...).
+"""
+
+from __future__ import annotations
+
+import math
+
+from .._jit import kernel, view1, view2
+from ..fractional.kernels import frac_step
+from ..signed_power import sig, sig_pair, switch  # noqa: F401  (re-exported for the law kernels)
+from .layout import HEADER
+
+WORK_ROWS = 9
+E1, DE1, E2, FI, FD, W, TMP, SHIFT, SHIFT2 = range(WORK_ROWS)
+
+
+@kernel(inline=True)
+def code(L, i):
+    return L[HEADER + i]
+
+
+@kernel(inline=True)
+def _param_row(L, i):
+    return HEADER + L[1] + 3 * i
+
+
+@kernel(inline=True)
+def _state_row(L, i):
+    return HEADER + L[1] + 3 * L[2] + 3 * i
+
+
+@kernel(inline=True)
+def param(P, L, i):
+    r = _param_row(L, i)
+    return view1(P, L[r], L[r + 1] * L[r + 2])
+
+
+@kernel(inline=True)
+def state(S, L, i):
+    r = _state_row(L, i)
+    return view1(S, L[r], L[r + 1] * L[r + 2])
+
+
+@kernel(inline=True)
+def state2(S, L, i):
+    r = _state_row(L, i)
+    return view2(S, L[r], L[r + 1], L[r + 2])
+
+
+@kernel(inline=True)
+def io(X, n):
+    o = 5 * n + n * n
+    return (view1(X, 0, n), view1(X, n, n), view1(X, 2 * n, n), view1(X, 3 * n, n), view1(X, 4 * n, n),
+            view2(X, 5 * n, n, n), view1(X, o, n), view1(X, o + n, n), view1(X, o + 2 * n, n),
+            view1(X, o + 3 * n, n), view1(X, o + 4 * n, 3))
+
+
+@kernel(inline=True)
+def robust_gain(xi, q, dq):
+    """rho = xi1 + xi2 ||q|| + xi3 ||dq||^2, with ||q|| and ||dq||^2."""
+    nq = 0.0
+    ndq2 = 0.0
+    for i in range(q.shape[0]):
+        nq += q[i] * q[i]
+        ndq2 += dq[i] * dq[i]
+    nq = math.sqrt(nq)
+    return xi[0] + xi[1] * nq + xi[2] * ndq2, nq, ndq2
+
+
+@kernel(inline=True)
+def adapt(adaptive, eta, h, xi, s, nq, ndq2):
+    """Explicit Euler step of (27): xi_hat' = eta * (||s||, ||s|| ||q||, ||s|| ||dq||^2)."""
+    if adaptive:
+        ns = 0.0
+        for i in range(s.shape[0]):
+            ns += s[i] * s[i]
+        ns = math.sqrt(ns)
+        xi[0] += h * eta[0] * ns
+        xi[1] += h * eta[1] * ns * nq
+        xi[2] += h * eta[2] * ns * ndq2
+
+
+@kernel(inline=True)
+def fractional_pair(code, fp, fstate, fstate_c, caputo, x0, counter, work, x_row):
+    """I and D of work[x_row] into work[FI], work[FD]; with caputo, D of x - x(0)."""
+    n = work.shape[1]
+    frac_step(code, fp, fstate, work[x_row], work[FI], work[FD])
+    if caputo:
+        if counter[0] == 0.0:
+            for i in range(n):
+                x0[i] = work[x_row, i]
+        for i in range(n):
+            work[SHIFT, i] = work[x_row, i] - x0[i]
+        frac_step(code, fp, fstate_c, work[SHIFT], work[TMP], work[FD])
+
+
+@kernel(inline=True)
+def apply_mass(M0, b0, w, tau):
+    """tau = b0 - M0 w."""
+    n = b0.shape[0]
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += M0[i, j] * w[j]
+        tau[i] = b0[i] - acc
+
+
+@kernel(inline=True)
+def finish(M0, b0, w, tau, adaptive, eta, h, xi, xi_out, s_out, nq, ndq2, counter):
+    """tau = b0 - M0 w; log the estimates used, then advance them and the step counter."""
+    apply_mass(M0, b0, w, tau)
+    for k in range(3):
+        xi_out[k] = xi[k]
+    adapt(adaptive, eta, h, xi, s_out, nq, ndq2)
+    counter[0] += 1.0

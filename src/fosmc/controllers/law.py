@@ -1,0 +1,156 @@
+"""What every control law is: a :class:`Controller` subclass in one module, plus one line in
+:mod:`fosmc.controllers.registry`.
+
+A law module defines
+
+* its gains as frozen dataclasses whose ``__post_init__`` checks the ranges the law's proof
+  needs (raising :class:`~fosmc.errors.GainError`; settings that are not gains raise
+  :class:`~fosmc.errors.OptionError`);
+* ``from_config(keys)``: how the flat ``[controller]`` table maps onto those dataclasses
+  (:class:`~fosmc.controllers.keys.ControllerKeys`), returning the keyword arguments of the
+  constructor;
+* the Controller subclass: ``kind`` (the config name), ``label``, ``codes()``,
+  ``parameters()`` and ``initial_state()`` (what its kernel needs, see
+  :mod:`fosmc.controllers.layout`), and ``kernel``: a plain function
+  ``step(P, L, S, X)`` that fosmc compiles with numba on first use. The kernel reads its blocks
+  with the views of :mod:`fosmc.controllers.blocks` (reached as ``K.<name>``, a lazily
+  imported module, so that the law module itself never imports numba), reads the measured
+  state, the reference and the nominal model from ``X``, and writes tau, s, e2 and xi into it.
+
+Everything else (engines, the real-time controller, configs) works for every law. A
+controller is immutable: its working data lives in a :class:`ControllerState` that the
+caller creates with ``init_state()`` and passes to every ``step``.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from typing import Any, Callable, ClassVar, Mapping
+
+import numpy as np
+
+from ..errors import OptionError, ShapeError
+from .layout import Layout, io_size
+
+
+@dataclass(frozen=True)
+class StepOutput:
+    tau: np.ndarray
+    s: np.ndarray
+    e2: np.ndarray
+    xi: np.ndarray
+
+
+@dataclass(eq=False)
+class ControllerState:
+    """Working data of one run: the state vector S of the law's layout. ``view(name)`` returns
+    one block (``state.view("xi")``); ``copy()`` snapshots the run."""
+
+    S: np.ndarray
+    layout: Layout
+
+    def view(self, name: str) -> np.ndarray:
+        return self.layout.state_view(self.S, name)
+
+    def copy(self) -> "ControllerState":
+        return ControllerState(self.S.copy(), self.layout)
+
+
+class Controller:
+    """Base of every control law (see the module docstring)."""
+
+    kind: ClassVar[str] = ""
+    label: ClassVar[str] = ""
+    kernel: ClassVar[Callable[..., None]]
+
+    def __init__(self, nominal, *, dt: float, horizon: float):
+        if not (isinstance(dt, (int, float)) and dt > 0 and math.isfinite(dt)):
+            raise OptionError("dt", dt, "a finite step > 0 (s)")
+        if not (isinstance(horizon, (int, float)) and horizon > 0 and math.isfinite(horizon)):
+            raise OptionError("horizon", horizon, "a finite duration > 0 (s)")
+        self.nominal = nominal
+        self.n = int(nominal.n)
+        self.dt = float(dt)
+        self.horizon = float(horizon)
+
+    # --- what a law provides ----------------------------------------------------------------
+    @classmethod
+    def from_config(cls, keys) -> dict[str, Any]:
+        """Constructor keyword arguments (besides nominal, dt, horizon) from the config table."""
+        raise NotImplementedError
+
+    def codes(self) -> Mapping:
+        """Integer options, keyed by the members of one IntEnum (may be empty)."""
+        return {}
+
+    def parameters(self) -> Mapping:
+        raise NotImplementedError
+
+    def initial_state(self) -> Mapping:
+        raise NotImplementedError
+
+    def t1_bound(self) -> float | None:
+        """Reaching-time bound, where the law has one (fixed-time reaching)."""
+        return None
+
+    def step_size_check(self, dt: float) -> str | None:
+        """A message when ``dt`` is in the region where the sampled loop rings or diverges."""
+        return None
+
+    # --- shared -----------------------------------------------------------------------------
+    @functools.cached_property
+    def layout(self) -> Layout:
+        return Layout.build(self.n, self.codes(), self.parameters(), self.initial_state())
+
+    @property
+    def P(self) -> np.ndarray:
+        return self.layout.P
+
+    @property
+    def L(self) -> np.ndarray:
+        return self.layout.L
+
+    @functools.cached_property
+    def compiled(self):
+        """The law's compiled kernel (numba dispatcher), shared by every instance of the law."""
+        from .._jit import compile_law
+
+        return compile_law(_kernel_of(type(self)))
+
+    @functools.cached_property
+    def handle(self) -> int:
+        """What compiled loops call the kernel through (see :func:`fosmc._jit.law_handle`)."""
+        from .._jit import handle
+
+        return handle(self.compiled)
+
+    def init_state(self) -> ControllerState:
+        return ControllerState(self.layout.S0.copy(), self.layout)
+
+    def step(self, state: ControllerState, q, dq, qd, dqd, ddqd) -> StepOutput:
+        """One control step at the measured (q, dq) and the reference sample (qd, dqd, ddqd)."""
+        n = self.n
+        if state.layout is not self.layout:
+            raise ShapeError("state was not created by this controller's init_state()")
+        X = np.zeros(io_size(n))
+        for i, (name, a) in enumerate((("q", q), ("dq", dq), ("qd", qd), ("dqd", dqd), ("ddqd", ddqd))):
+            a = np.asarray(a, dtype=float)
+            if a.shape != (n,):  # the compiled kernels do no bounds checks
+                raise ShapeError(f"{name} must have shape ({n},) for a {n}-joint controller, got {a.shape}")
+            X[i * n : (i + 1) * n] = a
+        o = 5 * n + n * n
+        M0 = X[5 * n : o].reshape(n, n)
+        self.nominal.mass_and_bias(X[:n], X[n : 2 * n], M0, X[o : o + n])
+        self.compiled(self.P, self.L, state.S, X)
+        tau, s, e2 = (X[o + (j + 1) * n : o + (j + 2) * n].copy() for j in range(3))
+        return StepOutput(tau, s, e2, X[o + 4 * n : o + 4 * n + 3].copy())
+
+
+def _kernel_of(cls: type) -> Callable:
+    for base in cls.__mro__:
+        if "kernel" in base.__dict__:
+            k = base.__dict__["kernel"]
+            return k.__func__ if isinstance(k, staticmethod) else k
+    raise TypeError(f"{cls.__name__} defines no kernel")

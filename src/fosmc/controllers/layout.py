@@ -1,0 +1,95 @@
+"""How a control law's data is packed for its compiled kernel: three flat vectors.
+
+* ``P`` (float): the parameters, fixed for a run (gains, rates, operator design, ...);
+* ``S`` (float): the working state, created per run and advanced by every step;
+* ``L`` (int): the layout of both and the law's integer options.
+
+A law names its blocks with two :class:`enum.IntEnum` classes, one for ``P`` and one for
+``S``, and its integer options with a third; :class:`Layout` packs a value for every member,
+in member order, and writes the table the kernel reads::
+
+    L = [n, n_codes, n_params, n_state, codes..., (offset, rows, cols) per P block, ... per S block]
+
+The kernel gets block views by member (``K.param(P, L, Params.GAINS)``,
+``K.state2(S, L, State.WORK)``, see :mod:`fosmc.controllers.blocks`), so adding a block is one
+enum member, its value in the law's ``parameters()`` or ``initial_state()``, and its use in the
+kernel.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+from typing import Mapping
+
+import numpy as np
+
+HEADER = 4  # n, n_codes, n_params, n_state
+
+
+def _members(values: Mapping, what: str) -> list:
+    keys = list(values)
+    if not keys:
+        return keys
+    enum_type = type(keys[0])
+    expected = list(enum_type) if isinstance(keys[0], enum.IntEnum) else None
+    if expected is None or keys != expected or [int(k) for k in keys] != list(range(len(keys))):
+        raise ValueError(f"{what} must give one value per member of one IntEnum numbered 0, 1, ..., in order; "
+                         f"got keys {keys}")
+    return keys
+
+
+def _pack(values: Mapping, what: str) -> tuple[np.ndarray, list[tuple[int, int, int]], list[tuple[int, ...]]]:
+    _members(values, what)
+    table, shapes, parts, offset = [], [], [], 0
+    for key, value in values.items():
+        a = np.asarray(value, dtype=float)
+        if a.ndim > 2:
+            raise ValueError(f"{what} block {key!r} must be at most 2-D, got shape {a.shape}")
+        rows, cols = (1, a.size) if a.ndim < 2 else a.shape
+        table.append((offset, rows, cols))
+        shapes.append(a.shape)
+        parts.append(a.ravel())
+        offset += a.size
+    vec = np.concatenate(parts) if parts else np.zeros(0)
+    return np.ascontiguousarray(vec, dtype=float), table, shapes
+
+
+@dataclass(frozen=True, eq=False)
+class Layout:
+    """The packed P, the table L and the initial S of one law instance (see the module docstring)."""
+
+    n: int
+    P: np.ndarray
+    L: np.ndarray
+    S0: np.ndarray
+    state_names: tuple[str, ...]
+    _state_table: tuple[tuple[int, int, int], ...] = field(repr=False)
+    _state_shapes: tuple[tuple[int, ...], ...] = field(repr=False)
+
+    @classmethod
+    def build(cls, n: int, codes: Mapping, params: Mapping, state: Mapping) -> "Layout":
+        _members(codes, "codes")
+        P, p_table, _ = _pack(params, "parameters")
+        S0, s_table, s_shapes = _pack(state, "state")
+        header = [int(n), len(codes), len(p_table), len(s_table)]
+        L = np.array(header + [int(v) for v in codes.values()] + [x for row in p_table + s_table for x in row],
+                     dtype=np.int64)
+        for a in (P, L, S0):
+            a.setflags(write=False)
+        names = tuple(getattr(k, "name", str(k)).lower() for k in state)
+        return cls(int(n), P, L, S0, names, tuple(s_table), tuple(s_shapes))
+
+    def state_view(self, S: np.ndarray, name: str) -> np.ndarray:
+        """The block ``name`` (lower-case member name) of a state vector, in its own shape."""
+        try:
+            i = self.state_names.index(name)
+        except ValueError:
+            raise KeyError(f"no state block {name!r}; blocks: {', '.join(self.state_names)}") from None
+        offset, rows, cols = self._state_table[i]
+        return S[offset : offset + rows * cols].reshape(self._state_shapes[i])
+
+
+def io_size(n: int) -> int:
+    """Length of the input/output vector X of an n-joint law (see :mod:`fosmc.controllers.blocks`)."""
+    return 9 * n + n * n + 3

@@ -1,0 +1,94 @@
+"""Control laws by config name (``controller.kind``).
+
+One line per built-in law (``"kind": "module:Class"``); the module is imported when the law is
+first asked for, and law modules import no numba, so reading a config stays fast.
+:func:`register` adds a law of your own (a :class:`~fosmc.controllers.law.Controller`
+subclass); from then on ``controller.kind = "<its kind>"`` works in configs, studies, every
+engine and :class:`~fosmc.realtime.RealTimeController`. Registering is the one piece of
+process-wide state in fosmc, like an import: do it once, before configs that name the law are
+read.
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib
+from dataclasses import dataclass
+from typing import Any
+
+from ..errors import ConfigError
+from .keys import ControllerKeys, KeyInfo
+
+BUILTIN = {
+    "afoifxtsm": "fosmc.controllers.integral_surface:AFoIFxTSM",
+    "foifxtsm": "fosmc.controllers.integral_surface:FoIFxTSM",
+    "aftfosmc": "fosmc.controllers.aftfosmc:AFTFOSMC",
+    "ablation": "fosmc.controllers.integral_surface:AblationController",
+}
+_REGISTERED: dict[str, type] = {}
+
+
+def register(law: type) -> type:
+    """Make ``law`` (a Controller subclass with a ``kind``) available to configs; returns it, so
+    it can decorate the class. Registering another class under a taken kind is an error."""
+    from .law import Controller
+
+    if not (isinstance(law, type) and issubclass(law, Controller)) or not law.kind:
+        raise TypeError(f"register() needs a Controller subclass with a kind, got {law!r}")
+    taken = _REGISTERED.get(law.kind) or (law.kind in BUILTIN and get(law.kind))
+    if taken and taken is not law:
+        raise ConfigError(f"controller.kind = {law.kind!r} is already taken by {taken.__module__}.{taken.__name__}")
+    _REGISTERED[law.kind] = law
+    _keys.cache_clear()
+    return law
+
+
+def kinds() -> list[str]:
+    """The known kinds: the built-in laws, then the registered ones, in registration order."""
+    return [*BUILTIN, *(k for k in _REGISTERED if k not in BUILTIN)]
+
+
+def get(kind: str) -> type:
+    """The law class of ``kind``, or a ConfigError listing the known kinds."""
+    if kind in _REGISTERED:
+        return _REGISTERED[kind]
+    if kind not in BUILTIN:
+        known = [repr(k) for k in kinds()]
+        raise ConfigError(f"controller.kind = {kind!r}: Input should be {', '.join(known[:-1])} or {known[-1]} "
+                          "(a registered control law)")
+    module, _, name = BUILTIN[kind].partition(":")
+    return getattr(importlib.import_module(module), name)
+
+
+@dataclass(frozen=True)
+class LawKeys:
+    """The keys one law reads (its own, and the older spellings it accepts) with their defaults."""
+
+    kind: str
+    keys: dict[str, KeyInfo]
+
+
+
+@functools.cache
+def _keys() -> dict[str, LawKeys]:
+    out = {}
+    for kind in kinds():
+        reader = ControllerKeys({})
+        get(kind).from_config(reader)
+        out[kind] = LawKeys(kind, dict(reader.known))
+    return out
+
+
+def law_keys(kind: str) -> LawKeys:
+    return _keys()[kind] if kind in kinds() else LawKeys(kind, {})
+
+
+def all_keys() -> dict[str, Any]:
+    """Every key some law reads, with its default (a law's own key wins over an older spelling
+    that another law accepts in its place)."""
+    own: dict[str, Any] = {}
+    alias: dict[str, Any] = {}
+    for lk in _keys().values():
+        for key, info in lk.keys.items():
+            (alias if info.alias_of else own).setdefault(key, info.default)
+    return {**alias, **own}

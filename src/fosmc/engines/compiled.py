@@ -1,0 +1,45 @@
+"""The whole closed loop as one compiled function, for any plant and nominal model that declare
+a compiled form (the closed-form two-link arm, a CompiledModel) and any control law.
+
+``closed_loop`` runs samples ``k_start .. k_end - 1`` of the sampled-data loop (the steps of
+:mod:`fosmc.engines.step`, inlined) and writes every signal into the caller's arrays. All state
+lives in arrays, so the loop can run in chunks (for progress reports) and resume. The law is
+called by address and the models by code or address (:mod:`fosmc._jit`), so this one function
+is compiled and cached once for every law and model. It releases the GIL.
+"""
+
+from __future__ import annotations
+
+from .._jit import kernel
+from ..plants.kernels import plant_step
+from .step import check_control, check_state, control, nominal, plant_inputs, reference, sense
+
+# codes: [plant code, nominal code, disturbance hold, reference kind]; handles: [law, plant mass_bias,
+# nominal mass_bias]; bounds: [max |q|, |dq|; max |tau|]
+
+
+@kernel
+def closed_loop(
+    k_start, k_end, h, codes, handles, bounds, p_true, p_nom, rp, P, L, S, X, rk_w, rk_M, held,
+    td_all, noise_q, noise_dq, q, dq, qd, dqd, ddqd, e1, tau, s, e2, xi, status,
+):
+    N = q.shape[0] - 1
+    n = q.shape[1]
+    plant_code, nominal_code, hold, ref_kind = codes[0], codes[1], codes[2], codes[3]
+    law, plant_mb, nominal_mb = handles[0], handles[1], handles[2]
+    max_state, max_tau = bounds[0], bounds[1]
+    for k in range(k_start, k_end):
+        sense(k, q, dq, noise_q, noise_dq, X)
+        reference(ref_kind, rp, k * h, k, q, qd, dqd, ddqd, e1, X)
+        nominal(nominal_code, nominal_mb, p_nom, X, n)
+        control(law, P, L, S, X, k, tau, s, e2, xi)
+        if check_control(k, tau, s, max_tau, status):
+            return
+        if k == N:
+            break
+        td = plant_inputs(hold, k, td_all, held)
+        plant_step(plant_code, plant_mb, p_true, q[k], dq[k], tau[k], td, h, q[k + 1], dq[k + 1], rk_w, rk_M)
+        if check_state(k + 1, q, dq, max_state, status):
+            reference(ref_kind, rp, (k + 1) * h, k + 1, q, qd, dqd, ddqd, e1, X)  # a complete last row
+            return
+    status[0] = 0

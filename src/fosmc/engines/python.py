@@ -1,0 +1,48 @@
+"""The sampled-data loop driven from Python, for plants or nominal models that run in Python
+(Pinocchio, MuJoCo, any RigidBodyModel through numpy RK4).
+
+Each sample calls the compiled steps of :mod:`fosmc.engines.step` (the same code the compiled
+loop inlines) around the Python parts: the nominal model, when it has no compiled form, and the
+plant's ``step``. On a plant that can also run compiled, both engines give the same numbers.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..models.base import compiled_form_of
+from .step import control_step, inputs_step, sense_nominal_step, sense_step, state_step
+
+
+def run(sc, arrays, hold: int, status: np.ndarray, progress=None) -> None:
+    """Advance ``arrays`` (a :class:`fosmc.simulate.LoopArrays`) from sample 0; stops early with
+    ``status`` set when a bound is crossed."""
+    a, ctrl, run_spec = arrays, sc.controller, sc.run
+    n, N, h = ctrl.n, a.q.shape[0] - 1, run_spec.dt
+    max_tau, max_state = float(run_spec.max_abs_torque), float(run_spec.max_abs_state)
+    law, P, L, S, X = ctrl.handle, ctrl.P, ctrl.L, a.S, a.X
+    form = compiled_form_of(ctrl.nominal)
+    o = 5 * n + n * n
+    xq, xdq, xM0, xb0 = X[:n], X[n : 2 * n], X[5 * n : o].reshape(n, n), X[o : o + n]
+    python_nominal = ctrl.nominal.mass_and_bias
+    step_plant = sc.plant.step
+    held = np.empty((3, n))
+    every = max(N // 50, 1)
+    ref = (a.ref_kind, a.rp, h, a.qd, a.dqd, a.ddqd, a.e1)
+    for k in range(N + 1):
+        if form is None:
+            sense_step(k, a.q, a.dq, a.noise_q, a.noise_dq, X, *ref)
+            python_nominal(xq, xdq, xM0, xb0)
+        else:
+            sense_nominal_step(k, a.q, a.dq, a.noise_q, a.noise_dq, X, *ref, form.code, form.handle, form.params)
+        if control_step(law, P, L, S, X, k, a.tau, a.s, a.e2, a.xi, max_tau, status):
+            return
+        if k == N:
+            break
+        inputs_step(hold, k, a.td_all, held)
+        step_plant(a.q[k], a.dq[k], a.tau[k], held, h, a.q[k + 1], a.dq[k + 1])
+        if state_step(k + 1, a.q, a.dq, max_state, status, *ref, X):
+            return
+        if progress is not None and k % every == 0:
+            progress(k / N)
+    status[0] = 0

@@ -1,0 +1,174 @@
+"""The per-sample body of the sampled-data loop, shared by every engine.
+
+One sample k, in order:
+
+1. ``sense``: the controller's measurement of the state, the true (q_k, dq_k) plus this sample's
+   noise, written into the law's input vector X;
+2. ``reference``: q_d, q_d', q_d'' at t_k into X (evaluated there when the reference has a
+   compiled form, else copied from samples taken beforehand), and the logs q_d, q_d', e1 at k;
+3. the nominal model at the measured state into X (``nominal``; engines with a Python-evaluated
+   nominal model do this step from Python);
+4. ``control``: the law's kernel, its outputs into the logs at k;
+5. ``check_control``: tau_k within bounds and s_k finite;
+6. the plant over [t_k, t_k + h] with tau_k held (``plant_inputs`` gives the disturbance rows:
+   the RK4 stage samples, or tau_d(t_k) held), then ``check_state`` on (q_{k+1}, dq_{k+1}).
+
+The compiled loop inlines these; the Python-driven engine calls the compiled wrappers at the
+end of this module once per sample around its Python plant, so both run the same code. A new
+loop feature (saturation, delay, ...) goes here, and every engine has it.
+
+``status`` (int64[4]) on a stop: [0] = 1, [1] sample index, [2] signal code (SIGNAL_NAMES),
+[3] component.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .._jit import call_law, kernel, view1, view2
+from ..plants.kernels import mass_bias
+from ..references import PRECOMPUTED, reference_eval
+
+SIGNAL_NAMES = ("tau", "s", "q", "dq")
+_NO_BOUND = math.inf  # s is only checked for being finite
+HOLD_STAGE, HOLD_STEP = 0, 1
+
+
+@kernel(inline=True)
+def _first_bad(x, bound):
+    for i in range(x.shape[0]):
+        if not abs(x[i]) <= bound:
+            return i
+    return -1
+
+
+@kernel(inline=True)
+def _check_pair(k, x, y, bound_x, bound_y, code_x, status):
+    """Bounds of x[k] (signal code_x) and y[k] (code_x + 1); True when the run must stop."""
+    i = _first_bad(x[k], bound_x)
+    if i >= 0:
+        status[0], status[1], status[2], status[3] = 1, k, code_x, i
+        return True
+    i = _first_bad(y[k], bound_y)
+    if i >= 0:
+        status[0], status[1], status[2], status[3] = 1, k, code_x + 1, i
+        return True
+    return False
+
+
+@kernel(inline=True)
+def sense(k, q, dq, noise_q, noise_dq, X):
+    """X[0:n], X[n:2n] <- q_k + noise_q[k], dq_k + noise_dq[k] (no noise: empty noise arrays)."""
+    n = q.shape[1]
+    if noise_q.shape[0] > 0:
+        for i in range(n):
+            X[i] = q[k, i] + noise_q[k, i]
+            X[n + i] = dq[k, i] + noise_dq[k, i]
+    else:
+        for i in range(n):
+            X[i] = q[k, i]
+            X[n + i] = dq[k, i]
+
+
+@kernel(inline=True)
+def reference(kind, rp, t, k, q, qd, dqd, ddqd, e1, X):
+    """q_d, q_d', q_d'' at t = t_k into X[2n:5n] and q_d[k], q_d'[k], e1[k] = q[k] - q_d[k] into
+    the logs; ``kind`` PRECOMPUTED copies row k of (qd, dqd, ddqd) instead."""
+    n = q.shape[1]
+    if kind == PRECOMPUTED:
+        for i in range(n):
+            X[2 * n + i] = qd[k, i]
+            X[3 * n + i] = dqd[k, i]
+            X[4 * n + i] = ddqd[k, i]
+    else:
+        reference_eval(kind, rp, t, view1(X, 2 * n, n), view1(X, 3 * n, n), view1(X, 4 * n, n))
+        for i in range(n):
+            qd[k, i] = X[2 * n + i]
+            dqd[k, i] = X[3 * n + i]
+    for i in range(n):
+        e1[k, i] = q[k, i] - qd[k, i]
+
+
+@kernel(inline=True)
+def nominal(code, handle, p, X, n):
+    """M0 and b0 of the nominal model (compiled form code/handle/p) at the measured state in X."""
+    o = 5 * n + n * n
+    mass_bias(code, handle, p, X[0:n], X[n : 2 * n], view2(X, 5 * n, n, n), X[o : o + n])
+
+
+@kernel(inline=True)
+def control(law, P, L, S, X, k, tau, s, e2, xi):
+    """One law step (inputs already in X), its outputs into the logs at row k."""
+    n = tau.shape[1]
+    call_law(law, P, L, S, X)
+    o = 6 * n + n * n
+    for i in range(n):
+        tau[k, i] = X[o + i]
+        s[k, i] = X[o + n + i]
+        e2[k, i] = X[o + 2 * n + i]
+    for i in range(3):
+        xi[k, i] = X[o + 3 * n + i]
+
+
+@kernel(inline=True)
+def check_control(k, tau, s, max_tau, status):
+    return _check_pair(k, tau, s, max_tau, _NO_BOUND, 0, status)
+
+
+@kernel(inline=True)
+def check_state(k, q, dq, max_state, status):
+    return _check_pair(k, q, dq, max_state, max_state, 2, status)
+
+
+@kernel(inline=True)
+def plant_inputs(hold, k, td_all, held):
+    """The three disturbance rows of step k: td_all[2k : 2k + 3] (stage samples), or tau_d(t_k)
+    copied into ``held`` (3, n) for every stage."""
+    if hold == HOLD_STAGE:
+        return td_all[2 * k : 2 * k + 3]
+    for r in range(3):
+        for i in range(held.shape[1]):
+            held[r, i] = td_all[2 * k, i]
+    return held[0:3]
+
+
+# --- the same steps called from Python, once per sample (the Python-driven engine) ----------
+@kernel
+def sense_step(k, q, dq, noise_q, noise_dq, X, ref_kind, rp, h, qd, dqd, ddqd, e1):
+    """sense + reference (the nominal model is then evaluated from Python)."""
+    sense(k, q, dq, noise_q, noise_dq, X)
+    reference(ref_kind, rp, k * h, k, q, qd, dqd, ddqd, e1, X)
+
+
+@kernel
+def sense_nominal_step(k, q, dq, noise_q, noise_dq, X, ref_kind, rp, h, qd, dqd, ddqd, e1, code, handle, p):
+    """sense + reference + nominal."""
+    sense(k, q, dq, noise_q, noise_dq, X)
+    reference(ref_kind, rp, k * h, k, q, qd, dqd, ddqd, e1, X)
+    nominal(code, handle, p, X, q.shape[1])
+
+
+@kernel
+def control_step(law, P, L, S, X, k, tau, s, e2, xi, max_tau, status):
+    """control + check_control; True when the run must stop."""
+    control(law, P, L, S, X, k, tau, s, e2, xi)
+    return check_control(k, tau, s, max_tau, status)
+
+
+@kernel
+def state_step(k, q, dq, max_state, status, ref_kind, rp, h, qd, dqd, ddqd, e1, X):
+    """check_state of sample k; on a stop also the reference row k, so the partial result ends complete."""
+    if check_state(k, q, dq, max_state, status):
+        reference(ref_kind, rp, k * h, k, q, qd, dqd, ddqd, e1, X)
+        return True
+    return False
+
+
+@kernel
+def inputs_step(hold, k, td_all, held):
+    """plant_inputs copied into ``held`` (Python plants take one (3, n) array)."""
+    rows = plant_inputs(hold, k, td_all, held)
+    if hold == HOLD_STAGE:
+        for r in range(3):
+            for i in range(held.shape[1]):
+                held[r, i] = rows[r, i]

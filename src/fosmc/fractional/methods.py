@@ -1,0 +1,4 @@
+"""Names and codes of the fractional-operator methods (no imports: read by configs and kernels)."""
+
+METHODS: dict[str, int] = {"soe": 0, "gl": 1, "gl-direct": 2, "pi-direct": 3, "oustaloup": 4}
+SOE, GL, GL_DIRECT, PI_DIRECT, OUSTALOUP = (METHODS[m] for m in ("soe", "gl", "gl-direct", "pi-direct", "oustaloup"))
