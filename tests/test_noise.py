@@ -40,3 +40,16 @@ def test_noise_reaches_the_controller_exactly():
 def test_negative_noise_is_rejected():
     with pytest.raises(ConfigError, match="sim.noise_q"):
         load_config("paper", {"sim.noise_q": -1.0})
+
+
+@pytest.mark.parametrize("overrides", [{"sim.noise_q": 1e-4, "sim.noise_dq": 1e-3, "seed": 5},
+                                       {"disturbance.hold": "step"}], ids=["noise", "step-hold"])
+def test_loop_features_give_the_same_numbers_in_both_engines(overrides):
+    """Measurement noise and the held disturbance are steps of the shared loop: every engine has them."""
+    from fosmc.result import SIGNALS
+
+    cfg = load_config("paper", {"sim.t_final": 0.2, **overrides})
+    a, b = run(cfg, engine="compiled"), run(cfg, engine="python")
+    assert (a.info.engine, b.info.engine) == ("compiled", "python")
+    for name in SIGNALS:
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)

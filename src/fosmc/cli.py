@@ -44,6 +44,17 @@ def run(config: str, sets: tuple[str, ...], out: str, plots: bool) -> None:
     Writes result.npz/result.json, config.toml, summary.json and plots into --out. A diverging
     run saves what it computed and exits with status 1.
     """
+    from .plot_worker import PlotWorker
+
+    worker = PlotWorker() if plots else None  # first: matplotlib loads in it while the run computes
+    try:
+        _run_and_write(config, sets, out, plots, worker)
+    finally:
+        if worker is not None:
+            worker.close()
+
+
+def _run_and_write(config: str, sets: tuple[str, ...], out: str, plots: bool, worker) -> None:
     from .build import run as run_config
     from .config import load_config
     from .outputs import write_run
@@ -66,7 +77,11 @@ def run(config: str, sets: tuple[str, ...], out: str, plots: bool) -> None:
         except DivergenceError as e:
             write_run(e.result, cfg, out, with_plots=False)
             _fail(f"{e}\npartial result saved in {out}", 1)
-    summary = write_run(result, cfg, out, with_plots=plots)
+        except FosmcError as e:  # building the scenario: a model file, a shape, a setting
+            _fail(str(e))
+    summary = write_run(result, cfg, out, with_plots=plots and worker is None, plot_processes=2)
+    if plots and worker is not None:
+        worker.draw(out)
     click.echo(f"wrote {out} in {time.perf_counter() - t0:.1f} s")
     click.echo(json.dumps({k: summary[k] for k in ("e_rms", "sum_rms", "settling_time", "tau_peak", "xi_final")}))
 

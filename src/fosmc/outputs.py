@@ -21,9 +21,10 @@ def run_summary(result: Result, cfg: Config) -> dict[str, Any]:
 
 
 def write_run(result: Result, cfg: Config, out: str | Path, *, with_plots: bool = True,
-              summary: dict[str, Any] | None = None) -> dict[str, Any]:
+              summary: dict[str, Any] | None = None, plot_processes: int = 1) -> dict[str, Any]:
     """Save result, summary.json, config.toml and (optionally) the standard PNG plots into
-    ``out``; returns the summary (``summary`` if given, else computed)."""
+    ``out``; returns the summary (``summary`` if given, else computed). ``plot_processes``: see
+    :func:`fosmc.plots.save_figures`."""
     out = Path(out)
     result.save(out)
     (out / "config.toml").write_text(cfg.to_toml())
@@ -33,6 +34,5 @@ def write_run(result: Result, cfg: Config, out: str | Path, *, with_plots: bool 
     if with_plots:
         from . import plots  # matplotlib: only when plots are written
 
-        for name, fig in plots.standard_figures(result).items():
-            plots.save_figure(fig, out / name)
+        plots.save_figures(plots.standard_plots(result), out, processes=plot_processes)
     return summary

@@ -12,6 +12,7 @@ default).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import typing
 from typing import Any, Mapping
 
@@ -49,6 +50,11 @@ def coerce(key: str, value: Any, hint: Any) -> Any:
             raise ConfigError(f"{key} = {value!r}: expected {len(fixed)} numbers")
         return tuple(float(v) for v in value)
     return value
+
+
+@functools.cache
+def _hints(cls: type) -> dict[str, Any]:
+    return typing.get_type_hints(cls)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -91,7 +97,7 @@ class ControllerKeys:
         same name; ``old_names`` maps a field to an older key read when the field's own key is
         not given."""
         old_names = dict(old_names or {})
-        hints = typing.get_type_hints(cls)
+        hints = _hints(cls)
         values: dict[str, Any] = {}
         source: dict[str, str] = {}
         for f in dataclasses.fields(cls):

@@ -43,6 +43,14 @@ def register(law: type) -> type:
     return law
 
 
+def unregister(kind: str) -> None:
+    """Forget a law added by :func:`register` (built-in laws stay); for tests and notebooks."""
+    if kind in BUILTIN:
+        raise ConfigError(f"controller.kind = {kind!r} is built in and cannot be unregistered")
+    _REGISTERED.pop(kind, None)
+    _keys.cache_clear()
+
+
 def kinds() -> list[str]:
     """The known kinds: the built-in laws, then the registered ones, in registration order."""
     return [*BUILTIN, *(k for k in _REGISTERED if k not in BUILTIN)]

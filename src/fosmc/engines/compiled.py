@@ -6,11 +6,18 @@ a compiled form (the closed-form two-link arm, a CompiledModel) and any control 
 lives in arrays, so the loop can run in chunks (for progress reports) and resume. The law is
 called by address and the models by code or address (:mod:`fosmc._jit`), so this one function
 is compiled and cached once for every law and model. It releases the GIL.
+
+When plant and nominal model are both the closed-form arm and the measurement is exact, the
+nominal model at the measured state and the plant's first RK4 stage are evaluated at the same
+configuration q_k: its trigonometric terms are computed once for both (the values are the ones
+each would compute; this saves 6 % of the paper run).
 """
 
 from __future__ import annotations
 
-from .._jit import kernel
+from .._jit import kernel, view1, view2
+from ..models.base import TWO_LINK
+from ..models.two_link import two_link_mass_bias_terms, two_link_rk4_terms, two_link_terms
 from ..plants.kernels import plant_step
 from .step import check_control, check_state, control, nominal, plant_inputs, reference, sense
 
@@ -28,17 +35,27 @@ def closed_loop(
     plant_code, nominal_code, hold, ref_kind = codes[0], codes[1], codes[2], codes[3]
     law, plant_mb, nominal_mb = handles[0], handles[1], handles[2]
     max_state, max_tau = bounds[0], bounds[1]
+    shared = plant_code == TWO_LINK and nominal_code == TWO_LINK and noise_q.shape[0] == 0
+    o = 5 * n + n * n
+    c2 = s2 = c1 = c12 = 0.0
     for k in range(k_start, k_end):
         sense(k, q, dq, noise_q, noise_dq, X)
         reference(ref_kind, rp, k * h, k, q, qd, dqd, ddqd, e1, X)
-        nominal(nominal_code, nominal_mb, p_nom, X, n)
+        if shared:
+            c2, s2, c1, c12 = two_link_terms(q[k, 0], q[k, 1])
+            two_link_mass_bias_terms(p_nom, c2, s2, c1, c12, view1(X, n, n), view2(X, 5 * n, n, n), view1(X, o, n))
+        else:
+            nominal(nominal_code, nominal_mb, p_nom, X, n)
         control(law, P, L, S, X, k, tau, s, e2, xi)
         if check_control(k, tau, s, max_tau, status):
             return
         if k == N:
             break
         td = plant_inputs(hold, k, td_all, held)
-        plant_step(plant_code, plant_mb, p_true, q[k], dq[k], tau[k], td, h, q[k + 1], dq[k + 1], rk_w, rk_M)
+        if shared:
+            two_link_rk4_terms(p_true, c2, s2, c1, c12, q[k], dq[k], tau[k], td, h, q[k + 1], dq[k + 1])
+        else:
+            plant_step(plant_code, plant_mb, p_true, q[k], dq[k], tau[k], td, h, q[k + 1], dq[k + 1], rk_w, rk_M)
         if check_state(k + 1, q, dq, max_state, status):
             reference(ref_kind, rp, (k + 1) * h, k + 1, q, qd, dqd, ddqd, e1, X)  # a complete last row
             return

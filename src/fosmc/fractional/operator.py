@@ -38,7 +38,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import gamma
+from ..special import gamma
 
 from . import kernels
 from .methods import METHODS

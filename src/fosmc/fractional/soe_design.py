@@ -20,7 +20,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import gamma
+from ..special import gamma
 
 __all__ = ["KernelSOE", "GLWeightsSOE", "kernel_soe", "gl_weights_soe", "gl_weights"]
 

@@ -30,11 +30,16 @@ M11_VARIANTS = ("corrected", "printed")
 
 
 @kernel(inline=True)
-def two_link_mass_bias(p, q, dq, M, b):
-    """Fill M (2x2) and b = C dq + G for packed parameters p (see TwoLinkArm.packed)."""
+def two_link_terms(q0, q1):
+    """The arm's configuration terms: cos q2, sin q2, cos q1, cos(q1 + q2) (joints numbered from
+    1 as in the paper, q0 and q1 here). M, C and G depend on q only through them."""
+    return np.cos(q1), np.sin(q1), np.cos(q0), np.cos(q0 + q1)
+
+
+@kernel(inline=True)
+def two_link_mass_bias_terms(p, c2, s2, c1, c12, dq, M, b):
+    """M (2x2) and b = C dq + G from the configuration terms (two_link_terms) and dq."""
     m1, m2, l1, r1, r2, J1, J2, g, printed = p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8]
-    c2 = np.cos(q[1])
-    s2 = np.sin(q[1])
     if printed != 0.0:
         m11_const = m1 * r1 * r1 + m1 * (r1 * r1 + l1 * l1)
     else:
@@ -44,19 +49,23 @@ def two_link_mass_bias(p, q, dq, M, b):
     M[1, 0] = M[0, 1]
     M[1, 1] = m2 * r2 * r2 + J2
     h = m2 * l1 * r2 * s2
-    c12 = np.cos(q[0] + q[1])
-    b[0] = -h * (2.0 * dq[0] * dq[1] + dq[1] * dq[1]) + (m1 * r1 + m2 * l1) * g * np.cos(q[0]) + m2 * r2 * g * c12
+    b[0] = -h * (2.0 * dq[0] * dq[1] + dq[1] * dq[1]) + (m1 * r1 + m2 * l1) * g * c1 + m2 * r2 * g * c12
     b[1] = h * dq[0] * dq[0] + m2 * r2 * g * c12
     b[0] += p[9] * dq[0] + p[11] * np.sign(dq[0])
     b[1] += p[10] * dq[1] + p[12] * np.sign(dq[1])
 
 
 @kernel(inline=True)
-def _accel(p, q0, q1, v0, v1, u0, u1):
-    """Joint accelerations M^-1 (u - C v - G) at (q, v), as scalars (2-DOF closed form)."""
+def two_link_mass_bias(p, q, dq, M, b):
+    """Fill M (2x2) and b = C dq + G for packed parameters p (see TwoLinkArm.packed)."""
+    c2, s2, c1, c12 = two_link_terms(q[0], q[1])
+    two_link_mass_bias_terms(p, c2, s2, c1, c12, dq, M, b)
+
+
+@kernel(inline=True)
+def _accel_terms(p, c2, s2, c1, c12, v0, v1, u0, u1):
+    """Joint accelerations M^-1 (u - C v - G) from the configuration terms, as scalars."""
     m1, m2, l1, r1, r2, J1, J2, g, printed = p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8]
-    c2 = np.cos(q1)
-    s2 = np.sin(q1)
     if printed != 0.0:
         m11_const = m1 * r1 * r1 + m1 * (r1 * r1 + l1 * l1)
     else:
@@ -65,8 +74,8 @@ def _accel(p, q0, q1, v0, v1, u0, u1):
     M01 = m2 * r2 * r2 + m2 * l1 * r2 * c2 + J2
     M11 = m2 * r2 * r2 + J2
     h = m2 * l1 * r2 * s2
-    g12 = m2 * r2 * g * np.cos(q0 + q1)
-    r0 = u0 - (-h * (2.0 * v0 * v1 + v1 * v1) + (m1 * r1 + m2 * l1) * g * np.cos(q0) + g12
+    g12 = m2 * r2 * g * c12
+    r0 = u0 - (-h * (2.0 * v0 * v1 + v1 * v1) + (m1 * r1 + m2 * l1) * g * c1 + g12
                + p[9] * v0 + p[11] * np.sign(v0))
     r1_ = u1 - (h * v0 * v0 + g12 + p[10] * v1 + p[12] * np.sign(v1))
     det = M00 * M11 - M01 * M01
@@ -74,15 +83,21 @@ def _accel(p, q0, q1, v0, v1, u0, u1):
 
 
 @kernel(inline=True)
-def two_link_rk4(p, q, dq, tau, td, h, q_out, dq_out):
-    """One classical RK4 step of length h with tau held and tau_d = td[0], td[1], td[2] at
-    t, t+h/2, t+h, on scalars (no scratch arrays)."""
+def _accel(p, q0, q1, v0, v1, u0, u1):
+    """Joint accelerations M^-1 (u - C v - G) at (q, v), as scalars (2-DOF closed form)."""
+    c2, s2, c1, c12 = two_link_terms(q0, q1)
+    return _accel_terms(p, c2, s2, c1, c12, v0, v1, u0, u1)
+
+
+@kernel(inline=True)
+def two_link_rk4_terms(p, c2, s2, c1, c12, q, dq, tau, td, h, q_out, dq_out):
+    """two_link_rk4 given the configuration terms of q (its first stage)."""
     q0, q1, v0, v1 = q[0], q[1], dq[0], dq[1]
     ua0, ua1 = tau[0] + td[0, 0], tau[1] + td[0, 1]
     ub0, ub1 = tau[0] + td[1, 0], tau[1] + td[1, 1]
     uc0, uc1 = tau[0] + td[2, 0], tau[1] + td[2, 1]
     hh = 0.5 * h
-    a10, a11 = _accel(p, q0, q1, v0, v1, ua0, ua1)
+    a10, a11 = _accel_terms(p, c2, s2, c1, c12, v0, v1, ua0, ua1)
     v20, v21 = v0 + hh * a10, v1 + hh * a11
     a20, a21 = _accel(p, q0 + hh * v0, q1 + hh * v1, v20, v21, ub0, ub1)
     v30, v31 = v0 + hh * a20, v1 + hh * a21
@@ -93,6 +108,14 @@ def two_link_rk4(p, q, dq, tau, td, h, q_out, dq_out):
     q_out[1] = q1 + h / 6.0 * (v1 + 2.0 * v21 + 2.0 * v31 + v41)
     dq_out[0] = v0 + h / 6.0 * (a10 + 2.0 * a20 + 2.0 * a30 + a40)
     dq_out[1] = v1 + h / 6.0 * (a11 + 2.0 * a21 + 2.0 * a31 + a41)
+
+
+@kernel(inline=True)
+def two_link_rk4(p, q, dq, tau, td, h, q_out, dq_out):
+    """One classical RK4 step of length h with tau held and tau_d = td[0], td[1], td[2] at
+    t, t+h/2, t+h, on scalars (no scratch arrays)."""
+    c2, s2, c1, c12 = two_link_terms(q[0], q[1])
+    two_link_rk4_terms(p, c2, s2, c1, c12, q, dq, tau, td, h, q_out, dq_out)
 
 
 @dataclass(frozen=True)
