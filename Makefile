@@ -2,12 +2,13 @@
 #   make reproduce   -> creates .venv if missing, installs fosmc, runs the paper reproduction
 #   make test        -> creates .venv if missing, installs fosmc[test,all] (every extra), runs the whole
 #                       test suite (FOSMC_REQUIRE_EXTRAS=1: the Pinocchio/MuJoCo checks may not skip)
+#   make docs        -> the documentation site (Markdown pages + API reference) into build/site
 PYTHON ?= python3
 VENV ?= .venv
 OUT ?= results/paper
 BIN := $(VENV)/bin
 
-.PHONY: reproduce test test-fast bench install install-test clean clean-cache
+.PHONY: reproduce test test-fast bench docs install install-test install-docs clean clean-cache
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -18,6 +19,9 @@ install: $(BIN)/python
 
 install-test: $(BIN)/python
 	$(BIN)/python -m pip install -e '.[test,all]'
+
+install-docs: $(BIN)/python
+	$(BIN)/python -m pip install -e '.[docs]'
 
 reproduce: install
 	$(BIN)/fosmc reproduce --out $(OUT)
@@ -30,6 +34,9 @@ test-fast: install-test
 
 bench: install
 	$(BIN)/python benchmarks/run_all.py
+
+docs: install-docs
+	$(BIN)/mkdocs build --strict
 
 clean-cache:
 	find src -name '*.nbi' -delete -o -name '*.nbc' -delete

@@ -7,6 +7,7 @@ Python-driven loop and vs full-memory Grunwald-Letnikov, all measured in this ru
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import subprocess
@@ -15,21 +16,20 @@ import sys
 import numpy as np
 
 from common import best_of, write
+from fosmc.build import build_scenario
 from fosmc.config import load_config
 from fosmc.plants import RK4Plant
-from fosmc.runner import build_scenario
 from fosmc.simulate import simulate
 
 
 def timed(overrides: dict, engine: str, plant_kind: str = "compiled", repeat: int = 5):
-    cfg = load_config("paper", overrides)
-    sc = build_scenario(cfg)
-    plant = sc.plant if plant_kind == "compiled" else RK4Plant(sc.true_model)
-    kw = dict(dt=cfg.sim.dt, t_final=cfg.sim.t_final, q0=cfg.initial.q0, dq0=cfg.initial.dq0, engine=engine)
+    sc = build_scenario(load_config("paper", overrides))
+    if plant_kind != "compiled":
+        sc = dataclasses.replace(sc, plant=RK4Plant(sc.true_model))
     out = {}
 
     def go():
-        out["r"] = simulate(plant, sc.controller, sc.reference, sc.disturbance, **kw)
+        out["r"] = simulate(sc, engine=engine)
 
     t_min, t_med = best_of(go, repeat)
     return t_min, t_med, out["r"]
@@ -38,14 +38,12 @@ def timed(overrides: dict, engine: str, plant_kind: str = "compiled", repeat: in
 PURE = """
 import json, sys, time
 import numpy as np
+from fosmc.build import build_scenario
 from fosmc.config import load_config
-from fosmc.runner import build_scenario
 from fosmc.simulate import simulate
-cfg = load_config("paper", {"sim.t_final": float(sys.argv[1])})
-sc = build_scenario(cfg)
+sc = build_scenario(load_config("paper", {"sim.t_final": float(sys.argv[1])}))
 t0 = time.perf_counter()
-r = simulate(sc.plant, sc.controller, sc.reference, sc.disturbance, dt=cfg.sim.dt, t_final=cfg.sim.t_final,
-             q0=cfg.initial.q0, dq0=cfg.initial.dq0, engine="python")
+r = simulate(sc, engine="python")
 print(json.dumps({"wall_s": time.perf_counter() - t0, "steps": int(r.t.size), "q_last": r.q[-1].tolist()}))
 """
 
@@ -87,7 +85,7 @@ def main() -> None:
     print(f"{'path':28s} {'wall (s)':>10s} {'ns/step':>10s} {'x compiled':>11s}")
     for name, row in rows.items():
         print(f"{name:28s} {row['wall_s']:10.4f} {row['ns_per_step']:10.0f} {row['ratio_vs_compiled']:11.1f}")
-    write("paper", {"steps": steps, "rows": rows, "targets": {"compiled_wall_s": 0.05, "speedup_vs_python": 100}})
+    write("paper", {"steps": steps, "rows": rows, "targets": {"compiled_wall_s": 0.048, "speedup_vs_python": 100}})
 
 
 if __name__ == "__main__":

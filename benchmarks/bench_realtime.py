@@ -13,7 +13,7 @@ import numpy as np
 from common import write
 from fosmc.config import load_config
 from fosmc.realtime import RealTimeController
-from fosmc.runner import build_scenario
+from fosmc.build import build_scenario
 
 
 def main() -> None:

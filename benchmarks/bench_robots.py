@@ -5,7 +5,7 @@ measured in the same run.
 
 Measures (1) one plant step alone: MuJoCo's mj_step with RK4 (MujocoPlant.step) and the
 Pinocchio RK4 plant (4 ABA calls), for the 2- and 6-DOF examples; (2) one closed-loop step of
-``fosmc.runner.run`` (controller + nominal model + plant + checks, Python-driven): MuJoCo plant
+``fosmc.build.run`` (controller + nominal model + plant + checks, Python-driven): MuJoCo plant
 with MuJoCo nominal, Pinocchio plant with Pinocchio nominal, and the paper's compiled loop.
 """
 
@@ -19,7 +19,7 @@ import numpy as np
 
 from common import best_of, write
 from fosmc.config import load_config
-from fosmc.runner import build_models, run
+from fosmc.build import build_models, run
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 

@@ -30,12 +30,43 @@ the handle is the Python function itself and the same code runs interpreted.
 from __future__ import annotations
 
 import functools
+import importlib.machinery
+import importlib.util
+import sys
+from pathlib import Path
 
 import numpy as np
-from numba import config as _numba_config
-from numba import njit, types
 
-from ._cache_guard import ensure_fresh_cache
+
+def _preload_cython_blas() -> None:
+    """When numba sets up its compiler it checks for BLAS with ``import scipy.linalg.cython_blas``,
+    which runs the whole ``scipy.linalg`` package (0.1 s, an eighth of a CLI run) for one
+    extension module. Load that module by itself first; numba then finds it (BLAS works as
+    before, ``tests/test_jit.py``) and ``scipy.linalg`` is imported only by code that uses it.
+    Anything unexpected (another scipy layout, no scipy) leaves the normal import to happen."""
+    name = "scipy.linalg.cython_blas"
+    if name in sys.modules or "scipy.linalg" in sys.modules:
+        return
+    try:
+        spec = importlib.util.find_spec("scipy")
+        folder = Path(spec.origin).parent / "linalg"
+        files = sorted(folder.glob("cython_blas*" + importlib.machinery.EXTENSION_SUFFIXES[0]))
+        if not files:
+            return
+        loader = importlib.machinery.ExtensionFileLoader(name, str(files[0]))
+        module = importlib.util.module_from_spec(importlib.util.spec_from_file_location(name, files[0], loader=loader))
+        loader.exec_module(module)
+        sys.modules[name] = module
+    except Exception:  # noqa: BLE001 - an optimisation only: numba imports scipy.linalg itself
+        sys.modules.pop(name, None)
+
+
+_preload_cython_blas()
+
+from numba import config as _numba_config  # noqa: E402
+from numba import njit, types  # noqa: E402
+
+from ._cache_guard import ensure_fresh_cache  # noqa: E402
 
 ensure_fresh_cache()
 

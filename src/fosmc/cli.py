@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 from pathlib import Path
 
 import click
+
+# pydantic looks for plugins among the entry points of every installed package when the first
+# config model is defined (40 ms with the test extras installed); fosmc's configs need none
+os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
 
 from .errors import ConfigError, DivergenceError, FosmcError
 

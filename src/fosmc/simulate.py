@@ -16,7 +16,6 @@ Engines (the per-sample steps are shared, :mod:`fosmc.engines.step`):
 
 from __future__ import annotations
 
-import functools
 import math
 import platform
 import sys
@@ -81,22 +80,15 @@ def resolve_hold(requested: str, plant) -> str:
     return requested
 
 
-@functools.cache
-def _core_versions() -> dict[str, str]:
-    from importlib.metadata import PackageNotFoundError, version
-
-    out = {"python": platform.python_version()}
-    for dist in ("fosmc", "numpy", "scipy", "numba"):
-        try:
-            out[dist] = version(dist)
-        except PackageNotFoundError:  # pragma: no cover - a source checkout without metadata
-            out[dist] = "?"
-    return out
-
-
 def versions() -> dict[str, str]:
     """Versions of Python, fosmc, numpy, scipy, numba, and of Pinocchio/MuJoCo when loaded."""
-    out = dict(_core_versions())
+    import numba
+    import scipy
+
+    from . import __version__
+
+    out = {"fosmc": __version__, "numpy": np.__version__, "scipy": scipy.__version__, "numba": numba.__version__,
+           "python": platform.python_version()}
     for name in ("pinocchio", "mujoco"):
         if (mod := sys.modules.get(name)) is not None:
             out[name] = getattr(mod, "__version__", "?")

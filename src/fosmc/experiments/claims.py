@@ -270,7 +270,7 @@ def _step_map_analyse(df, out: Path, spec: StudySpec) -> tuple[str, dict[str, An
                "converged vs not in "
                f"{sum(agree)} of {len(agree)} cells. First non-converged step per σ3: "
                + ", ".join(f"σ3 = {s:g}: {'none' if h is None else f'{h:g} s'}" for s, h in first_bad.items())
-               + ". The limit SPEC §8.2 reports (h = 1e-3 diverges, 5e-4 rings at σ3 = 1) is the fractional term's "
+               + ". The limit (h = 1e-3 diverges, 5e-4 rings at σ3 = 1 with the paper's gains) is the fractional term's "
                "instantaneous feedback a = σ3 h^(1−β)/Γ(2−β) leaving too little margin 1 − a against the reaching term.")
     return verdict, {"outcome": {f"{h:g},{s:g}": v for (h, s), v in outcome.items()}}
 
@@ -348,7 +348,7 @@ CLAIMS = {
               "the control input is chattering-free and the adaptive estimates are bounded", _chattering_study,
               _chattering_analyse),
         Claim("step_map", "Step-size limit of the sampled loop",
-              "(not in the paper; SPEC §8.2 reports h = 1e-3 diverging and 5e-4 ringing)", _step_map_study,
+              "(not in the paper: at its gains, h = 1e-3 s diverges and 5e-4 s rings)", _step_map_study,
               _step_map_analyse),
         Claim("robustness", "Robustness to ±30 % mass/inertia and payloads",
               "robust to parametric uncertainty and disturbances, better than AFTFOSMC", _robustness_study,

@@ -41,7 +41,7 @@ RUNS = (
     RunSpec("aftfosmc", "AFTFOSMC (R-B)", {"controller.kind": "aftfosmc"}, "Table 3 baseline, Figs. 4-8"),
     RunSpec("beta_0.9", "beta = 0.9", {"controller.beta": 0.9}, "Fig. 3"),
     RunSpec("beta_0.8", "beta = 0.8", {"controller.beta": 0.8}, "Fig. 3"),
-    RunSpec("ablation", "ablation R-A", {"controller.kind": "ablation"}, "alternative baseline (SPEC 7.2)"),
+    RunSpec("ablation", "ablation R-A", {"controller.kind": "ablation"}, "alternative baseline R-A (docs/controllers.md)"),
     RunSpec("eta_20", "eta = 20 (text)", {"controller.eta1": 20.0, "controller.eta2": 20.0, "controller.eta3": 20.0},
             "sensitivity: eta-bar printed in the text"),
     RunSpec("masses_additive", "m = m0 + m^", {"plant.masses": [0.9, 2.7]}, "sensitivity: additive mass reading"),
@@ -51,7 +51,8 @@ RUNS = (
             "cross-check: Oustaloup filters (FOMCON defaults)"),
 )
 
-# SPEC section 9: the resolutions this reproduction uses, in our words.
+# What the reproduction assumes where the paper is silent or ambiguous, numbered as in
+# docs/reproduction.md (the report cites them by row).
 ASSUMPTIONS = (
     ("1-3", "Signs, norms and the signed power as restored: x^[a] = |x|^a sign(x), Euclidean norms."),
     ("4", "D^(beta-1) is the RL integral of order 1 - beta with zero history; D^beta is its time derivative."),
@@ -168,7 +169,7 @@ def _report(out: Path, rows, summaries, fig3, failures, wall, t1, chatter) -> No
     L += ["", "A median of a few N m per second is the smooth tracking torque; a worst window orders of magnitude "
           "above the median is a burst of sampled-loop chattering (sign and s^[gamma1] switching at every step, "
           "amplified by the sigma3 D^beta feedthrough).", ""]
-    L += ["## Fig. 3: the beta claim (SPEC section 9, row 16)", "",
+    L += ["## Fig. 3: the beta claim (assumption row 16)", "",
           "The paper says beta = 0.8 and 0.9 do not reach zero tracking error. Measured here:", "",
           "| beta | e RMS | max abs e, second half of the run | settling time (1e-3 rad) |", "|---|---|---|---|"]
     for r in fig3:
@@ -190,7 +191,7 @@ def _report(out: Path, rows, summaries, fig3, failures, wall, t1, chatter) -> No
                  f"| {_fmt_list(s['tau_peak'], '{:.3g}')} | {_fmt_list(s['chattering'], '{:.3g}')} "
                  f"| {_fmt_list(s['xi_final'], '{:.3g}')} | {s['status']} |")
     L += ["", "Repeat any run with `fosmc run paper --set KEY=VALUE`; the overrides are in `runs/<run>/config.toml`.", ""]
-    L += ["## Assumptions used (SPEC section 9)", ""]
+    L += ["## Assumptions used (numbered as in docs/reproduction.md)", ""]
     L += [f"* row {row}: {text}" for row, text in ASSUMPTIONS]
     L += ["", "## Figures", ""]
     for name in ("fig3", "fig4", "fig5", "fig6a", "fig6b", "fig7", "fig8"):

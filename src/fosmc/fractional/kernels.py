@@ -13,7 +13,7 @@ product-integration family (``soe``, ``pi-direct``: the integral over an empty i
 from __future__ import annotations
 
 from .._jit import kernel
-from .methods import GL, GL_DIRECT, OUSTALOUP, PI_DIRECT, SOE
+from .methods import GL, GL_DIRECT, PI_DIRECT, SOE
 
 # soe: p = [b, h, K, cI0, cI1, cD0, ck, d0, w(K), E(K), A(K), B(K)]
 #      state[c] = [n, f_prev, f0, HI(K), HD(K)]

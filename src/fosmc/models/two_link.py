@@ -1,4 +1,4 @@
-"""The paper's planar two-link arm (SPEC section 6.1), angles from the horizontal, gravity -y.
+"""The paper's planar two-link arm (Section 5, Table 2), angles from the horizontal, gravity -y.
 
     M11 = m1 r1^2 + m2 (l1^2 + r2^2) + 2 m2 l1 r2 cos q2 + J1 + J2
     M12 = M21 = m2 r2^2 + m2 l1 r2 cos q2 + J2,   M22 = m2 r2^2 + J2
