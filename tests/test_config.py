@@ -62,3 +62,12 @@ def test_configs_are_frozen():
     cfg = config_from_dict({})
     with pytest.raises(Exception):
         cfg.sim.dt = 1.0  # type: ignore[misc]
+
+
+def test_plant_defaults_are_the_closed_form_arm_defaults():
+    """config.py states the paper arm's defaults itself (it imports no model code); they agree."""
+    from fosmc.models import TwoLinkArm
+
+    p, arm = Config().plant, TwoLinkArm()
+    assert (p.masses, p.l1, p.r1, p.r2, p.J1, p.J2, p.g, p.m11) == (arm.masses, arm.l1, arm.r1, arm.r2, arm.J1,
+                                                                    arm.J2, arm.g, arm.m11)

@@ -20,6 +20,7 @@ _KERNEL_FILES = (
     "fractional/methods.py",
     "controllers/blocks.py",
     "controllers/layout.py",
+    "controllers/fractional_smc.py",
     "controllers/integral_surface.py",
     "controllers/aftfosmc.py",
     "models/base.py",

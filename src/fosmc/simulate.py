@@ -60,7 +60,7 @@ class LoopArrays:
     X: np.ndarray
 
 
-def compiled_unavailable(sc: Scenario, hold: str) -> str | None:
+def compiled_unavailable(sc: Scenario) -> str | None:
     """Why ``sc`` cannot run in the compiled engine (None when it can)."""
     if compiled_form_of(sc.plant) is None:
         return f"the plant ({type(sc.plant).__name__}) is stepped from Python"
@@ -110,11 +110,12 @@ def simulate(scenario: Scenario, *, engine: str = "auto", progress: Callable[[fl
         raise OptionError("engine", engine, f"one of {ENGINES}")
     ctrl = sc.controller
     hold = resolve_hold(spec.disturbance_hold, sc.plant)
-    reason = compiled_unavailable(sc, hold)
+    reason = compiled_unavailable(sc)
     use_compiled = reason is None if engine == "auto" else engine == "compiled"
     if use_compiled and reason is not None:
-        raise OptionError("engine", engine, "'python' here: 'compiled' needs a CompiledPlant and a nominal model "
-                          f"with a compiled form, and {reason}")
+        raise OptionError("engine", engine, "one of ('auto', 'python') for this scenario",
+                          reason=f"is not possible here: {reason} (the compiled engine needs a plant and a nominal "
+                                 "model with a compiled form; use 'auto' or 'python')")
     n, dt, N = ctrl.n, spec.dt, spec.steps
     q0, dq0 = np.asarray(spec.q0, dtype=float), np.asarray(spec.dq0, dtype=float)
     for name, v in (("initial.q0", q0), ("initial.dq0", dq0)):
@@ -125,7 +126,7 @@ def simulate(scenario: Scenario, *, engine: str = "auto", progress: Callable[[fl
         warnings.warn(message, StepSizeWarning, stacklevel=2)
         notes.append(message)
     if sc.config is not None:
-        notes = [*getattr(sc.config, "warnings", ()), *notes]
+        notes = [*sc.config.warnings, *notes]
 
     a = _arrays(sc, N, n, q0, dq0)
     status = np.zeros(4, dtype=np.int64)
@@ -146,12 +147,18 @@ def simulate(scenario: Scenario, *, engine: str = "auto", progress: Callable[[fl
         status="ok", label=ctrl.label, engine="compiled" if use_compiled else "python", dt=dt, t_final=N * dt,
         n_joints=n, disturbance_hold=hold, noise_q=spec.noise_q, noise_dq=spec.noise_dq,
         seed=None if cfg is None else cfg.seed, t1_bound=ctrl.t1_bound(),
-        joint_names=tuple(getattr(getattr(sc.plant, "model", ctrl.nominal), "joint_names", ())),
+        joint_names=_joint_names(sc),
         config=None if cfg is None else cfg.to_dict(), versions=versions(), warnings=tuple(notes),
     )
     if status[0]:
         raise _divergence(a, info, status, spec)
     return _result(a, N + 1, info)
+
+
+def _joint_names(sc: Scenario) -> tuple[str, ...]:
+    """The plant model's joint names (the nominal model's when the plant has no model)."""
+    model = getattr(sc.plant, "model", sc.controller.nominal)
+    return tuple(getattr(model, "joint_names", ()))
 
 
 def _arrays(sc: Scenario, N: int, n: int, q0, dq0) -> LoopArrays:

@@ -21,7 +21,7 @@ import numpy as np
 
 from .._lazy import lazy_module
 from .gains import Adaptation, check_range
-from .integral_surface import Codes, FractionalSMC, Params, State
+from .fractional_smc import FractionalSMC
 from .options import ControllerOptions
 
 K = lazy_module("fosmc.controllers.blocks")
@@ -57,21 +57,8 @@ def aftfosmc_step(P, L, S, X):
     this law and is logged as NaN; the Z and G_PREV blocks are unused."""
     n = L[0]
     q, dq, qd, dqd, ddqd, M0, b0, tau, s_out, e2_out, xi_out = K.io(X, n)
-    g = K.param(P, L, Params.GAINS)
-    eta = K.param(P, L, Params.ETA)
-    step = K.param(P, L, Params.STEP)
-    fp = K.param(P, L, Params.FRACTIONAL)
-    h, sw_width = step[0], step[1]
-    adaptive = K.code(L, Codes.ADAPTIVE) != 0
-    sw_code = K.code(L, Codes.SWITCHING)
-    caputo = K.code(L, Codes.CAPUTO) != 0
-    code = K.code(L, Codes.METHOD)
-    fstate = K.state2(S, L, State.FRAC)
-    fstate_c = K.state2(S, L, State.FRAC_CAPUTO)
-    xi = K.state(S, L, State.XI)
-    x0 = K.state(S, L, State.X0)
-    counter = K.state(S, L, State.COUNTER)
-    work = K.state2(S, L, State.WORK)
+    (g, eta, h, sw_width, fp, adaptive, sw_code, caputo, code,
+     fstate, fstate_c, _z, _g_prev, xi, x0, counter, work) = K.fractional_smc_blocks(P, L, S)
     lam, gam, k2, rho_e, k1 = g[0], g[1], g[3], g[4], g[5]
     de1, y = work[K.DE1], work[K.E2]
     for i in range(n):

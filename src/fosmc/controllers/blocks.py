@@ -25,6 +25,7 @@ import math
 from .._jit import kernel, view1, view2
 from ..fractional.kernels import frac_step
 from ..signed_power import sig, sig_pair, switch  # noqa: F401  (re-exported for the law kernels)
+from .fractional_smc import Codes, Params, State
 from .layout import HEADER
 
 WORK_ROWS = 9
@@ -130,3 +131,16 @@ def finish(M0, b0, w, tau, adaptive, eta, h, xi, xi_out, s_out, nq, ndq2, counte
         xi_out[k] = xi[k]
     adapt(adaptive, eta, h, xi, s_out, nq, ndq2)
     counter[0] += 1.0
+
+
+@kernel(inline=True)
+def fractional_smc_blocks(P, L, S):
+    """The blocks of the fractional sliding-mode laws' layout (fosmc.controllers.fractional_smc):
+    (gains, eta, h, boundary layer, operator parameters, adaptive, switching code, caputo,
+    operator code, history, Caputo history, z, g_prev, xi, x0, counter, work)."""
+    step = param(P, L, Params.STEP)
+    return (param(P, L, Params.GAINS), param(P, L, Params.ETA), step[0], step[1], param(P, L, Params.FRACTIONAL),
+            code(L, Codes.ADAPTIVE) != 0, code(L, Codes.SWITCHING), code(L, Codes.CAPUTO) != 0, code(L, Codes.METHOD),
+            state2(S, L, State.FRAC), state2(S, L, State.FRAC_CAPUTO), state2(S, L, State.Z),
+            state2(S, L, State.G_PREV), state(S, L, State.XI), state(S, L, State.X0), state(S, L, State.COUNTER),
+            state2(S, L, State.WORK))

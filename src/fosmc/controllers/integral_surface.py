@@ -18,15 +18,14 @@ explicit Euler after use, the torque held over the period.
 
 from __future__ import annotations
 
-import enum
 import math
 from dataclasses import astuple, dataclass
 
 import numpy as np
 
 from .._lazy import lazy_module
+from .fractional_smc import FractionalSMC
 from .gains import Adaptation, check_range
-from .law import Controller
 from .options import ControllerOptions
 
 K = lazy_module("fosmc.controllers.blocks")
@@ -147,53 +146,13 @@ RINGING_RATIO = 0.5
 DIVERGENCE_RATIO = 1.0
 
 
-class Codes(enum.IntEnum):
-    ADAPTIVE = 0
-    SWITCHING = 1
-    CAPUTO = 2
-    METHOD = 3
-
-
-class Params(enum.IntEnum):
-    GAINS = 0  # SurfaceGains.packed() layout
-    ETA = 1
-    STEP = 2  # [h, boundary_layer]
-    FRACTIONAL = 3  # the operator design's parameter vector
-
-
-class State(enum.IntEnum):
-    FRAC = 0  # (n, state_size) operator history of e2
-    FRAC_CAPUTO = 1  # (n or 0, state_size) history of e2 - e2(0), with caputo only
-    Z = 2  # (2, n) integrals of e2^[alpha1], e2^[alpha2]
-    G_PREV = 3  # (2, n) their integrands at the previous step
-    XI = 4  # (3,) robust-gain estimates (fixed bounds for FoIFxTSM)
-    X0 = 5  # (n,) e2(0), with caputo only
-    COUNTER = 6  # (1,) steps taken
-    WORK = 7  # (WORK_ROWS, n) scratch
-
-
 def integral_surface_step(P, L, S, X):
     """One control step of (9), (13) and (14)/(26); gains in the SurfaceGains layout
     [sigma1, sigma2, sigma3, alpha1, alpha2, beta, mu1, mu2, mu11, mu22, sigma4, sigma5, gamma1, gamma2]."""
     n = L[0]
     q, dq, qd, dqd, ddqd, M0, b0, tau, s_out, e2_out, xi_out = K.io(X, n)
-    g = K.param(P, L, Params.GAINS)
-    eta = K.param(P, L, Params.ETA)
-    step = K.param(P, L, Params.STEP)
-    fp = K.param(P, L, Params.FRACTIONAL)
-    h, sw_width = step[0], step[1]
-    adaptive = K.code(L, Codes.ADAPTIVE) != 0
-    sw_code = K.code(L, Codes.SWITCHING)
-    caputo = K.code(L, Codes.CAPUTO) != 0
-    code = K.code(L, Codes.METHOD)
-    fstate = K.state2(S, L, State.FRAC)
-    fstate_c = K.state2(S, L, State.FRAC_CAPUTO)
-    z = K.state2(S, L, State.Z)
-    g_prev = K.state2(S, L, State.G_PREV)
-    xi = K.state(S, L, State.XI)
-    x0 = K.state(S, L, State.X0)
-    counter = K.state(S, L, State.COUNTER)
-    work = K.state2(S, L, State.WORK)
+    (g, eta, h, sw_width, fp, adaptive, sw_code, caputo, code,
+     fstate, fstate_c, z, g_prev, xi, x0, counter, work) = K.fractional_smc_blocks(P, L, S)
     sigma1, sigma2, sigma3 = g[0], g[1], g[2]
     alpha1, alpha2 = g[3], g[4]
     mu1, mu2, mu11, mu22 = g[6], g[7], g[8], g[9]
@@ -228,48 +187,9 @@ def integral_surface_step(P, L, S, X):
     K.finish(M0, b0, w, tau, adaptive, eta, h, xi, xi_out, s_out, nq, ndq2, counter)
 
 
-class FractionalSMC(Controller):
-    """What the fractional sliding-mode laws share: the RL operator pair of order ``order`` at
-    the control period, the options, and the state of :class:`State`."""
-
-    kernel = staticmethod(integral_surface_step)
-    adaptive: bool = True
-
-    def __init__(self, nominal, options: ControllerOptions | None, *, order: float, dt: float, horizon: float):
-        from ..fractional.operator import design
-
-        super().__init__(nominal, dt=dt, horizon=horizon)
-        self.options = options or ControllerOptions()
-        o = self.options
-        self.operator = design(order, self.dt, self.horizon + 2 * self.dt, method=o.fractional_method,
-                               tolerance=o.soe_tolerance)
-
-    def _gains_vector(self) -> np.ndarray:
-        raise NotImplementedError
-
-    def _rates(self) -> np.ndarray:
-        return np.asarray(self.adaptation.rates(), dtype=float)
-
-    def _initial_xi(self) -> np.ndarray:
-        return np.array(self.adaptation.xi0, dtype=float)
-
-    def codes(self):
-        o = self.options
-        return {Codes.ADAPTIVE: int(self.adaptive), Codes.SWITCHING: o.switching_code, Codes.CAPUTO: int(o.caputo),
-                Codes.METHOD: self.operator.code}
-
-    def parameters(self):
-        return {Params.GAINS: self._gains_vector(), Params.ETA: self._rates(),
-                Params.STEP: np.array([self.dt, self.options.boundary_layer]), Params.FRACTIONAL: self.operator.params}
-
-    def initial_state(self):
-        n, op = self.n, self.operator
-        return {State.FRAC: op.init_state(n), State.FRAC_CAPUTO: op.init_state(n if self.options.caputo else 0),
-                State.Z: np.zeros((2, n)), State.G_PREV: np.zeros((2, n)), State.XI: self._initial_xi(),
-                State.X0: np.zeros(n), State.COUNTER: np.zeros(1), State.WORK: np.zeros((K.WORK_ROWS, n))}
-
-
 class _IntegralSurface(FractionalSMC):
+    kernel = staticmethod(integral_surface_step)
+
     def __init__(self, nominal, gains, options: ControllerOptions | None, *, dt: float, horizon: float):
         super().__init__(nominal, options, order=gains.beta, dt=dt, horizon=horizon)
         self.gains = gains

@@ -22,7 +22,7 @@ Any ``numba.njit`` function with that signature will do (no caching needed):
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -38,7 +38,6 @@ class CompiledModel:
     params: np.ndarray
     n: int
     joint_names: tuple[str, ...] = ()
-    _form: list = field(default_factory=list, repr=False)  # the compiled form, made on first use
 
     def __post_init__(self) -> None:
         p = np.ascontiguousarray(self.params, dtype=float)
@@ -53,12 +52,10 @@ class CompiledModel:
     def packed(self) -> np.ndarray:
         return self.params
 
-    @property
+    @functools.cached_property
     def compiled_form(self) -> CompiledForm:
-        """The kernel compiled for the loops' argument types, called by address."""
-        if not self._form:
-            self._form.append(CompiledForm(MASS_BIAS_KERNEL, self.params, _handle(self.kernel)))
-        return self._form[0]
+        """The kernel compiled for the loops' argument types (on first use), called by address."""
+        return CompiledForm(MASS_BIAS_KERNEL, self.params, _handle(self.kernel))
 
     def mass_and_bias(self, q, dq, M_out, b_out) -> None:
         self.kernel(self.params, q, dq, M_out, b_out)

@@ -15,6 +15,7 @@ import functools
 import numpy as np
 
 from ..models.base import RigidBodyModel, compiled_form_of, forward_dynamics
+from .kernels import step_plant
 
 
 class RK4Plant:
@@ -58,8 +59,6 @@ class CompiledPlant:
         self._scratch = (np.empty((8, n)), np.empty((n, n)))
 
     def step(self, q, dq, tau, td, h, q_out, dq_out) -> None:
-        from .kernels import step_plant
-
         f = self.compiled_form
         step_plant(f.code, f.handle, f.params, q, dq, tau, td, h, q_out, dq_out, *self._scratch)
 
