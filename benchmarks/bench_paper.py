@@ -15,6 +15,7 @@ import sys
 
 import numpy as np
 
+import fosmc.simulate
 from common import best_of, write
 from fosmc.build import build_scenario
 from fosmc.config import load_config
@@ -22,13 +23,17 @@ from fosmc.plants import RK4Plant
 from fosmc.simulate import simulate
 
 
-def timed(overrides: dict, engine: str, plant_kind: str = "compiled", repeat: int = 5):
+def timed(overrides: dict, engine: str, plant_kind: str = "compiled", repeat: int = 5, fresh: bool = False):
+    """Best and median of ``repeat`` runs after a warm-up; ``fresh`` drops the cached disturbance
+    samples before each run (the cost of the first run on a grid)."""
     sc = build_scenario(load_config("paper", overrides))
     if plant_kind != "compiled":
         sc = dataclasses.replace(sc, plant=RK4Plant(sc.true_model))
     out = {}
 
     def go():
+        if fresh:
+            fosmc.simulate._SAMPLES.clear()
         out["r"] = simulate(sc, engine=engine)
 
     t_min, t_med = best_of(go, repeat)
@@ -62,7 +67,11 @@ def main() -> None:
     steps = 100_001
     rows = {}
     t_min, t_med, ref = timed({}, "compiled")
-    rows["compiled"] = {"wall_s": t_min, "median_s": t_med, "ns_per_step": t_min / steps * 1e9}
+    rows["compiled"] = {"wall_s": t_min, "median_s": t_med, "ns_per_step": t_min / steps * 1e9,
+                        "note": "repeated run: operator design and disturbance samples cached"}
+    t_min, t_med, _ = timed({}, "compiled", fresh=True)
+    rows["compiled_first_on_grid"] = {"wall_s": t_min, "median_s": t_med, "ns_per_step": t_min / steps * 1e9,
+                                      "note": "disturbance samples evaluated in every run"}
     t_min, t_med, py = timed({}, "python", repeat=2)
     rows["python_loop"] = {"wall_s": t_min, "median_s": t_med, "ns_per_step": t_min / steps * 1e9,
                            "max_abs_diff_vs_compiled": float(np.max(np.abs(py.tau - ref.tau)))}
@@ -85,6 +94,8 @@ def main() -> None:
     print(f"{'path':28s} {'wall (s)':>10s} {'ns/step':>10s} {'x compiled':>11s}")
     for name, row in rows.items():
         print(f"{name:28s} {row['wall_s']:10.4f} {row['ns_per_step']:10.0f} {row['ratio_vs_compiled']:11.1f}")
+    print("compiled: a repeated run (designs and disturbance samples cached, as in a batch); "
+          "compiled_first_on_grid: the disturbance evaluated in every run")
     write("paper", {"steps": steps, "rows": rows, "targets": {"compiled_wall_s": 0.048, "speedup_vs_python": 100}})
 
 

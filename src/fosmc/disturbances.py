@@ -45,6 +45,11 @@ class SinusoidalDisturbance:
     def n(self) -> int:
         return self.offset.size
 
+    def packed(self) -> np.ndarray:
+        """The parameters as one vector (what identifies this disturbance's values)."""
+        return np.concatenate([[self.n, self.amplitudes.shape[1]], np.ravel(self.offset), np.ravel(self.amplitudes),
+                               np.ravel(self.frequencies), np.ravel(self.phases)]).astype(float)
+
     def evaluate(self, t):
         t = np.ascontiguousarray(np.atleast_1d(np.asarray(t, dtype=float)))
         n, m = self.amplitudes.shape

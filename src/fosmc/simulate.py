@@ -19,7 +19,9 @@ from __future__ import annotations
 import math
 import platform
 import sys
+import threading
 import warnings
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Callable
 
@@ -155,6 +157,35 @@ def simulate(scenario: Scenario, *, engine: str = "auto", progress: Callable[[fl
     return _result(a, N + 1, info)
 
 
+_SAMPLES: OrderedDict[bytes, np.ndarray] = OrderedDict()  # the last disturbance samples, by value
+_SAMPLES_LOCK = threading.Lock()
+_SAMPLES_BYTES = 64 * 2**20
+
+
+def disturbance_samples(disturbance, N: int, dt: float) -> np.ndarray:
+    """tau_d at t_k and t_k + dt/2 for k = 0 .. N, shape (2N + 1, n), read-only.
+
+    Every run of a batch or a study on the same grid has the same disturbance, and evaluating it
+    is an eighth of a paper run (600,000 sines), so the latest samples are kept by value (up to
+    64 MB in all), as the operator designs are; a disturbance without ``packed()`` is evaluated
+    each time."""
+    key = None
+    if hasattr(disturbance, "packed"):
+        key = np.concatenate([disturbance.packed(), [N, dt]]).tobytes()
+        with _SAMPLES_LOCK:
+            if (hit := _SAMPLES.get(key)) is not None:
+                _SAMPLES.move_to_end(key)
+                return hit
+    td = np.ascontiguousarray(disturbance.evaluate(np.arange(2 * N + 1) * (dt / 2)), dtype=float)
+    td.setflags(write=False)
+    if key is not None and td.nbytes <= _SAMPLES_BYTES:
+        with _SAMPLES_LOCK:
+            _SAMPLES[key] = td
+            while sum(a.nbytes for a in _SAMPLES.values()) > _SAMPLES_BYTES:
+                _SAMPLES.popitem(last=False)
+    return td
+
+
 def _joint_names(sc: Scenario) -> tuple[str, ...]:
     """The plant model's joint names (the nominal model's when the plant has no model)."""
     model = getattr(sc.plant, "model", sc.controller.nominal)
@@ -174,7 +205,7 @@ def _arrays(sc: Scenario, N: int, n: int, q0, dq0) -> LoopArrays:
         ref_kind, rp = PRECOMPUTED, np.zeros(0)
         qd, dqd, ddqd = sample_reference(sc.reference, t)
         ref_n = qd.shape[1]
-    td_all = np.ascontiguousarray(sc.disturbance.evaluate(np.arange(2 * N + 1) * (dt / 2)))
+    td_all = disturbance_samples(sc.disturbance, N, dt)
     if ref_n != n or td_all.shape != (2 * N + 1, n):
         raise ShapeError(f"reference and disturbance must have {n} joints, like the controller")
     if spec.noisy:
