@@ -6,6 +6,7 @@ import json
 import os
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import click
@@ -14,7 +15,7 @@ import click
 # config model is defined (40 ms with the test extras installed); fosmc's configs need none
 os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
 
-from .errors import ConfigError, DivergenceError, FosmcError
+from .errors import ConfigError, ConfigWarning, DivergenceError, FosmcError, StepSizeWarning
 
 
 def _overrides(items: tuple[str, ...]) -> dict:
@@ -36,6 +37,15 @@ def main() -> None:
     Implements AFoIFxTSM / FoIFxTSM (Ahmed et al., Fractal Fract. 2023, 7(10), 712), the
     AFTFOSMC baseline reconstruction, the paper's 2-DOF arm and its Section 5 simulations.
     """
+    warnings.showwarning = _show_warning
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """fosmc's own warnings as one plain line ("warning: ..."), others as Python prints them."""
+    if issubclass(category, (ConfigWarning, StepSizeWarning)):
+        click.echo(f"warning: {message}", err=True)
+    else:
+        sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
 
 
 @main.command(epilog="\b\nExamples:\n  fosmc run paper --out runs/paper\n  fosmc run paper --set controller.kind=aftfosmc --set 'plant.masses=[0.9, 2.7]' --out runs/b\n  fosmc run my.toml --out runs/mine --no-plots")
