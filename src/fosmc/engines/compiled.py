@@ -56,7 +56,6 @@ def closed_loop(
             two_link_rk4_terms(p_true, c2, s2, c1, c12, q[k], dq[k], tau[k], td, h, q[k + 1], dq[k + 1])
         else:
             plant_step(plant_code, plant_mb, p_true, q[k], dq[k], tau[k], td, h, q[k + 1], dq[k + 1], rk_w, rk_M)
-        if check_state(k + 1, q, dq, max_state, status):
-            reference(ref_kind, rp, (k + 1) * h, k + 1, q, qd, dqd, ddqd, e1, X)  # a complete last row
+        if check_state(k + 1, q, dq, max_state, status, ref_kind, rp, h, qd, dqd, ddqd, e1, X):
             return
     status[0] = 0

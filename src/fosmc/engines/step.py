@@ -11,7 +11,8 @@ One sample k, in order:
 4. ``control``: the law's kernel, its outputs into the logs at k;
 5. ``check_control``: tau_k within bounds and s_k finite;
 6. the plant over [t_k, t_k + h] with tau_k held (``plant_inputs`` gives the disturbance rows:
-   the RK4 stage samples, or tau_d(t_k) held), then ``check_state`` on (q_{k+1}, dq_{k+1}).
+   the RK4 stage samples, or tau_d(t_k) held), then ``check_state`` on (q_{k+1}, dq_{k+1})
+   (which, on a stop, also fills the reference row k+1 of the partial result).
 
 The compiled loop inlines these; the Python-driven engine calls the compiled wrappers at the
 end of this module once per sample around its Python plant, so both run the same code. A new
@@ -116,8 +117,13 @@ def check_control(k, tau, s, max_tau, status):
 
 
 @kernel(inline=True)
-def check_state(k, q, dq, max_state, status):
-    return _check_pair(k, q, dq, max_state, max_state, 2, status)
+def check_state(k, q, dq, max_state, status, ref_kind, rp, h, qd, dqd, ddqd, e1, X):
+    """Bounds of q[k], dq[k]; on a stop also the reference row k, so the partial result's last
+    row is complete. True when the run must stop."""
+    if _check_pair(k, q, dq, max_state, max_state, 2, status):
+        reference(ref_kind, rp, k * h, k, q, qd, dqd, ddqd, e1, X)
+        return True
+    return False
 
 
 @kernel(inline=True)
@@ -157,11 +163,7 @@ def control_step(law, P, L, S, X, k, tau, s, e2, xi, max_tau, status):
 
 @kernel
 def state_step(k, q, dq, max_state, status, ref_kind, rp, h, qd, dqd, ddqd, e1, X):
-    """check_state of sample k; on a stop also the reference row k, so the partial result ends complete."""
-    if check_state(k, q, dq, max_state, status):
-        reference(ref_kind, rp, k * h, k, q, qd, dqd, ddqd, e1, X)
-        return True
-    return False
+    return check_state(k, q, dq, max_state, status, ref_kind, rp, h, qd, dqd, ddqd, e1, X)
 
 
 @kernel
