@@ -1,11 +1,13 @@
-"""A process that draws a run's plots, forked before the simulation so that matplotlib (0.4 s
-to import) loads while the run computes.
+"""Drawing plots in forked processes: ``fork_call`` (a function in a child process, its exit
+status back to the parent) and ``PlotWorker``, a process forked before the simulation so that
+matplotlib (0.4 s to import) loads while the run computes.
 
-``fosmc run`` starts one first thing; after the run it saves the result and calls
+``fosmc run`` starts a PlotWorker first thing; after the run it saves the result and calls
 ``draw(directory)``: the worker loads the result and draws the standard plots (itself in two
 processes, :func:`fosmc.plots.save_figures`), and ``draw`` waits for it. Without a POSIX
-``fork`` (or with other threads running) no worker starts and ``draw`` returns False: the caller
-draws the plots itself. This module imports nothing heavy.
+``fork`` (or with other threads running, which a fork would leave stranded) nothing is forked:
+``PlotWorker.draw`` returns False and ``save_figures`` draws in this process. This module
+imports nothing heavy.
 """
 
 from __future__ import annotations
@@ -16,22 +18,51 @@ import sys
 import threading
 import traceback
 from pathlib import Path
+from typing import Callable
+
+
+def can_fork() -> bool:
+    return hasattr(os, "fork") and threading.active_count() == 1
+
+
+def fork_call(fn: Callable[[], object]) -> int:
+    """Run ``fn()`` in a forked child, which exits with 0 (1 after printing the traceback of an
+    exception) without running this process's exit handlers; returns the child's pid."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    pid = os.fork()
+    if pid == 0:
+        code = 0
+        try:
+            result = fn()
+            code = result if isinstance(result, int) else 0
+        except BaseException:  # noqa: BLE001 - reported to the parent through the exit status
+            traceback.print_exc()
+            code = 1
+        os._exit(code)
+    return pid
+
+
+def wait(pid: int) -> int:
+    """The exit status of the child ``pid``, once it has exited."""
+    _, status = os.waitpid(pid, 0)
+    return os.waitstatus_to_exitcode(status)
 
 
 class PlotWorker:
     def __init__(self) -> None:
         self._pid: int | None = None
-        if not hasattr(os, "fork") or threading.active_count() > 1:
+        if not can_fork():
             return
         read_end, write_end = os.pipe()
-        sys.stdout.flush()
-        sys.stderr.flush()
-        pid = os.fork()
-        if pid == 0:
+
+        def serve() -> int:
             os.close(write_end)
-            os._exit(_serve(read_end))  # leave without running the parent's exit handlers
+            return _serve(read_end)
+
+        self._pid = fork_call(serve)
         os.close(read_end)
-        self._pid, self._write_end = pid, write_end
+        self._write_end = write_end
 
     def draw(self, directory: str | Path) -> bool:
         """Draw the standard plots of the run saved in ``directory`` and wait; False when there is
@@ -51,26 +82,21 @@ class PlotWorker:
 
     def _join(self) -> int:
         os.close(self._write_end)  # end of the request, or end of file: the worker exits
-        _, status = os.waitpid(self._pid, 0)
-        self._pid = None
-        return os.waitstatus_to_exitcode(status)
+        code, self._pid = wait(self._pid), None
+        return code
 
 
 def _serve(read_end: int) -> int:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle; it then closes us
-    try:
-        from . import plots
-        from .result import Result
+    from . import plots
+    from .result import Result
 
-        data = b""
-        while not data.endswith(b"\n"):
-            chunk = os.read(read_end, 4096)
-            if not chunk:
-                return 0
-            data += chunk
-        directory = data.decode().strip()
-        plots.save_figures(plots.standard_plots(Result.load(directory)), directory, processes=2)
-        return 0
-    except BaseException:  # noqa: BLE001 - reported to the parent through the exit code
-        traceback.print_exc()
-        return 1
+    data = b""
+    while not data.endswith(b"\n"):
+        chunk = os.read(read_end, 4096)
+        if not chunk:
+            return 0
+        data += chunk
+    directory = data.decode().strip()
+    plots.save_figures(plots.standard_plots(Result.load(directory)), directory, processes=2)
+    return 0

@@ -13,10 +13,6 @@ standard figures take about a third of the time they took with the defaults.
 from __future__ import annotations
 
 import functools
-import os
-import sys
-import threading
-import traceback
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
@@ -24,6 +20,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import LogFormatter, LogLocator, MaxNLocator, NullLocator
 
+from .plot_worker import can_fork, fork_call, wait
 from .result import Result
 
 MAX_COLUMNS = 3
@@ -227,21 +224,10 @@ def save_figures(plots: Mapping[str, Callable[[], Figure]], directory, formats: 
     def draw(part) -> list[str]:
         return [p for name, make in part for p in save_figure(make(), directory / name, formats)]
 
-    if processes < 2 or len(items) < 2 or not hasattr(os, "fork") or threading.active_count() > 1:
+    if processes < 2 or len(items) < 2 or not can_fork():
         return draw(items)
-    sys.stdout.flush()
-    sys.stderr.flush()
-    pid = os.fork()
-    if pid == 0:  # the child: draw the odd plots and leave without running the parent's exit handlers
-        code = 0
-        try:
-            draw(items[1::2])
-        except BaseException:  # noqa: BLE001 - reported to the parent through the exit code
-            traceback.print_exc()
-            code = 1
-        os._exit(code)
+    child = fork_call(lambda: draw(items[1::2]))  # the odd plots in a child, the others here
     out = draw(items[0::2])
-    _, status = os.waitpid(pid, 0)
-    if os.waitstatus_to_exitcode(status) != 0:
+    if wait(child) != 0:
         raise RuntimeError("the process drawing the other half of the figures failed (its traceback is above)")
     return out + [str(directory / f"{name}.{fmt}") for name, _ in items[1::2] for fmt in formats]
