@@ -33,13 +33,13 @@ def test_perturbed_configs_differ_in_masses_initial_state_and_seed():
 
 def test_one_failing_run_is_reported_and_the_others_finish():
     good = _base()
-    diverging = _base(**{"sim.max_abs_state": 1.9})
+    diverging = _base(**{"sim.max_abs_torque": 10.0})
     cfgs = [good, diverging, good]
     seen = []
     batch = simulate_batch(cfgs, logging="metrics", workers=2, progress=lambda done, total: seen.append(done))
     status = [o.status for o in batch.outcomes]
     assert status == ["ok", "diverged", "ok"]
-    assert "q[1] = 2 exceeds the bound 1.9" in batch.outcomes[1].message
+    assert "exceeds the bound 10" in batch.outcomes[1].message
     assert batch.outcomes[1].summary["status"] == "diverged"
     assert all(o.result is None for o in batch.outcomes) and sorted(seen) == [1, 2, 3]
     assert len(batch.failed) == 1

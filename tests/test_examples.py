@@ -11,7 +11,7 @@ from click.testing import CliRunner
 from extras import EXAMPLES, require
 from fosmc.cli import main
 from fosmc.config import load_config
-from fosmc.errors import ConfigError, ShapeError
+from fosmc.errors import ConfigError
 from fosmc.result import Result
 
 ROBOTS = {"paper-arm": "arm", "arm3": "arm3", "arm6": "arm6"}
@@ -82,7 +82,7 @@ def test_shapes_of_an_n_joint_config_are_checked():
     require("mujoco")
     from fosmc.build import run
 
-    with pytest.raises(ShapeError, match=r"initial.q0 must have shape \(6,\)"):
+    with pytest.raises(ConfigError, match=r"initial.q0 = \[0.0, 0.0\]: the model has 6 joints, so initial.q0 needs 6"):
         run(load_config(EXAMPLES / "arm6" / "config.toml", {"initial.q0": [0.0, 0.0], "sim.t_final": 0.01}))
     with pytest.raises(ConfigError, match="reference.offset must be a list of 6"):
         run(load_config(EXAMPLES / "arm6" / "config.toml", {"reference.offset": [0.0], "sim.t_final": 0.01}))

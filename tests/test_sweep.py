@@ -39,7 +39,7 @@ def test_plan_is_the_grid_times_seeded_draws():
     ({"grid": {"a.b": [1, 1]}}, "plans the same run twice"),
 ])
 def test_bad_studies_are_refused(table, match):
-    with pytest.raises(ConfigError, match=match):
+    with pytest.raises(ValueError, match=match):  # ConfigError from the plan, or the spec's own validation
         plan(StudySpec(**table))
 
 

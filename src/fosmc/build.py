@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import warnings
 from typing import Any, Callable
 
 import numpy as np
@@ -11,7 +12,7 @@ from .config import Config
 from .controllers import registry
 from .controllers.keys import ControllerKeys
 from .disturbances import make_disturbance
-from .errors import ConfigError
+from .errors import ConfigError, ConfigWarning
 from .models import TwoLinkArm
 from .models.uncertainty import Uncertainty
 from .plants import RK4Plant, make_plant
@@ -76,7 +77,8 @@ def run_spec(cfg: Config) -> RunSpec:
     s = cfg.sim
     return RunSpec(dt=s.dt, t_final=s.t_final, q0=tuple(cfg.initial.q0), dq0=tuple(cfg.initial.dq0),
                    max_abs_state=s.max_abs_state, max_abs_torque=s.max_abs_torque, noise_q=s.noise_q,
-                   noise_dq=s.noise_dq, noise_seed=cfg.seed, disturbance_hold=cfg.disturbance.hold)
+                   noise_dq=s.noise_dq, noise_seed=cfg.seed if s.noise_seed is None else s.noise_seed,
+                   disturbance_hold=cfg.disturbance.hold, log_every=s.log_every)
 
 
 def reference_of(cfg: Config, n: int | None = None):
@@ -86,13 +88,68 @@ def reference_of(cfg: Config, n: int | None = None):
 
 
 def build_scenario(cfg: Config) -> Scenario:
-    """Plant, controller, reference, disturbance and run settings of ``cfg``."""
-    _, plant, nominal = build_models(cfg)
+    """Plant, controller, reference, disturbance and run settings of ``cfg``, checked before the
+    first step (:func:`check_physics`, and the run's memory)."""
+    true_model, plant, nominal = build_models(cfg)
+    check_physics(cfg, true_model, nominal)
     controller = build_controller(cfg, nominal)
     n = nominal.n
     d = cfg.disturbance
     disturbance = make_disturbance(d.kind, n, **d.model_dump(exclude={"kind", "hold"}))
-    return Scenario(plant, controller, reference_of(cfg, n), disturbance, run_spec(cfg), cfg)
+    from .simulate import check_memory, compiled_unavailable
+
+    sc = Scenario(plant, controller, reference_of(cfg, n), disturbance, run_spec(cfg), cfg)
+    check_memory(sc.run, n, thinned=sc.run.log_every > 1 and compiled_unavailable(sc) is None)
+    return sc
+
+
+def check_config(cfg: Config) -> Scenario:
+    """Every check a run makes before its first step, without running it (``fosmc config show``)."""
+    return build_scenario(cfg)
+
+
+def check_physics(cfg: Config, true_model, nominal) -> None:
+    """The initial state has one value per joint and lies inside the bounds; the true and the
+    nominal M(q0) are positive definite (else the links without mass or inertia are named); a
+    q0 outside the model file's joint limits is a warning."""
+    n = nominal.n
+    for key, v in (("initial.q0", cfg.initial.q0), ("initial.dq0", cfg.initial.dq0)):
+        if len(v) != n:
+            raise ConfigError(f"{key} = {list(v)!r}: the model has {n} joints, so {key} needs {n} values")
+        big = [i for i, x in enumerate(v) if abs(x) > cfg.sim.max_abs_state]
+        if big:
+            raise ConfigError(f"{key}[{big[0]}] = {v[big[0]]!r} exceeds sim.max_abs_state = {cfg.sim.max_abs_state:g} "
+                              "(the run would stop as diverged at its first sample)")
+    q0, dq0 = np.array(cfg.initial.q0, float), np.array(cfg.initial.dq0, float)
+    for role, model, key in (("plant", true_model, "plant.model"), ("nominal", nominal, "plant.nominal_model")):
+        M, b = np.empty((n, n)), np.empty(n)
+        model.mass_and_bias(q0, dq0, M, b)
+        source = getattr(model, "source", "") or ""
+        where = f"{key} = {source!r}" if source else ("plant.masses" if role == "plant" else "controller.nominal_masses")
+        if not (np.all(np.isfinite(M)) and np.all(np.isfinite(b))):
+            raise ConfigError(f"{where}: the {role} model's M(q0) or C(q0, dq0) dq0 + G(q0) is not finite at "
+                              f"initial.q0 = {list(cfg.initial.q0)}")
+        lam = np.linalg.eigvalsh(0.5 * (M + M.T))
+        if not lam[0] > 1e-12 * max(abs(lam[-1]), 1.0):
+            links = getattr(model, "links", None)
+            names = getattr(model, "joint_names", ())
+            empty = []
+            if links is not None:
+                for i, link in enumerate(links()):
+                    if link.mass <= 0 or not np.any(np.asarray(link.inertia) != 0):
+                        empty.append(f"the link moved by joint {names[i] if i < len(names) else i + 1!r} "
+                                     f"(mass {link.mass:g}, inertia {'zero' if not np.any(link.inertia) else 'set'})")
+            detail = ("; " + ", ".join(empty)) if empty else ""
+            raise ConfigError(f"{where}: the {role} mass matrix M(q0) is not positive definite (smallest eigenvalue "
+                              f"{lam[0]:.3g}){detail}: every moving link needs a mass and a rotational inertia")
+    limits = getattr(true_model, "position_limits", None)
+    if limits is not None:
+        lo, hi = limits()
+        names = getattr(true_model, "joint_names", ())
+        out = [i for i in range(n) if not lo[i] <= q0[i] <= hi[i]]
+        if out:
+            listed = ", ".join(f"initial.q0[{i}] = {q0[i]:g} (joint {names[i]!r}: [{lo[i]:g}, {hi[i]:g}])" for i in out)
+            warnings.warn(f"outside the model's joint limits: {listed}", ConfigWarning, stacklevel=3)
 
 
 def run(cfg: Config, *, engine: str = "auto", progress: Callable[[float], None] | None = None) -> Result:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import sys
 import time
@@ -17,6 +18,39 @@ os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
 
 from .errors import ConfigError, ConfigWarning, DivergenceError, FosmcError, StepSizeWarning
 
+EXIT_CODES = """\b
+Exit status:
+  0  done
+  1  a run diverged (its partial result is saved) or a study has failed runs
+  2  bad input: a config key, model file, option or output directory (the message names it)
+  3  an internal error in fosmc (a traceback follows: please report it)
+  130 interrupted (Ctrl-C); a study keeps every run that finished"""
+
+
+class _ErrorBoundary(click.Group):
+    """Every command runs inside one boundary: fosmc's own errors are the user's input (one
+    line naming the key, exit 2), a divergence is exit 1, anything else is a bug (exit 3)."""
+
+    def invoke(self, ctx: click.Context):
+        try:
+            return super().invoke(ctx)
+        except (click.exceptions.Exit, click.exceptions.Abort, click.ClickException, SystemExit):
+            raise
+        except DivergenceError as e:
+            _fail(str(e), 1)
+        except FosmcError as e:
+            _fail(str(e))
+        except KeyboardInterrupt:
+            click.echo("interrupted", err=True)
+            sys.exit(130)
+        except Exception:  # noqa: BLE001 - the one place an unexpected error is reported as a bug
+            import traceback
+
+            traceback.print_exc()
+            click.echo("error: this is a bug in fosmc, not in your input: please report it to the fosmc "
+                       "maintainers with the command you ran and the traceback above", err=True)
+            sys.exit(3)
+
 
 def _overrides(items: tuple[str, ...]) -> dict:
     from .config import parse_override
@@ -29,7 +63,7 @@ def _fail(message: str, code: int = 2) -> None:
     sys.exit(code)
 
 
-@click.group(epilog="\b\nExamples:\n  fosmc reproduce --out results/paper\n  fosmc run paper --set controller.beta=0.9 --out runs/beta09\n  fosmc config show paper")
+@click.group(cls=_ErrorBoundary, epilog="\b\nExamples:\n  fosmc reproduce --out results/paper\n  fosmc run paper --set controller.beta=0.9 --out runs/beta09\n  fosmc config show paper\n\n" + EXIT_CODES)
 @click.version_option(package_name="fosmc")
 def main() -> None:
     """Fractional-order fixed-time sliding-mode control of Euler-Lagrange systems.
@@ -48,37 +82,49 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
         sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
 
 
-@main.command(epilog="\b\nExamples:\n  fosmc run paper --out runs/paper\n  fosmc run paper --set controller.kind=aftfosmc --set 'plant.masses=[0.9, 2.7]' --out runs/b\n  fosmc run my.toml --out runs/mine --no-plots")
+@main.command(epilog="\b\nExamples:\n  fosmc run paper --out runs/paper\n  fosmc run paper --set controller.kind=aftfosmc --set 'plant.masses=[0.9, 2.7]' --out runs/b\n  fosmc run my.toml --out runs/mine --no-plots\n  fosmc run paper --set sim.t_final=100 --log-every 10 --out runs/long\n\n" + EXIT_CODES)
 @click.argument("config")
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="Override a config key; VALUE is a TOML value.")
 @click.option("--out", "out", required=True, type=click.Path(file_okay=False), help="Output directory.")
 @click.option("--plots/--no-plots", default=True, help="Write the standard PNG plots (default: yes).")
-def run(config: str, sets: tuple[str, ...], out: str, plots: bool) -> None:
+@click.option("--overwrite", is_flag=True, help="Replace an --out that holds another run (its files are removed).")
+@click.option("--log-every", type=click.IntRange(min=1), default=None, metavar="K",
+              help="Keep every K-th sample in the result and plots (sim.log_every); metrics use every sample.")
+def run(config: str, sets: tuple[str, ...], out: str, plots: bool, overwrite: bool, log_every: int | None) -> None:
     """Run one simulation of CONFIG (a TOML path or a built-in name such as 'paper').
 
-    Writes result.npz/result.json, config.toml, summary.json and plots into --out. A diverging
-    run saves what it computed and exits with status 1.
+    Writes result.npz/result.json, config.toml, summary.json and plots into --out, all at once
+    (a killed run leaves the earlier contents of --out, or the new ones, never a mix). An --out
+    that holds a different run is refused unless --overwrite. A diverging run saves what it
+    computed and exits with status 1.
     """
+    from .config import load_config
+    from .outdir import check_target, is_empty, refuse_existing, same_run
     from .plot_worker import PlotWorker
 
-    worker = PlotWorker() if plots else None  # first: matplotlib loads in it while the run computes
+    target = check_target(out)
+    overrides = _overrides(sets)
+    if log_every is not None:
+        overrides["sim.log_every"] = log_every
+    cfg = load_config(config, overrides)
+    if not overwrite and not is_empty(target) and not same_run(target, cfg.to_toml()):
+        refuse_existing(target, "--out", "other files" if not (target / "result.json").is_file() else "a different run")
+    worker = PlotWorker() if plots else None  # matplotlib loads in it while the run computes
     try:
-        _run_and_write(config, sets, out, plots, worker)
+        _run_and_write(cfg, target, plots, worker)
     finally:
         if worker is not None:
             worker.close()
 
 
-def _run_and_write(config: str, sets: tuple[str, ...], out: str, plots: bool, worker) -> None:
-    from .build import run as run_config
-    from .config import load_config
+def _run_and_write(cfg, out: Path, plots: bool, worker) -> None:
+    from .build import build_scenario
+    from .outdir import staged
     from .outputs import write_run
+    from .simulate import simulate
 
-    try:
-        cfg = load_config(config, _overrides(sets))
-    except ConfigError as e:
-        _fail(str(e))
     t0 = time.perf_counter()
+    scenario = build_scenario(cfg)  # every check before the first step, before the progress bar
     with click.progressbar(length=100, label=f"simulating {cfg.name}", file=sys.stderr) as bar:
         done = [0]
 
@@ -88,15 +134,15 @@ def _run_and_write(config: str, sets: tuple[str, ...], out: str, plots: bool, wo
             done[0] = k
 
         try:
-            result = run_config(cfg, progress=progress)
+            result = simulate(scenario, progress=progress)
         except DivergenceError as e:
-            write_run(e.result, cfg, out, with_plots=False)
+            with staged(out) as tmp:
+                write_run(e.result, cfg, tmp, with_plots=False)
             _fail(f"{e}\npartial result saved in {out}", 1)
-        except FosmcError as e:  # building the scenario: a model file, a shape, a setting
-            _fail(str(e))
-    summary = write_run(result, cfg, out, with_plots=plots and worker is None, plot_processes=2)
-    if plots and worker is not None:
-        worker.draw(out)
+    with staged(out) as tmp:
+        summary = write_run(result, cfg, tmp, with_plots=plots and worker is None, plot_processes=2)
+        if plots and worker is not None:
+            worker.draw(tmp)
     click.echo(f"wrote {out} in {time.perf_counter() - t0:.1f} s")
     click.echo(json.dumps({k: summary[k] for k in ("e_rms", "sum_rms", "settling_time", "tau_peak", "xi_final")}))
 
@@ -109,17 +155,18 @@ def reproduce(out: str, t_final: float | None, studies: bool) -> None:
     """Reproduce Section 5: Table 3, Figures 3-8, sensitivity runs and report.md; with --studies
     also the claim studies (OUT/claims/report.md, a few minutes on 2 cores)."""
     from .experiments.paper import reproduce as do_reproduce
+    from .outdir import check_target
 
+    check_target(out)
     t0 = time.perf_counter()
 
     def progress(key: str, i: int, total: int) -> None:
         # plain lines, so progress is visible in logs and CI as well as in a terminal
         click.echo(f"[{i + 1}/{total + 1}] {key:16s} {time.perf_counter() - t0:6.1f} s", err=True)
 
-    try:
-        res = do_reproduce(out, progress=progress, t_final=t_final)
-    except FosmcError as e:
-        _fail(str(e), 1)
+    if t_final is not None and not (t_final > 0 and t_final < float("inf")):
+        _fail(f"--t-final = {t_final!r} is out of range: must be a finite number of seconds > 0")
+    res = do_reproduce(out, progress=progress, t_final=t_final)
     click.echo((Path(out) / "table3.md").read_text())
     for key, msg in res["failures"].items():
         click.echo(f"run {key} failed: {msg}", err=True)
@@ -144,13 +191,14 @@ def config() -> None:
 @click.argument("name")
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="Override a key before printing.")
 def config_show(name: str, sets: tuple[str, ...]) -> None:
-    """Print the validated config NAME (built-in name or TOML path) as TOML."""
+    """Print the validated config NAME (built-in name or TOML path) as TOML. It is checked
+    exactly as ``fosmc run`` checks it (model files, gains, initial state) without running it."""
+    from .build import check_config
     from .config import load_config
 
-    try:
-        click.echo(load_config(name, _overrides(sets)).to_toml(), nl=False)
-    except ConfigError as e:
-        _fail(str(e))
+    cfg = load_config(name, _overrides(sets))
+    check_config(cfg)
+    click.echo(cfg.to_toml(), nl=False)
 
 
 @config.command("list", epilog="\b\nExample:\n  fosmc config list")
@@ -162,30 +210,36 @@ def config_list() -> None:
         click.echo(f"{name:12s} {load_config(name).description}")
 
 
-@main.command(epilog="\b\nExamples:\n  fosmc sweep beta --out studies/beta\n  fosmc sweep robustness --set study.n=200 --out studies/robustness\n  fosmc sweep my_study.toml --out studies/mine --workers 2 --signals\n  fosmc sweep beta --out studies/beta-dask --scheduler local-cluster")
+@main.command(epilog="\b\nExamples:\n  fosmc sweep beta --out studies/beta\n  fosmc sweep robustness --set study.n=200 --out studies/robustness\n  fosmc sweep my_study.toml --out studies/mine --workers 2 --signals\n  fosmc sweep beta --out studies/beta-dask --scheduler local-cluster\n\n" + EXIT_CODES)
 @click.argument("study")
 @click.option("--out", "out", required=True, type=click.Path(file_okay=False), help="Output directory (results.parquet).")
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="Override a study key, e.g. study.n=200.")
-@click.option("--workers", type=int, default=None, help="Worker processes (default: study.workers, else every core).")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="Worker processes, >= 1 (default: study.workers, else every core).")
 @click.option("--signals/--no-signals", default=False, help="Also save every run's signals under OUT/signals/.")
 @click.option("--scheduler", default=None, metavar="ADDRESS",
               help="Run on a Dask cluster: a scheduler address, or 'local-cluster' (needs fosmc[distributed]).")
-def sweep(study: str, out: str, sets: tuple[str, ...], workers: int | None, signals: bool, scheduler: str | None) -> None:
+@click.option("--rebuild", is_flag=True,
+              help="The table cannot be read: move it aside, keep the rows that can be recovered, run the rest.")
+def sweep(study: str, out: str, sets: tuple[str, ...], workers: int | None, signals: bool, scheduler: str | None,
+          rebuild: bool) -> None:
     """Run STUDY (a study TOML, or a built-in: beta, chattering, fixed_time, robustness, step_map)
     into OUT/results.parquet.
 
     One row per run (run_id, the varied keys, status, message, every metric). Running the same
-    command again skips the runs already in the table, so an interrupted study resumes; a run
-    that fails is recorded with its error and the study goes on.
+    command again skips the runs already in the table, so an interrupted study (Ctrl-C, SIGTERM,
+    a kill) resumes; Ctrl-C and SIGTERM first write every finished run. A run that fails is
+    recorded with its error and the study goes on; the exit status is 1 when any run ended in
+    'error' (diverged runs are results, not failures). One study at a time per OUT, and OUT must
+    hold this study (or none).
     """
-    from .sweep import load_study, plan
+    from .outdir import check_target
+    from .sweep import count, load_study
     from .sweep import sweep as do_sweep
 
-    try:
-        spec = load_study(study, _overrides(sets))
-        total = len(plan(spec))
-    except ConfigError as e:
-        _fail(str(e))
+    check_target(out)
+    spec = load_study(study, _overrides(sets))
+    total = count(spec)
     with click.progressbar(length=total, label=f"study {spec.name}", file=sys.stderr, show_eta=True,
                            show_pos=True) as bar:
         seen = [0]
@@ -196,26 +250,29 @@ def sweep(study: str, out: str, sets: tuple[str, ...], workers: int | None, sign
             bar.update(done - seen[0])
             seen[0] = done
 
-        try:
-            info = do_sweep(spec, out, workers=workers, signals=signals, scheduler=scheduler, progress=progress)
-        except ConfigError as e:
-            _fail(str(e))
-    click.echo(f"{info['ran']} runs done, {info['skipped']} already in {info['path']}; status: {info['status']} "
-               f"({info['wall_time']:.1f} s)")
+        info = do_sweep(spec, out, workers=workers, signals=signals, scheduler=scheduler, progress=progress,
+                        rebuild=rebuild)
+    counts = {k: info["status"].get(k, 0) for k in ("ok", "diverged", "error")}
+    click.echo(f"{info['ran']} runs done, {info['skipped']} already in {info['path']} ({info['wall_time']:.1f} s); "
+               f"table: {counts['ok']} ok, {counts['diverged']} diverged, {counts['error']} error")
+    if counts["error"]:
+        _fail(f"{counts['error']} run(s) ended in error: see the 'message' column of {info['path']}", 1)
 
 
 @main.command(epilog="\b\nExamples:\n  fosmc claims --out studies/claims\n  fosmc claims fixed_time beta --out studies/claims --quick\n  fosmc claims robustness --out studies/claims --scheduler local-cluster")
 @click.argument("names", nargs=-1)
 @click.option("--out", "out", default="results/claims", show_default=True, type=click.Path(file_okay=False))
 @click.option("--quick", is_flag=True, help="Few points and short horizons (a look, not a verdict).")
-@click.option("--workers", type=int, default=None, help="Worker processes (default: every core).")
+@click.option("--workers", type=click.IntRange(min=1), default=None, help="Worker processes, >= 1 (default: every core).")
 @click.option("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler address or 'local-cluster'.")
 def claims(names: tuple[str, ...], out: str, quick: bool, workers: int | None, scheduler: str | None) -> None:
     """Test the paper's claims: NAMES among fixed_time, beta, chattering, step_map, robustness
     (default: all). Writes OUT/<name>/results.parquet + a figure each, and OUT/report.md with the
     measured verdicts. Re-running resumes the studies."""
     from .experiments.claims import run_claims
+    from .outdir import check_target
 
+    check_target(out)
     t0 = time.perf_counter()
 
     def progress(name: str, done: int, total: int) -> None:
@@ -234,14 +291,14 @@ def claims(names: tuple[str, ...], out: str, quick: bool, workers: int | None, s
 @main.command(epilog="\b\nExamples:\n  fosmc tune paper --out tuning/paper --trials 50\n  fosmc tune paper --out tuning/p --trials 30 --param sigma3 --param sigma5 --range sigma3=0.1,1 --effort 1e-3\n  fosmc run tuning/paper/best.toml --out runs/tuned")
 @click.argument("config")
 @click.option("--out", "out", required=True, type=click.Path(file_okay=False), help="Output directory (tune.db, best.toml).")
-@click.option("--trials", type=int, default=50, show_default=True, help="Trials to add to the study.")
+@click.option("--trials", type=click.IntRange(min=1), default=50, show_default=True, help="Trials to add to the study.")
 @click.option("--param", "params", multiple=True, metavar="GAIN",
               help="Gain to tune (repeat; default sigma3 sigma4 sigma5 mu1 mu2).")
 @click.option("--range", "ranges", multiple=True, metavar="GAIN=LO,HI", help="Search range of a gain (admissible values only).")
 @click.option("--effort", type=float, default=0.0, show_default=True, help="Weight of the mean RMS torque (N m).")
 @click.option("--chattering", type=float, default=0.0, show_default=True, help="Weight of the mean chattering index.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Sampler seed.")
-@click.option("--workers", type=int, default=1, show_default=True, help="Trials run at once (threads).")
+@click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True, help="Trials run at once (threads).")
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="Override a key of CONFIG first.")
 def tune(config: str, out: str, trials: int, params: tuple[str, ...], ranges: tuple[str, ...], effort: float,
          chattering: float, seed: int, workers: int, sets: tuple[str, ...]) -> None:
@@ -282,14 +339,17 @@ def tune(config: str, out: str, trials: int, params: tuple[str, ...], ranges: tu
 
 
 def _numbers(items: tuple[str, ...], name: str) -> list[float]:
-    """Values given as repeated options and/or comma- or space-separated lists."""
+    """Finite values given as repeated options and/or comma- or space-separated lists."""
     out = []
     for item in items:
         for part in item.replace(",", " ").split():
             try:
-                out.append(float(part))
+                value = float(part)
             except ValueError:
                 _fail(f"{name}: {part!r} is not a number")
+            if not math.isfinite(value):
+                _fail(f"{name}: {part!r} is not a finite number")
+            out.append(value)
     return out
 
 

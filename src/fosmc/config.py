@@ -20,46 +20,76 @@ import tomllib
 import warnings
 from importlib import resources
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import tomli_w
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, Strict, ValidationError, model_validator
 
 from .controllers import registry
 from .controllers.keys import ControllerKeys
 from .errors import ConfigError, ConfigWarning
 
+# Strict scalar types: a quoted number is not a number, true is not 1, and every number is
+# finite (``Bound`` alone may be ``inf``: a divergence bound that never trips). An integer is a
+# valid float.
+Num = Annotated[float, Strict(), AllowInfNan(False)]
+Bound = Annotated[float, Strict()]
+Int = Annotated[int, Strict()]
+Str = Annotated[str, Strict()]
+Bool = Annotated[bool, Strict()]
+Pos = Annotated[float, Strict(), AllowInfNan(False), Field(gt=0)]
+NonNeg = Annotated[float, Strict(), AllowInfNan(False), Field(ge=0)]
+MIN_STEPS = 10  # a run shorter than this many steps measures nothing
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class SimConfig(_Strict):
-    dt: float = Field(1e-4, gt=0, description="control and integration step (s)")
-    t_final: float = Field(10.0, gt=0, description="horizon (s)")
-    max_abs_state: float = Field(1e4, gt=0, description="divergence bound on |q| and |dq|")
-    max_abs_torque: float = Field(1e9, gt=0, description="divergence bound on |tau|")
-    noise_q: float = Field(0.0, ge=0, description="std of the white noise on measured q (rad)")
-    noise_dq: float = Field(0.0, ge=0, description="std of the white noise on measured dq (rad/s)")
+    dt: Num = Field(1e-4, gt=0, description="control and integration step (s)")
+    t_final: Num = Field(10.0, gt=0, description="horizon (s)")
+    max_abs_state: Bound = Field(1e4, gt=0, allow_inf_nan=True, description="divergence bound on |q| and |dq|")
+    max_abs_torque: Bound = Field(1e9, gt=0, allow_inf_nan=True, description="divergence bound on |tau|")
+    noise_q: Num = Field(0.0, ge=0, description="std of the white noise on measured q (rad)")
+    noise_dq: Num = Field(0.0, ge=0, description="std of the white noise on measured dq (rad/s)")
+    noise_seed: Int | None = Field(None, ge=0, description="seed of the measurement noise; default: the config's seed "
+                                   "(a study gives each run its own)")
+    log_every: Int = Field(1, ge=1, description="keep every log_every-th sample in the result (metrics use all)")
+
+    @model_validator(mode="after")
+    def _enough_steps(self) -> "SimConfig":
+        steps = round(self.t_final / self.dt)
+        if steps < MIN_STEPS:
+            raise ConfigError(f"sim.t_final = {self.t_final!r} with sim.dt = {self.dt!r} is {steps} step(s): a run needs "
+                              f"at least {MIN_STEPS} (t_final >= {MIN_STEPS} dt)")
+        return self
 
 
 class PlantConfig(_Strict):
     kind: Literal["two_link", "pinocchio", "mujoco"] = "two_link"
-    model: str | None = Field(None, description="URDF (pinocchio) or MJCF (mujoco) path, relative to the config file")
-    nominal_model: str | None = Field(None, description="the controller's model if not plant.model (.urdf or .xml)")
-    gravity: list[float] | None = Field(None, description="world gravity (m/s^2); default: Pinocchio's / the MJCF's")
-    contacts: bool = Field(False, description="keep MuJoCo contacts enabled")
+    model: Str | None = Field(None, description="URDF (pinocchio) or MJCF (mujoco) path, relative to the config file")
+    nominal_model: Str | None = Field(None, description="the controller's model if not plant.model (.urdf or .xml)")
+    gravity: tuple[Num, Num, Num] | None = Field(None, description="world gravity (m/s^2, 3 numbers); default: "
+                                                 "Pinocchio's / the MJCF's (two_link uses plant.g)")
+    contacts: Bool = Field(False, description="keep MuJoCo contacts enabled")
     # the paper's closed-form arm (kind = "two_link"): Table 2 with the true masses m^ (the
     # defaults of fosmc.models.TwoLinkArm; a test keeps both equal)
-    masses: tuple[float, float] = (0.5, 1.5)
-    l1: float = 1.0
-    r1: float = 0.5
-    r2: float = 0.85
-    J1: float = 5.0
-    J2: float = 5.0
-    g: float = 9.8
+    masses: tuple[Pos, Pos] = (0.5, 1.5)
+    l1: NonNeg = 1.0
+    r1: NonNeg = 0.5
+    r2: NonNeg = 0.85
+    J1: Pos = 5.0
+    J2: Pos = 5.0
+    g: NonNeg = 9.8
     m11: Literal["corrected", "printed"] = "corrected"
+
+    @model_validator(mode="after")
+    def _gravity_applies(self) -> "PlantConfig":
+        if self.kind == "two_link" and self.gravity is not None:
+            warnings.warn("plant.gravity has no effect on the closed-form two_link arm (it uses plant.g)",
+                          ConfigWarning, stacklevel=2)
+        return self
 
 
 SHARED_CONTROLLER_KEYS = ("kind", "nominal_masses")
@@ -70,8 +100,8 @@ class ControllerConfig(BaseModel):
     ``plant.kind = "two_link"``) and the law keys, read by the chosen law (module docstring)."""
 
     model_config = ConfigDict(extra="allow", frozen=True)
-    kind: str = "afoifxtsm"
-    nominal_masses: tuple[float, float] = (0.4, 1.2)
+    kind: Str = "afoifxtsm"
+    nominal_masses: tuple[Pos, Pos] = (0.4, 1.2)
 
     @model_validator(mode="before")
     @classmethod
@@ -129,57 +159,57 @@ def _same(value: Any, default: Any) -> bool:
 
 class ReferenceConfig(_Strict):
     kind: Literal["paper", "constant", "sinusoid", "quintic"] = "paper"
-    value: list[float] | None = None
-    offset: list[float] | None = None
-    amplitude: list[float] | None = None
-    frequency: list[float] | None = None
-    phase: list[float] | None = None
-    start: list[float] | None = None
-    goal: list[float] | None = None
-    t0: float = 0.0
-    duration: float = 1.0
+    value: list[Num] | None = None
+    offset: list[Num] | None = None
+    amplitude: list[Num] | None = None
+    frequency: list[Num] | None = None
+    phase: list[Num] | None = None
+    start: list[Num] | None = None
+    goal: list[Num] | None = None
+    t0: NonNeg = 0.0
+    duration: Pos = 1.0
 
 
 class DisturbanceConfig(_Strict):
     kind: Literal["paper", "none", "constant", "sinusoid"] = "paper"
     hold: Literal["auto", "stage", "step"] = "auto"
-    value: list[float] | None = None
-    offset: list[float] | None = None
-    amplitude: list[float] | None = None
-    frequency: list[float] | None = None
-    phase: list[float] | None = None
+    value: list[Num] | None = None
+    offset: list[Num] | None = None
+    amplitude: list[Num] | None = None
+    frequency: list[Num] | None = None
+    phase: list[Num] | None = None
 
 
 class UncertaintyConfig(_Strict):
     """How the plant differs from the controller's model (fosmc.models.uncertainty)."""
 
-    seed: int | None = Field(None, description="perturbation seed; default: the config's seed")
-    mass: float = Field(0.0, ge=0, lt=1, description="relative half-width of the per-link mass factor")
-    inertia: float = Field(0.0, ge=0, lt=1, description="relative half-width of the per-link inertia factor")
-    com: float = Field(0.0, ge=0, description="half-width of the per-axis centre-of-mass shift (m)")
-    mass_scale: float | list[float] = Field(1.0, description="fixed mass factor, one or per link")
-    inertia_scale: float | list[float] = Field(1.0, description="fixed rotational-inertia factor, one or per link")
-    payload_mass: float = Field(0.0, ge=0, description="payload fused with the last link (kg)")
-    payload_com: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    payload_inertia: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    viscous: float | list[float] = Field(0.0, description="plant-only viscous friction, one or per joint")
-    coulomb: float | list[float] = Field(0.0, description="plant-only Coulomb friction, one or per joint")
+    seed: Int | None = Field(None, ge=0, description="perturbation seed; default: the config's seed")
+    mass: Num = Field(0.0, ge=0, lt=1, description="relative half-width of the per-link mass factor")
+    inertia: Num = Field(0.0, ge=0, lt=1, description="relative half-width of the per-link inertia factor")
+    com: NonNeg = Field(0.0, description="half-width of the per-axis centre-of-mass shift (m)")
+    mass_scale: Pos | list[Pos] = Field(1.0, description="fixed mass factor, one or per link")
+    inertia_scale: Pos | list[Pos] = Field(1.0, description="fixed rotational-inertia factor, one or per link")
+    payload_mass: NonNeg = Field(0.0, description="payload fused with the last link (kg)")
+    payload_com: tuple[Num, Num, Num] = (0.0, 0.0, 0.0)
+    payload_inertia: tuple[NonNeg, NonNeg, NonNeg] = (0.0, 0.0, 0.0)
+    viscous: NonNeg | list[NonNeg] = Field(0.0, description="plant-only viscous friction, one or per joint")
+    coulomb: NonNeg | list[NonNeg] = Field(0.0, description="plant-only Coulomb friction, one or per joint")
 
 
 class InitialConfig(_Strict):
-    q0: list[float] = [0.5, 2.0]
-    dq0: list[float] = [0.0, 0.0]
+    q0: list[Num] = Field([0.5, 2.0], min_length=1)
+    dq0: list[Num] = Field([0.0, 0.0], min_length=1)
 
 
 class MetricsConfig(_Strict):
-    settle_threshold: float = Field(1e-3, gt=0)
-    transient: float = Field(1.0, ge=0)
+    settle_threshold: Pos = 1e-3
+    transient: NonNeg = 1.0
 
 
 class Config(_Strict):
-    name: str = "custom"
-    description: str = ""
-    seed: int = 0
+    name: Str = "custom"
+    description: Str = ""
+    seed: Int = Field(0, ge=0, description="seeds the uncertainty draws and the measurement noise")
     sim: SimConfig = SimConfig()
     plant: PlantConfig = PlantConfig()
     controller: ControllerConfig = Field(default_factory=ControllerConfig)
@@ -282,19 +312,27 @@ def builtin_names() -> list[str]:
     return sorted(p.name[:-5] for p in resources.files("fosmc.configs").iterdir() if p.name.endswith(".toml"))
 
 
-def read_toml(source: str | Path) -> dict[str, Any]:
-    """A TOML path, or the name of a built-in config."""
+def read_toml(source: str | Path, *, what: str = "config") -> dict[str, Any]:
+    """A TOML path, or the name of a built-in config; a file that is not readable UTF-8 TOML
+    is a ConfigError naming it."""
     path = Path(source)
     if path.is_file():
-        text = path.read_text()
-    elif str(source) in builtin_names():
+        try:
+            text = path.read_text(encoding="utf-8")
+        except UnicodeDecodeError:
+            raise ConfigError(f"{what} {str(source)!r} is not a text (UTF-8 TOML) file") from None
+        except OSError as e:
+            raise ConfigError(f"{what} {str(source)!r} cannot be read: {e.strerror}") from None
+    elif path.is_dir():
+        raise ConfigError(f"{what} {str(source)!r} is a directory; give a TOML file or a built-in name")
+    elif what == "config" and str(source) in builtin_names():
         text = resources.files("fosmc.configs").joinpath(f"{source}.toml").read_text()
     else:
-        raise ConfigError(f"config {str(source)!r} is neither a file nor a built-in config ({', '.join(builtin_names())})")
+        raise ConfigError(f"{what} {str(source)!r} is neither a file nor a built-in {what} ({', '.join(builtin_names())})")
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"config {str(source)!r} is not valid TOML: {e}") from None
+        raise ConfigError(f"{what} {str(source)!r} is not valid TOML: {e}") from None
 
 
 MODEL_KEYS = ("model", "nominal_model")

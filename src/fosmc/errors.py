@@ -46,6 +46,11 @@ class ShapeError(FosmcError, ValueError):
     """An array has the wrong shape for the number of joints or samples."""
 
 
+class OutputError(FosmcError, ValueError):
+    """An output directory cannot be used: empty, an existing file, not writable, holding a
+    different run or study, or locked by another process. The message names the option."""
+
+
 class DivergenceError(FosmcError, RuntimeError):
     """A simulation left the finite or user-bounded region.
 

@@ -22,15 +22,17 @@ the claims all go through here, so every run gets the same failure policy and th
 from __future__ import annotations
 
 import contextlib
+import itertools
 import json
 import os
+import signal
 import time
 import warnings
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
-from typing import Any, Callable, Iterator, Mapping, Sequence
+from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence, Sized
 
 import numpy as np
 
@@ -101,10 +103,7 @@ def flatten(summary: dict[str, Any]) -> dict[str, Any]:
 
 def decimate_result(r, every: int):
     """Every ``every``-th sample of a Result (the last sample is always kept)."""
-    from .result import Result, SIGNALS
-
-    idx = np.unique(np.r_[np.arange(0, r.t.size, every), r.t.size - 1])
-    return Result(**{name: getattr(r, name)[idx] for name in SIGNALS}, info=r.info)
+    return r.thinned(every, keep_full=False)
 
 
 def execute(job: Job, index: int = 0, *, logging: str = "metrics", decimate: int = 10,
@@ -151,7 +150,8 @@ def executor(backend: str, workers: int, scheduler: str | None = None):
             yield pool
     elif backend == "processes":
         # spawn: workers must not inherit numba or thread state from a forked parent
-        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"),
+                                 initializer=_ignore_sigint) as pool:
             yield pool
     else:
         try:
@@ -168,6 +168,11 @@ def executor(backend: str, workers: int, scheduler: str | None = None):
                 yield client.get_executor()
 
 
+def _ignore_sigint() -> None:
+    """Workers leave Ctrl-C to the parent, which flushes what finished and stops them."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def check_options(backend: str, logging: str, decimate: int, workers: int | None) -> None:
     if backend not in BACKENDS:
         raise OptionError("backend", backend, f"one of {BACKENDS}")
@@ -179,32 +184,94 @@ def check_options(backend: str, logging: str, decimate: int, workers: int | None
         raise OptionError("workers", workers, ">= 1")
 
 
-def iter_runs(jobs: Sequence, *, backend: str = "threads", workers: int | None = None, scheduler: str | None = None,
+IN_FLIGHT_PER_WORKER = 4  # jobs submitted ahead of the workers (the rest are drawn as they free up)
+
+
+def iter_runs(jobs: Iterable, *, backend: str = "threads", workers: int | None = None, scheduler: str | None = None,
               logging: str = "metrics", decimate: int = 10, save_dir: str | None = None,
               poll: float | None = None) -> Iterator[RunRecord | None]:
-    """Run ``jobs`` and yield each record as it completes (index = position in ``jobs``). With
-    ``poll`` (seconds), also yields None whenever that long passes without a completion, so a
-    caller can flush its work."""
+    """Run ``jobs`` (any iterable, read as workers free up) and yield each record as it
+    completes (index = position in ``jobs``). With ``poll`` (seconds), also yields None
+    whenever that long passes without a completion, so a caller can flush its work.
+
+    On an interrupt (KeyboardInterrupt) the runs already finished are yielded first, the runs
+    not started are cancelled, and the interrupt propagates; local worker processes ignore
+    SIGINT, so Ctrl-C in a terminal stops the study, not each worker with its own traceback."""
     check_options(backend, logging, decimate, workers)
-    items = [_as_job(j) for j in jobs]
+    items = (_as_job(j) for j in jobs)
     opts = dict(logging=logging, decimate=decimate, save_dir=save_dir)
     if backend == "serial":
         for i, job in enumerate(items):
             yield execute(job, i, **opts)
         return
-    if not items:
+    first = next(items, None)
+    if first is None:
         return
-    n_workers = min(workers or os.cpu_count() or 1, len(items))
+    items = itertools.chain([first], items)
+    n_workers = workers or os.cpu_count() or 1
+    if isinstance(jobs, Sized):
+        n_workers = min(n_workers, len(jobs))
     isolated = backend != "threads"  # one run per process at a time: its warnings can be caught
+    numbered = enumerate(items)
     with executor(backend, n_workers, scheduler) as pool:
-        pending: set[Future] = {pool.submit(execute, job, i, **opts, catch_warnings=isolated)
-                                for i, job in enumerate(items)}
-        while pending:
-            done, pending = wait(pending, timeout=poll, return_when=FIRST_COMPLETED)
-            if not done:
-                yield None
-            for fut in done:
+        pending: set[Future] = set()
+
+        def top_up() -> None:
+            for i, job in itertools.islice(numbered, max(IN_FLIGHT_PER_WORKER * n_workers - len(pending), 0)):
+                pending.add(pool.submit(execute, job, i, **opts, catch_warnings=isolated))
+
+        top_up()
+        ready: list[Future] = []  # finished, not yet handed to the caller
+        try:
+            while pending:
+                done, pending = wait(pending, timeout=poll, return_when=FIRST_COMPLETED)
+                if not done:
+                    yield None
+                ready.extend(done)
+                while ready:
+                    yield ready[0].result()
+                    ready.pop(0)
+                top_up()
+        except KeyboardInterrupt:  # raised here, or thrown in by the caller (see interrupt_safely)
+            if ready:
+                ready.pop(0)  # the caller was handling it when the interrupt came
+            finished = ready + [f for f in pending if f.done() and not f.cancelled() and f.exception() is None]
+            _cancel(pending, pool)
+            for fut in finished:
                 yield fut.result()
+            raise
+        except BaseException:  # the caller stopped reading (an error, or close()): drop the queued runs
+            _cancel(pending, pool)
+            raise
+
+
+def drain_after_interrupt(runs: Iterator[RunRecord | None]) -> Iterator[RunRecord]:
+    """After a KeyboardInterrupt reached the caller of :func:`iter_runs` (while it handled a
+    record), the records that had finished meanwhile; the caller then re-raises."""
+    try:
+        record = runs.throw(KeyboardInterrupt())
+        while True:
+            if record is not None:
+                yield record
+            record = next(runs)
+    except (KeyboardInterrupt, StopIteration):
+        return
+
+
+def _cancel(pending: set[Future], pool) -> None:
+    """Drop the queued runs and stop a local process pool now (its running runs are lost)."""
+    processes = dict(getattr(pool, "_processes", None) or {})  # before shutdown, which forgets them
+    with contextlib.suppress(Exception):
+        pool.shutdown(wait=False, cancel_futures=True)
+    if not processes:  # threads or Dask: cancel what has not started
+        for f in pending:
+            f.cancel()
+        return
+    # a process pool's own manager thread cancels its queued futures (cancelling them here races
+    # with it and makes it raise); the workers ignore SIGINT, so end them
+    for proc in list(processes.values()):
+        with contextlib.suppress(Exception):
+            proc.terminate()
 
 
 def run_many(jobs: Sequence, *, backend: str = "threads", workers: int | None = None, scheduler: str | None = None,

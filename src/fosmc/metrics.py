@@ -72,25 +72,27 @@ def xi_rate(t: np.ndarray, xi: np.ndarray) -> np.ndarray:
 
 def summary(result: Result, *, settle_threshold: float = 1e-3, transient: float = 1.0,
             t1: float | None = None) -> dict[str, Any]:
-    """The metrics written to summary.json."""
-    e_rms = rms(result.e1)
-    tau = result.tau
+    """The metrics written to summary.json, over every sample (``result.full`` when the logs
+    are thinned)."""
+    src = result if result.full is None else result.full
+    t, e1, tau, xi = src.t, src.e1, src.tau, src.xi
+    e_rms = rms(e1)
     out = {
         "label": result.label,
         "status": result.status,
-        "t_final": float(result.t[-1]),
+        "t_final": float(t[-1]),
         "e_rms": e_rms.tolist(),
         "sum_rms": float(e_rms.sum()),
         "settle_threshold": settle_threshold,
-        "settling_time": settling_time(result.t, result.e1, settle_threshold),
+        "settling_time": settling_time(t, e1, settle_threshold),
         "tau_peak": np.max(np.abs(tau), axis=0).tolist(),
         "tau_rms": rms(tau).tolist(),
         "transient": transient,
-        "chattering": chattering_index(result.t, tau, transient).tolist(),
-        "tau_peak_steady": peak_after(result.t, tau, transient).tolist(),
-        "xi_rate": xi_rate(result.t, result.xi).tolist(),
-        "e_final": result.e1[-1].tolist(),
-        "xi_final": result.xi[-1].tolist(),
+        "chattering": chattering_index(t, tau, transient).tolist(),
+        "tau_peak_steady": peak_after(t, tau, transient).tolist(),
+        "xi_rate": xi_rate(t, xi).tolist(),
+        "e_final": e1[-1].tolist(),
+        "xi_final": xi[-1].tolist(),
         "t1_bound": t1,
     }
     return _nan_to_none(out)

@@ -75,7 +75,22 @@ class RunInfo:
 
 
 @dataclass(frozen=True, eq=False)
+class MetricSignals:
+    """The signals the metrics read, at every sample, kept beside a result whose logs are
+    thinned (``sim.log_every``)."""
+
+    t: np.ndarray
+    e1: np.ndarray
+    tau: np.ndarray
+    xi: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
 class Result:
+    """Every logged signal of one run (see the module docstring) and its :class:`RunInfo`.
+    ``full``: when the logs keep only every K-th sample, the signals the metrics need at every
+    sample (in memory only; a saved and reloaded result has none)."""
+
     t: np.ndarray
     q: np.ndarray
     dq: np.ndarray
@@ -88,6 +103,7 @@ class Result:
     e2: np.ndarray
     xi: np.ndarray
     info: RunInfo = RunInfo()
+    full: MetricSignals | None = field(default=None, repr=False)
 
     @property
     def status(self) -> str:
@@ -104,6 +120,15 @@ class Result:
     def replace(self, **info_changes) -> "Result":
         """The same signals with some RunInfo fields changed (e.g. ``label=``)."""
         return dataclasses.replace(self, info=dataclasses.replace(self.info, **info_changes))
+
+    def thinned(self, every: int, *, keep_full: bool = True) -> "Result":
+        """Every ``every``-th sample (and the last); with ``keep_full`` the metric signals of
+        every sample ride along in ``full`` so the summary is unchanged."""
+        idx = thin_index(self.t.size, every)
+        full = None
+        if keep_full:
+            full = self.full or MetricSignals(self.t, self.e1, self.tau, self.xi)
+        return Result(**{name: getattr(self, name)[idx] for name in SIGNALS}, info=self.info, full=full)
 
     def signals(self) -> dict[str, np.ndarray]:
         return {name: getattr(self, name) for name in SIGNALS}
@@ -129,6 +154,11 @@ class Result:
             arrays = {name: data[name] for name in SIGNALS}
         info = RunInfo.from_dict(json.loads((directory / "result.json").read_text()))
         return cls(**arrays, info=info)
+
+
+def thin_index(k: int, every: int) -> np.ndarray:
+    """Rows 0, every, 2 every, ... of k samples, and always the last."""
+    return np.unique(np.r_[np.arange(0, k, every), k - 1]) if k else np.zeros(0, dtype=int)
 
 
 def _json_default(obj: Any) -> Any:

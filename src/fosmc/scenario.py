@@ -27,6 +27,8 @@ class RunSpec:
     from ``noise_seed`` (the controller reads the noisy state; the logs keep the true one).
     disturbance_hold: ``stage`` (tau_d at the RK4 stage times), ``step`` (tau_d(t_k) held over
     the step, what a MuJoCo plant does) or ``auto`` (the plant's first supported hold).
+    log_every: keep every log_every-th sample (and the last) in the result; the metrics still
+    see every sample (:attr:`fosmc.result.Result.full`).
     """
 
     dt: float
@@ -39,6 +41,7 @@ class RunSpec:
     noise_dq: float = 0.0
     noise_seed: int = 0
     disturbance_hold: str = "auto"
+    log_every: int = 1
 
     def __post_init__(self) -> None:
         for name, v in (("sim.dt", self.dt), ("sim.t_final", self.t_final), ("sim.max_abs_state", self.max_abs_state),
@@ -48,6 +51,10 @@ class RunSpec:
         for name, v in (("sim.noise_q", self.noise_q), ("sim.noise_dq", self.noise_dq)):
             if not (isinstance(v, (int, float)) and v >= 0 and math.isfinite(v)):
                 raise OptionError(name, v, ">= 0 (a standard deviation)")
+        if not (isinstance(self.log_every, int) and not isinstance(self.log_every, bool) and self.log_every >= 1):
+            raise OptionError("sim.log_every", self.log_every, "an integer >= 1")
+        if not (isinstance(self.noise_seed, int) and not isinstance(self.noise_seed, bool) and self.noise_seed >= 0):
+            raise OptionError("sim.noise_seed", self.noise_seed, "an integer >= 0")
         if self.disturbance_hold not in HOLDS:
             raise OptionError("disturbance.hold", self.disturbance_hold, f"one of {HOLDS}")
         object.__setattr__(self, "q0", tuple(float(v) for v in self.q0))

@@ -17,6 +17,7 @@ Engines (the per-sample steps are shared, :mod:`fosmc.engines.step`):
 from __future__ import annotations
 
 import math
+import os
 import platform
 import sys
 import threading
@@ -28,11 +29,11 @@ from typing import Callable
 import numpy as np
 
 from .controllers.layout import io_size
-from .errors import DivergenceError, OptionError, ShapeError, StepSizeWarning
+from .errors import ConfigError, DivergenceError, OptionError, ShapeError, StepSizeWarning
 from .models.base import compiled_form_of
 from .references import PRECOMPUTED
 from .references import sample as sample_reference
-from .result import Result, RunInfo
+from .result import MetricSignals, Result, RunInfo, thin_index
 from .scenario import Scenario
 
 ENGINES = ("auto", "compiled", "python")
@@ -123,6 +124,10 @@ def simulate(scenario: Scenario, *, engine: str = "auto", progress: Callable[[fl
     for name, v in (("initial.q0", q0), ("initial.dq0", dq0)):
         if v.shape != (n,):
             raise ShapeError(f"{name} must have shape ({n},), got {v.shape}")
+        if not np.all(np.isfinite(v)):
+            raise OptionError(name, v.tolist(), "finite numbers")
+    thinned = spec.log_every > 1 and use_compiled
+    check_memory(spec, n, thinned=thinned)
     notes = []
     if message := ctrl.step_size_check(dt):
         warnings.warn(message, StepSizeWarning, stacklevel=2)
@@ -130,9 +135,19 @@ def simulate(scenario: Scenario, *, engine: str = "auto", progress: Callable[[fl
     if sc.config is not None:
         notes = [*sc.config.warnings, *notes]
 
+    hold_code = ("stage", "step").index(hold)
+    cfg = sc.config
+    info = RunInfo(
+        status="ok", label=ctrl.label, engine="compiled" if use_compiled else "python", dt=dt, t_final=N * dt,
+        n_joints=n, disturbance_hold=hold, noise_q=spec.noise_q, noise_dq=spec.noise_dq,
+        seed=None if cfg is None else cfg.seed, t1_bound=ctrl.t1_bound(),
+        joint_names=_joint_names(sc),
+        config=None if cfg is None else cfg.to_dict(), versions=versions(), warnings=tuple(notes),
+    )
+    if thinned:
+        return _run_thinned(sc, N, n, q0, dq0, hold_code, progress, info)
     a = _arrays(sc, N, n, q0, dq0)
     status = np.zeros(4, dtype=np.int64)
-    hold_code = ("stage", "step").index(hold)
     if use_compiled:
         _run_compiled(sc, a, hold_code, status, progress)
     else:
@@ -143,18 +158,162 @@ def simulate(scenario: Scenario, *, engine: str = "auto", progress: Callable[[fl
         python_engine.run(sc, a, hold_code, status, progress)
     if progress is not None and not status[0]:
         progress(1.0)
-
-    cfg = sc.config
-    info = RunInfo(
-        status="ok", label=ctrl.label, engine="compiled" if use_compiled else "python", dt=dt, t_final=N * dt,
-        n_joints=n, disturbance_hold=hold, noise_q=spec.noise_q, noise_dq=spec.noise_dq,
-        seed=None if cfg is None else cfg.seed, t1_bound=ctrl.t1_bound(),
-        joint_names=_joint_names(sc),
-        config=None if cfg is None else cfg.to_dict(), versions=versions(), warnings=tuple(notes),
-    )
     if status[0]:
-        raise _divergence(a, info, status, spec)
-    return _result(a, N + 1, info)
+        err = _divergence(a, info, status, spec)
+        if spec.log_every > 1:
+            err.result = err.result.thinned(spec.log_every)
+        raise err
+    result = _result(a, N + 1, info)
+    # the Python-driven engine logs every sample and thins afterwards (same numbers, full memory)
+    return result.thinned(spec.log_every) if spec.log_every > 1 else result
+
+
+MEMORY_FRACTION = 0.8  # of the memory available when the run starts
+
+
+def memory_estimate(spec, n: int, *, thinned: bool = False) -> int:
+    """Bytes one run allocates: the logs (every sample, or every log_every-th plus the metric
+    signals at every sample), the disturbance samples, the noise, and the metrics' temporaries."""
+    K = spec.steps + 1
+    logged = 8 * (1 + 8 * n + 3)  # t, q, dq, qd, dqd, e1, tau, s, e2 (n each), xi (3)
+    metric = 8 * (1 + 2 * n + 3)  # t, e1, tau, xi
+    per_sample = (metric + logged / spec.log_every) if thinned else logged
+    per_sample += 2 * n * 8 + (2 * n * 8 if spec.noisy else 0)  # tau_d at t_k and t_k + dt/2; noise
+    per_sample += 2 * n * 8  # temporaries of the summary (e^2, |diff tau|)
+    return int(K * per_sample)
+
+
+def available_memory() -> int | None:
+    """MemAvailable of /proc/meminfo (Linux), else the physical memory, in bytes (None: unknown)."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def check_memory(spec, n: int, *, thinned: bool | None = None) -> None:
+    """Refuse a run whose arrays will not fit in memory, before allocating anything."""
+    if thinned is None:
+        thinned = spec.log_every > 1
+    need, have = memory_estimate(spec, n, thinned=thinned), available_memory()
+    if have is None or need <= MEMORY_FRACTION * have:
+        return
+    gib = 2**30
+    raise ConfigError(
+        f"sim.t_final = {spec.t_final:g} s at sim.dt = {spec.dt:g} s is {spec.steps:,} steps: the run needs about "
+        f"{need / gib:.3g} GiB, and {have / gib:.3g} GiB is available. Shorten sim.t_final, raise sim.dt, or keep "
+        f"every K-th sample with sim.log_every = K (fosmc run --log-every K); the metrics still use every sample, "
+        f"so about {memory_estimate(spec, n, thinned=True) / gib:.3g} GiB is the least this run can take at "
+        f"log_every = {max(spec.log_every, 1)}")
+
+
+CHUNK = 1 << 15  # samples per call of the compiled loop when the logs are thinned
+
+
+def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, info: RunInfo) -> Result:
+    """The compiled loop over chunks of CHUNK samples, keeping every log_every-th sample of the
+    logs and the metric signals (t, e1, tau, xi) of every sample. The numbers are those of a
+    full-resolution run: the chunks continue one another's state exactly."""
+    from ._jit import handle_array
+    from .engines.compiled import closed_loop
+
+    ctrl, spec = sc.controller, sc.run
+    dt, K = spec.dt, N + 1
+    keep = thin_index(K, spec.log_every)
+    t = np.arange(K) * dt
+    e1, tau, xi = np.empty((K, n)), np.empty((K, n)), np.empty((K, 3))
+    logs = {name: np.empty((keep.size, n)) for name in ("q", "dq", "qd", "dqd", "s", "e2")}
+    if hasattr(sc.reference, "packed"):
+        ref_kind, rp = sc.reference.packed()
+        rp = np.ascontiguousarray(rp, dtype=float)
+        ref = None
+    else:
+        ref_kind, rp = PRECOMPUTED, np.zeros(0)
+        ref = sample_reference(sc.reference, t)
+        if ref[0].shape[1] != n:
+            raise ShapeError(f"reference and disturbance must have {n} joints, like the controller")
+    td_all = disturbance_samples(sc.disturbance, N, dt)
+    if td_all.shape != (2 * N + 1, n):
+        raise ShapeError(f"reference and disturbance must have {n} joints, like the controller")
+    if spec.noisy:
+        rng = np.random.default_rng(spec.noise_seed)
+        noise_q = spec.noise_q * rng.standard_normal((K, n))
+        noise_dq = spec.noise_dq * rng.standard_normal((K, n))
+    else:
+        noise_q = noise_dq = np.zeros((0, n))
+    rows = min(CHUNK, N) + 1
+    buf = {name: np.empty((rows, n)) for name in logs}
+    buf["q"][0], buf["dq"][0] = q0, dq0
+    S, X = ctrl.init_state().S, np.zeros(io_size(n))
+    plant, nominal = compiled_form_of(sc.plant), compiled_form_of(ctrl.nominal)
+    codes = np.array([plant.code, nominal.code, hold, int(ref_kind)], dtype=np.int64)
+    handles = handle_array([ctrl.handle, plant.handle, nominal.handle])
+    bounds = np.array([spec.max_abs_state, spec.max_abs_torque], dtype=float)
+    scratch = (np.empty((8, n)), np.empty((n, n)), np.empty((3, n)))
+    status = np.zeros(4, dtype=np.int64)
+    empty = np.empty((0, n))
+    k0 = 0
+    if progress is not None:
+        progress(0.0)
+    while True:
+        k1 = min(k0 + CHUNK, N)
+        m, last = k1 - k0 + 1, k1 == N
+        v = {name: b[:m] for name, b in buf.items()}
+        if ref is None:
+            qd, dqd, ddqd = v["qd"], v["dqd"], np.empty((0, n))
+        else:
+            qd, dqd, ddqd = ref[0][k0 : k1 + 1], ref[1][k0 : k1 + 1], ref[2][k0 : k1 + 1]
+        nq = noise_q[k0 : k1 + 1] if noise_q.shape[0] else empty
+        ndq = noise_dq[k0 : k1 + 1] if noise_dq.shape[0] else empty
+        closed_loop(0, m if last else m - 1, k0, dt, codes, handles, bounds, plant.params, nominal.params, rp,
+                    ctrl.P, ctrl.L, S, X, *scratch, td_all[2 * k0 : 2 * k1 + 1], nq, ndq, v["q"], v["dq"], qd, dqd,
+                    ddqd, e1[k0 : k1 + 1], tau[k0 : k1 + 1], v["s"], v["e2"], xi[k0 : k1 + 1], status)
+        end = k0 + int(status[1]) if status[0] else (k1 if last else k1 - 1)  # last sample written
+        sel = keep[(keep >= k0) & (keep <= end)]
+        at = np.searchsorted(keep, sel)
+        for name in logs:
+            src = v[name] if not (ref is not None and name in ("qd", "dqd")) else (qd if name == "qd" else dqd)
+            logs[name][at] = src[sel - k0]
+        if status[0]:
+            raise _thinned_divergence(v, qd, dqd, e1, tau, xi, t, td_all, keep, logs, status, k0, info, spec)
+        if last:
+            break
+        buf["q"][0], buf["dq"][0] = buf["q"][m - 1], buf["dq"][m - 1]
+        k0 = k1
+        if progress is not None:
+            progress(k0 / K)
+    if progress is not None:
+        progress(1.0)
+    return Result(t[keep], logs["q"], logs["dq"], logs["qd"], logs["dqd"], e1[keep], tau[keep], td_all[2 * keep],
+                  logs["s"], logs["e2"], xi[keep], info, full=MetricSignals(t, e1, tau, xi))
+
+
+def _thinned_divergence(v, qd, dqd, e1, tau, xi, t, td_all, keep, logs, status, k0, info, spec):
+    """The DivergenceError of a thinned run: the kept rows up to the offending sample (always
+    kept) and the metric signals up to it."""
+    k = int(status[1])
+    g = k0 + k
+    local = {"tau": tau[k0:], "s": v["s"], "q": v["q"], "dq": v["dq"]}
+    msg, name, i = _divergence_message(status, local, t[g], g, spec)
+    rows = keep[keep < g]
+    part = {name_: np.concatenate([logs[name_][: rows.size], (qd if name_ == "qd" else dqd if name_ == "dqd"
+                                                                 else v[name_])[k : k + 1]])
+            for name_ in logs}
+    idx = np.r_[rows, g]
+    from dataclasses import replace
+
+    full = MetricSignals(t[: g + 1], e1[: g + 1], tau[: g + 1], xi[: g + 1])
+    result = Result(t[idx], part["q"], part["dq"], part["qd"], part["dqd"], e1[idx], tau[idx],
+                    td_all[2 * idx], part["s"], part["e2"], xi[idx],
+                    replace(info, status="diverged", message=msg), full=full)
+    return DivergenceError(msg, time=float(t[g]), signal=f"{name}[{i}]", result=result)
 
 
 _SAMPLES: OrderedDict[bytes, np.ndarray] = OrderedDict()  # the last disturbance samples, by value
@@ -239,7 +398,7 @@ def _run_compiled(sc: Scenario, a: LoopArrays, hold: int, status: np.ndarray, pr
     for k0 in range(0, K, every):
         if progress is not None:
             progress(k0 / K)
-        closed_loop(k0, min(k0 + every, K), spec.dt, codes, handles, bounds, plant.params, nominal.params, a.rp,
+        closed_loop(k0, min(k0 + every, K), 0, spec.dt, codes, handles, bounds, plant.params, nominal.params, a.rp,
                     ctrl.P, ctrl.L, a.S, a.X, *scratch, a.td_all, a.noise_q, a.noise_dq, a.q, a.dq, a.qd, a.dqd,
                     a.ddqd, a.e1, a.tau, a.s, a.e2, a.xi, status)
         if status[0]:
@@ -251,15 +410,20 @@ def _result(a: LoopArrays, k_end: int, info: RunInfo) -> Result:
                   a.td_all[: 2 * k_end - 1 : 2], a.s[:k_end], a.e2[:k_end], a.xi[:k_end], info)
 
 
-def _divergence(a: LoopArrays, info: RunInfo, status: np.ndarray, spec) -> DivergenceError:
+def _divergence_message(status: np.ndarray, arrays: dict, t_k: float, step: int, spec) -> tuple[str, str, int]:
     from .engines.step import SIGNAL_NAMES
 
     k, code, i = int(status[1]), int(status[2]), int(status[3])
     name = SIGNAL_NAMES[code]
-    value = {"tau": a.tau, "s": a.s, "q": a.q, "dq": a.dq}[name][k, i]
+    value = arrays[name][k, i]
     bound = {"tau": spec.max_abs_torque, "s": math.inf}.get(name, spec.max_abs_state)
     reason = "is not finite" if not math.isfinite(value) else f"= {value:.4g} exceeds the bound {bound:g}"
-    msg = f"simulation diverged at t = {a.t[k]:.6g} s (step {k}): {name}[{i}] {reason}"
+    return f"simulation diverged at t = {t_k:.6g} s (step {step}): {name}[{i}] {reason}", name, i
+
+
+def _divergence(a: LoopArrays, info: RunInfo, status: np.ndarray, spec) -> DivergenceError:
+    k = int(status[1])
+    msg, name, i = _divergence_message(status, {"tau": a.tau, "s": a.s, "q": a.q, "dq": a.dq}, a.t[k], k, spec)
     from dataclasses import replace
 
     result = _result(a, k + 1, replace(info, status="diverged", message=msg))

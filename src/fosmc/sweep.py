@@ -18,34 +18,50 @@ values) and random draws (``n`` per grid point, seeded)::
     "disturbance.amplitude" = { uniform = [0.1, 0.5], size = 2 }
 
 Every run has a ``run_id``: a hash of its overrides, so the same study maps to the same ids.
-Results go to one table, ``DIR/results.parquet`` (one row per run: run_id, the overridden keys,
-status, message, the run's warnings, wall time and every metric of the summary, per joint in
-columns ``e_rms_1``, ...). The table is rewritten atomically as runs finish; running the same study again skips the
-run_ids already in it, so an interrupted study resumes and loses at most the runs in flight. A
-run that diverges or fails is a row with its status and message; the study goes on.
+Results go to one table, ``DIR/results.parquet`` (one row per run: run_id, the study's name
+and spec hash, the overridden keys, status, message, the run's warnings, wall time and every
+metric of the summary, per joint in columns ``e_rms_1``, ...). The table is rewritten
+atomically as runs finish and when the study is interrupted (SIGINT, SIGTERM), so nothing that
+finished is lost; running the same study again skips the run_ids already in it. A run that
+diverges or fails is a row with its status and message; the study goes on.
+
+Data safety: one study at a time per directory (a lock, ``DIR/.lock``, names the holder's pid);
+a directory holding another study (another spec hash) is refused; a table that cannot be read
+is reported with the way out (``rebuild=True`` / ``fosmc sweep --rebuild``).
+
+Measurement noise: when a run is noisy (``sim.noise_q`` or ``sim.noise_dq`` > 0) and the study
+does not set ``sim.noise_seed`` itself, the plan gives the run ``sim.noise_seed`` = the first 8
+hex digits of its run_id as an integer, so every run draws its own noise sequence; the value
+is a column of the table, and ``fosmc run BASE --set KEY=VALUE ...`` with the row's overrides
+(``sim.noise_seed`` included) replays that run exactly.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import itertools
 import json
 import math
 import os
+import signal
+import threading
 import time
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from .errors import ConfigError
+from .errors import ConfigError, OutputError
 
 RESULTS = "results.parquet"
+LOCK = ".lock"
 FLUSH_SECONDS = 2.0
+NOISE_KEYS = ("sim.noise_q", "sim.noise_dq")
 
 
 class RandomSpec(BaseModel):
@@ -58,6 +74,25 @@ class RandomSpec(BaseModel):
     integers: tuple[int, int] | None = None
     choice: list[Any] | None = None
     size: int = Field(1, ge=1)
+
+    @model_validator(mode="after")
+    def _one_valid_law(self) -> "RandomSpec":
+        given = [f for f in ("uniform", "loguniform", "normal", "integers", "choice") if getattr(self, f) is not None]
+        if len(given) != 1:
+            raise ValueError(f"give exactly one of uniform, loguniform, normal, integers, choice (got "
+                             f"{', '.join(given) or 'none'})")
+        finite = lambda pair: all(math.isfinite(v) for v in pair)  # noqa: E731
+        if self.uniform is not None and not (finite(self.uniform) and self.uniform[0] <= self.uniform[1]):
+            raise ValueError(f"uniform = {list(self.uniform)}: needs finite [low, high] with low <= high")
+        if self.loguniform is not None and not (finite(self.loguniform) and 0 < self.loguniform[0] <= self.loguniform[1]):
+            raise ValueError(f"loguniform = {list(self.loguniform)}: needs [low, high] with 0 < low <= high")
+        if self.normal is not None and not (finite(self.normal) and self.normal[1] >= 0):
+            raise ValueError(f"normal = {list(self.normal)}: needs [mean, std] with std >= 0")
+        if self.integers is not None and not self.integers[0] < self.integers[1]:
+            raise ValueError(f"integers = {list(self.integers)}: needs [low, high) with low < high (high excluded)")
+        if self.choice is not None and not self.choice:
+            raise ValueError("choice = []: needs at least one value")
+        return self
 
     def draw(self, rng: np.random.Generator) -> Any:
         k = self.size
@@ -99,16 +134,12 @@ def run_id(overrides: dict[str, Any]) -> str:
     return hashlib.sha1(json.dumps(overrides, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def plan(spec: StudySpec) -> list[PlannedRun]:
-    """Every run of the study, in a fixed order: grid points, each with ``n`` seeded draws."""
-    for key, rs in spec.random.items():
-        given = [f for f in ("uniform", "loguniform", "normal", "integers", "choice") if getattr(rs, f) is not None]
-        if len(given) != 1:
-            raise ConfigError(f"study.random.{key}: give exactly one of uniform, loguniform, normal, integers, "
-                              f"choice (got {given or 'none'})")
+def _points(spec: StudySpec) -> list[dict[str, Any]]:
     for key, values in spec.grid.items():
         if not values:
             raise ConfigError(f"study.grid.{key}: needs at least one value")
+    if spec.random and spec.n == 0:
+        raise ConfigError("study.n must be >= 1 when study.random is given")
     keys = list(spec.grid)
     points = []
     for combo in itertools.product(*(spec.grid[k] for k in keys)):
@@ -122,19 +153,62 @@ def plan(spec: StudySpec) -> list[PlannedRun]:
                 raise ConfigError(f"study.grid.{key!r}: each value must be a list of {len(names)} (one per key)")
             point.update(zip(names, value))
         points.append(point)
-    if spec.random and spec.n == 0:
-        raise ConfigError("study.n must be >= 1 when study.random is given")
+    return points
+
+
+def count(spec: StudySpec) -> int:
+    """How many runs the study plans (without drawing them)."""
+    return len(_points(spec)) * (spec.n if spec.random else 1)
+
+
+def iter_plan(spec: StudySpec, base_noisy: bool | None = None) -> Iterator[PlannedRun]:
+    """Every run of the study, in a fixed order (grid points, each with ``n`` seeded draws),
+    drawn as they are needed. ``base_noisy``: whether the base config has measurement noise
+    (None: read it), which decides which runs get their own ``sim.noise_seed``."""
+    points = _points(spec)
+    if base_noisy is None:
+        base_noisy = _base_noisy(spec)
     rng = np.random.default_rng(spec.seed)
-    runs = []
+    seen: set[str] = set()
     for point in points:
         for i in range(spec.n if spec.random else 1):
             draw = {key: rs.draw(rng) for key, rs in spec.random.items()}
             overrides = {**spec.set, **point, **draw}
-            runs.append(PlannedRun(run_id({**overrides, "_draw": i if spec.random else 0}), overrides))
-    ids = [r.run_id for r in runs]
-    if len(set(ids)) != len(ids):
-        raise ConfigError("the study plans the same run twice (repeated grid values or random draws)")
-    return runs
+            rid = run_id({**overrides, "_draw": i if spec.random else 0})
+            if rid in seen:
+                raise ConfigError("the study plans the same run twice (repeated grid values or random draws)")
+            seen.add(rid)
+            if "sim.noise_seed" not in overrides and _noisy(overrides, base_noisy):
+                overrides["sim.noise_seed"] = int(rid[:8], 16)
+            yield PlannedRun(rid, overrides)
+
+
+def plan(spec: StudySpec) -> list[PlannedRun]:
+    """:func:`iter_plan` as a list."""
+    return list(iter_plan(spec))
+
+
+def _noisy(overrides: dict[str, Any], base_noisy: bool) -> bool:
+    given = [overrides[k] for k in NOISE_KEYS if k in overrides]
+    if any(isinstance(v, (int, float)) and v > 0 for v in given):
+        return True
+    return base_noisy and not all(k in overrides and overrides[k] == 0 for k in NOISE_KEYS)
+
+
+def _base_noisy(spec: StudySpec) -> bool:
+    from .config import load_config
+
+    try:
+        cfg = load_config(spec.base)
+    except ConfigError as e:
+        raise ConfigError(f"study.base = {spec.base!r}: {e}") from None
+    return cfg.sim.noise_q > 0 or cfg.sim.noise_dq > 0
+
+
+def spec_hash(spec: StudySpec) -> str:
+    """What identifies a study's runs: its spec without the worker count."""
+    data = spec.model_dump(mode="json", exclude={"workers", "description"})
+    return hashlib.sha1(json.dumps(data, sort_keys=True).encode()).hexdigest()[:12]
 
 
 def builtin_studies() -> list[str]:
@@ -145,14 +219,16 @@ def load_study(source: str | Path, overrides: dict[str, Any] | None = None) -> S
     """A study TOML path or built-in study name; ``overrides`` like ``{"study.n": 200}``."""
     path = Path(source)
     if path.is_file():
-        data = tomllib.loads(path.read_text())
+        from .config import read_toml
+
+        data = read_toml(path, what="study")
         base_dir = path.resolve().parent
     elif str(source) in builtin_studies():
         data = tomllib.loads(resources.files("fosmc.studies").joinpath(f"{source}.toml").read_text())
         base_dir = None
     else:
         raise ConfigError(f"study {str(source)!r} is neither a file nor a built-in study ({', '.join(builtin_studies())})")
-    if set(data) != {"study"}:
+    if not isinstance(data, dict) or set(data) != {"study"} or not isinstance(data.get("study"), dict):
         raise ConfigError(f"a study file holds one [study] table, found {sorted(data)}")
     table = dict(data["study"])
     for key, value in (overrides or {}).items():
@@ -166,14 +242,47 @@ def load_study(source: str | Path, overrides: dict[str, Any] | None = None) -> S
     try:
         return StudySpec.model_validate(table)
     except ValidationError as err:
-        msgs = [f"study.{'.'.join(str(p) for p in e['loc'])}: {e['msg']}" for e in err.errors()]
+        msgs = [f"study.{'.'.join(str(p) for p in e['loc'])}: {e['msg'].removeprefix('Value error, ')}"
+                for e in err.errors()]
         raise ConfigError("; ".join(msgs)) from None
 
 
-def _read(path: Path):
+def _read(path: Path, *, rebuild: bool = False):
+    """The table at ``path`` (None when there is none). A table that cannot be read is an
+    OutputError saying how to recover; with ``rebuild`` its readable row groups are kept and the
+    damaged file is moved aside."""
     import pandas as pd
 
-    return pd.read_parquet(path) if path.is_file() else None
+    if not path.is_file():
+        return None
+    try:
+        return pd.read_parquet(path)
+    except Exception as e:  # noqa: BLE001 - pyarrow raises several types for a damaged file
+        if not rebuild:
+            raise OutputError(f"{path} cannot be read ({type(e).__name__}: {e}). Run the same command with --rebuild "
+                              "to keep the rows that can be recovered and run the rest again, or move the file away "
+                              "to start the study afresh") from None
+    aside = path.with_name(f"{path.name}.damaged-{int(time.time())}")
+    os.replace(path, aside)
+    return _recover(aside)
+
+
+def _recover(path: Path):
+    """The row groups of a damaged parquet file that can still be read (None when none can)."""
+    import pandas as pd
+    import pyarrow.parquet as pq
+
+    try:
+        f = pq.ParquetFile(path)
+    except Exception:  # noqa: BLE001 - no footer: nothing is recoverable
+        return None
+    parts = []
+    for i in range(f.num_row_groups):
+        try:
+            parts.append(f.read_row_group(i).to_pandas())
+        except Exception:  # noqa: BLE001
+            break
+    return pd.concat(parts, ignore_index=True) if parts else None
 
 
 def _write(rows: list[dict[str, Any]], old, path: Path) -> None:
@@ -182,47 +291,134 @@ def _write(rows: list[dict[str, Any]], old, path: Path) -> None:
     df = pd.DataFrame(rows)
     if old is not None:
         df = pd.concat([old, df], ignore_index=True)
-    tmp = path.with_suffix(".parquet.tmp")
+    tmp = path.with_suffix(f".parquet.tmp-{os.getpid()}")
     df.to_parquet(tmp, index=False)
     os.replace(tmp, path)
 
 
+@contextlib.contextmanager
+def study_lock(out: Path) -> Iterator[None]:
+    """Hold ``out/.lock`` (an OS file lock, released when the process ends however it ends);
+    a second holder gets an OutputError naming the first one's pid."""
+    import fcntl
+
+    path = out / LOCK
+    fh = open(path, "a+")
+    try:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            fh.seek(0)
+            holder = fh.read().strip() or "?"
+            raise OutputError(f"{out} is in use by another study (pid {holder}); wait for it to finish, or use "
+                              "another --out") from None
+        fh.seek(0)
+        fh.truncate()
+        fh.write(str(os.getpid()))
+        fh.flush()
+        yield
+    finally:
+        fh.close()
+
+
+def check_identity(out: Path, spec: StudySpec, old) -> None:
+    """Refuse to resume into a directory that holds another study."""
+    want = spec_hash(spec)
+    found = None
+    if old is not None and "study_hash" in old.columns and len(old):
+        found = str(old["study_hash"].iloc[0])
+    elif (out / "study.json").is_file():
+        with contextlib.suppress(ValueError, OSError):
+            found = json.loads((out / "study.json").read_text()).get("spec_hash")
+    if old is not None and found is None and len(old):
+        found = "unknown (a table without a study hash)"
+    if found is not None and found != want:
+        name = old["study"].iloc[0] if old is not None and "study" in old.columns and len(old) else "?"
+        raise OutputError(f"{out} holds another study ({name!r}, spec {found}); this one is {spec.name!r} (spec "
+                          f"{want}). Use another --out, or remove {out / RESULTS} and {out / 'study.json'} to start "
+                          "this study there afresh")
+
+
+@contextlib.contextmanager
+def _terminate_as_interrupt() -> Iterator[None]:
+    """SIGTERM raises KeyboardInterrupt here (main thread only), so a study killed politely
+    flushes its table like one interrupted with Ctrl-C."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def sweep(spec: StudySpec, out: str | Path, *, workers: int | None = None, signals: bool = False,
-          scheduler: str | None = None, progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+          scheduler: str | None = None, progress: Callable[[int, int], None] | None = None,
+          rebuild: bool = False) -> dict[str, Any]:
     """Run (or resume) ``spec`` into ``out``; returns counts and the table path. Runs go through
     :func:`fosmc.many.iter_runs`: local worker processes, or Dask when ``scheduler`` is
-    ``"local-cluster"`` or a scheduler address."""
-    from .many import Job, iter_runs
+    ``"local-cluster"`` or a scheduler address. ``progress(done, todo)`` is called with 0 first,
+    then as runs finish. An interrupt (KeyboardInterrupt, SIGTERM) writes every finished run to
+    the table before it propagates."""
+    from .many import Job, drain_after_interrupt, iter_runs
+    from .outdir import check_target
 
-    out = Path(out)
+    out = check_target(out)
     out.mkdir(parents=True, exist_ok=True)
     path = out / RESULTS
-    planned = plan(spec)
-    old = _read(path)
-    done = set(old["run_id"]) if old is not None else set()
-    todo = [p for p in planned if p.run_id not in done]
-    (out / "study.json").write_text(json.dumps(spec.model_dump(mode="json"), indent=2))
-    n_workers = workers or spec.workers or os.cpu_count() or 1
-    rows: list[dict[str, Any]] = []
-    total, finished = len(todo), 0
-    if progress is not None:
-        progress(0, total)
-    last_flush = time.monotonic()
-    t0 = time.perf_counter()
-    jobs = [Job(base=spec.base, overrides=p.overrides, key=p.run_id) for p in todo]
-    backend = "processes" if scheduler is None else "dask"
-    for record in iter_runs(jobs, backend=backend, workers=n_workers, scheduler=scheduler,
-                            save_dir=str(out / "signals") if signals else None, poll=FLUSH_SECONDS):
-        if record is not None:
-            rows.append(record.row())
-            finished += 1
-            if progress is not None:
-                progress(finished, total)
-        if rows and (time.monotonic() - last_flush >= FLUSH_SECONDS or finished == total):
-            _write(rows, old, path)
-            last_flush = time.monotonic()
-    table = _read(path)
+    with study_lock(out):
+        old = _read(path, rebuild=rebuild)
+        check_identity(out, spec, old)
+        done = set(old["run_id"]) if old is not None else set()
+        total_planned = count(spec)
+        base_noisy = _base_noisy(spec)
+        todo = (p for p in iter_plan(spec, base_noisy) if p.run_id not in done)  # drawn as the pool asks
+        identity = {"study": spec.name, "study_hash": spec_hash(spec)}
+        tmp = out / f"study.json.tmp-{os.getpid()}"
+        tmp.write_text(json.dumps({**identity, "spec_hash": identity["study_hash"],
+                                   "spec": spec.model_dump(mode="json")}, indent=2))
+        os.replace(tmp, out / "study.json")
+        n_workers = workers or spec.workers or os.cpu_count() or 1
+        rows: list[dict[str, Any]] = []
+        total, finished = total_planned - len(done), 0
+        if progress is not None:
+            progress(0, total)
+        last_flush = time.monotonic()
+        t0 = time.perf_counter()
+        jobs = (Job(base=spec.base, overrides=p.overrides, key=p.run_id) for p in todo)
+        backend = "processes" if scheduler is None else "dask"
+        unsaved = False
+        runs = iter_runs(jobs, backend=backend, workers=n_workers, scheduler=scheduler,
+                         save_dir=str(out / "signals") if signals else None, poll=FLUSH_SECONDS)
+        try:
+            with _terminate_as_interrupt():
+                try:
+                    for record in runs:
+                        if record is not None:
+                            rows.append({**identity, **record.row()})
+                            finished += 1
+                            unsaved = True
+                            if progress is not None:
+                                progress(finished, total)
+                        if unsaved and (time.monotonic() - last_flush >= FLUSH_SECONDS or finished == total):
+                            _write(rows, old, path)
+                            last_flush, unsaved = time.monotonic(), False
+                except KeyboardInterrupt:  # it came while a record was handled: collect what finished
+                    for record in drain_after_interrupt(runs):
+                        rows.append({**identity, **record.row()})
+                        finished += 1
+                        unsaved = True
+                    raise
+        finally:
+            if unsaved:  # an interrupt or an error: keep every run that finished
+                _write(rows, old, path)
+        table = _read(path)
     status = table["status"].value_counts().to_dict() if table is not None else {}
-    return {"path": str(path), "backend": scheduler or "processes", "planned": len(planned),
-            "skipped": len(planned) - len(todo), "ran": len(todo),
+    return {"path": str(path), "backend": scheduler or "processes", "planned": total_planned,
+            "skipped": total_planned - total, "ran": finished,
             "status": {str(k): int(v) for k, v in status.items()}, "wall_time": time.perf_counter() - t0}

@@ -13,14 +13,16 @@ trials to the same study.
 
 from __future__ import annotations
 
+import hashlib
 import math
+import os
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
 from .config import Config
-from .errors import ConfigError, StepSizeWarning
+from .errors import ConfigError, OutputError, StepSizeWarning
 
 # name: (low, high, log) -- inside the open ranges the proofs need (controllers/gains.py)
 SEARCH_SPACE: dict[str, tuple[float, float, bool]] = {
@@ -56,7 +58,11 @@ def check_space(params: list[str], ranges: dict[str, tuple[float, float]]) -> di
 
     unknown = [p for p in [*params, *ranges] if p not in SEARCH_SPACE]
     if unknown:
-        raise ConfigError(f"tune: unknown gain(s) {unknown}; tunable: {sorted(SEARCH_SPACE)}")
+        raise ConfigError(f"tune --param/--range: unknown gain(s) {unknown}; tunable: {sorted(SEARCH_SPACE)}")
+    untuned = [p for p in ranges if p not in params]
+    if untuned:
+        raise ConfigError(f"tune --range {untuned[0]}: {untuned[0]} is not tuned (tuned: {', '.join(params)}); add "
+                          f"--param {untuned[0]}")
     space = {}
     for p in params:
         lo, hi, log = SEARCH_SPACE[p]
@@ -81,15 +87,31 @@ def tune(base: Config, out: str | Path, *, trials: int, params: list[str] | None
 
     from .many import Job, execute
 
-    if trials < 1:
-        raise ConfigError(f"tune --trials = {trials} is out of range: must be >= 1")
+    from .outdir import check_target, is_empty
+
+    if not (isinstance(trials, int) and trials >= 1):
+        raise ConfigError(f"tune --trials = {trials!r} is out of range: must be an integer >= 1")
+    if not (isinstance(workers, int) and workers >= 1):
+        raise ConfigError(f"tune --workers = {workers!r} is out of range: must be an integer >= 1")
     space = check_space(list(params or DEFAULT_PARAMS), ranges or {})
-    out = Path(out)
+    out = check_target(out)
+    db = out / "tune.db"
+    if not db.is_file() and not is_empty(out):
+        raise OutputError(f"--out = {str(out)!r} holds other files and no tune.db; choose an empty or new directory")
     out.mkdir(parents=True, exist_ok=True)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    study = optuna.create_study(study_name=f"fosmc-{base.name}", storage=f"sqlite:///{out / 'tune.db'}",
+    config_hash = hashlib.sha1(base.to_toml().encode()).hexdigest()[:12]
+    study = optuna.create_study(study_name=f"fosmc-{base.name}", storage=f"sqlite:///{db}",
                                 load_if_exists=True, direction="minimize",
                                 sampler=optuna.samplers.TPESampler(seed=seed))
+    held = study.user_attrs.get("config_hash")
+    if held is None and study.trials:
+        held = "unknown"
+    if held is not None and held != config_hash:
+        raise OutputError(f"{db} holds the tuning of another config (hash {held}, this one {config_hash}); use "
+                          "another --out, or remove tune.db to start afresh")
+    if held is None:
+        study.set_user_attr("config_hash", config_hash)
     done = [0]
 
     def evaluate(trial: optuna.Trial) -> float:
@@ -111,13 +133,19 @@ def tune(base: Config, out: str | Path, *, trials: int, params: list[str] | None
         warnings.simplefilter("ignore", StepSizeWarning)
         study.optimize(evaluate, n_trials=trials, n_jobs=workers)
     complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
-    study.trials_dataframe().to_csv(out / "trials.csv", index=False)
+    _atomic_write(out / "trials.csv", study.trials_dataframe().to_csv(index=False))
     if not complete:
         raise ConfigError(f"tune: none of the {len(study.trials)} trials converged; narrow the ranges")
     best = study.best_trial
     best_cfg = base.with_overrides({f"controller.{k}": v for k, v in best.params.items()})
     best_cfg = best_cfg.with_overrides({"name": f"{base.name}-tuned",
                                         "description": f"gains tuned by fosmc tune (objective {best.value:.6g})"})
-    (out / "best.toml").write_text(best_cfg.to_toml())
+    _atomic_write(out / "best.toml", best_cfg.to_toml())
     return {"best_value": best.value, "best_params": best.params, "trials": len(study.trials),
             "complete": len(complete), "pruned": len(study.trials) - len(complete), "best_config": str(out / "best.toml")}
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    tmp.write_text(text)
+    os.replace(tmp, path)

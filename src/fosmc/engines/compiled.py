@@ -1,8 +1,11 @@
 """The whole closed loop as one compiled function, for any plant and nominal model that declare
 a compiled form (the closed-form two-link arm, a CompiledModel) and any control law.
 
-``closed_loop`` runs samples ``k_start .. k_end - 1`` of the sampled-data loop (the steps of
-:mod:`fosmc.engines.step`, inlined) and writes every signal into the caller's arrays. All state
+``closed_loop`` runs rows ``k_start .. k_end - 1`` of the sampled-data loop (the steps of
+:mod:`fosmc.engines.step`, inlined) and writes every signal into the caller's arrays; row k is
+sample ``k0 + k`` (``k0`` > 0 when the arrays hold one chunk of a longer run whose logs are
+thinned, ``sim.log_every``; the disturbance, noise and precomputed-reference arrays are then
+passed from row ``k0`` on). All state
 lives in arrays, so the loop can run in chunks (for progress reports) and resume. The law is
 called by address and the models by code or address (:mod:`fosmc._jit`), so this one function
 is compiled and cached once for every law and model. It releases the GIL.
@@ -27,7 +30,7 @@ from .step import check_control, check_state, control, nominal, plant_inputs, re
 
 @kernel
 def closed_loop(
-    k_start, k_end, h, codes, handles, bounds, p_true, p_nom, rp, P, L, S, X, rk_w, rk_M, held,
+    k_start, k_end, k0, h, codes, handles, bounds, p_true, p_nom, rp, P, L, S, X, rk_w, rk_M, held,
     td_all, noise_q, noise_dq, q, dq, qd, dqd, ddqd, e1, tau, s, e2, xi, status,
 ):
     N = q.shape[0] - 1
@@ -40,7 +43,7 @@ def closed_loop(
     c2 = s2 = c1 = c12 = 0.0
     for k in range(k_start, k_end):
         sense(k, q, dq, noise_q, noise_dq, X)
-        reference(ref_kind, rp, k * h, k, q, qd, dqd, ddqd, e1, X)
+        reference(ref_kind, rp, (k + k0) * h, k, q, qd, dqd, ddqd, e1, X)
         if shared:
             c2, s2, c1, c12 = two_link_terms(q[k, 0], q[k, 1])
             two_link_mass_bias_terms(p_nom, c2, s2, c1, c12, view1(X, n, n), view2(X, 5 * n, n, n), view1(X, o, n))
@@ -56,6 +59,6 @@ def closed_loop(
             two_link_rk4_terms(p_true, c2, s2, c1, c12, q[k], dq[k], tau[k], td, h, q[k + 1], dq[k + 1])
         else:
             plant_step(plant_code, plant_mb, p_true, q[k], dq[k], tau[k], td, h, q[k + 1], dq[k + 1], rk_w, rk_M)
-        if check_state(k + 1, q, dq, max_state, status, ref_kind, rp, h, qd, dqd, ddqd, e1, X):
+        if check_state(k + 1, k0, q, dq, max_state, status, ref_kind, rp, h, qd, dqd, ddqd, e1, X):
             return
     status[0] = 0

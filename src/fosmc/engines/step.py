@@ -117,11 +117,12 @@ def check_control(k, tau, s, max_tau, status):
 
 
 @kernel(inline=True)
-def check_state(k, q, dq, max_state, status, ref_kind, rp, h, qd, dqd, ddqd, e1, X):
+def check_state(k, k0, q, dq, max_state, status, ref_kind, rp, h, qd, dqd, ddqd, e1, X):
     """Bounds of q[k], dq[k]; on a stop also the reference row k, so the partial result's last
-    row is complete. True when the run must stop."""
+    row is complete. True when the run must stop. Row k is sample k0 + k (k0 > 0 when the
+    arrays hold one chunk of a run)."""
     if _check_pair(k, q, dq, max_state, max_state, 2, status):
-        reference(ref_kind, rp, k * h, k, q, qd, dqd, ddqd, e1, X)
+        reference(ref_kind, rp, (k + k0) * h, k, q, qd, dqd, ddqd, e1, X)
         return True
     return False
 
@@ -163,7 +164,7 @@ def control_step(law, P, L, S, X, k, tau, s, e2, xi, max_tau, status):
 
 @kernel
 def state_step(k, q, dq, max_state, status, ref_kind, rp, h, qd, dqd, ddqd, e1, X):
-    return check_state(k, q, dq, max_state, status, ref_kind, rp, h, qd, dqd, ddqd, e1, X)
+    return check_state(k, 0, q, dq, max_state, status, ref_kind, rp, h, qd, dqd, ddqd, e1, X)
 
 
 @kernel

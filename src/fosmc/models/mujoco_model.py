@@ -90,6 +90,14 @@ class MujocoModel:
     def gravity_vector(self) -> np.ndarray:
         return np.array(self._model.opt.gravity)
 
+    def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper) joint ranges of the MJCF (infinite for a joint without a range)."""
+        m = self._model
+        limited = np.asarray(m.jnt_limited, bool)
+        lo = np.where(limited, m.jnt_range[:, 0], -np.inf)
+        hi = np.where(limited, m.jnt_range[:, 1], np.inf)
+        return lo.astype(float), hi.astype(float)
+
     # --- uncertainty -------------------------------------------------------------------
     def _link_bodies(self) -> list[int]:
         bodies = [int(b) for b in self._model.jnt_bodyid]

@@ -90,6 +90,10 @@ class PinocchioModel:
     def gravity_vector(self) -> np.ndarray:
         return np.array(self._model.gravity.linear)
 
+    def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper) joint position limits from the URDF (infinite where it gives none)."""
+        return np.array(self._model.lowerPositionLimit, float), np.array(self._model.upperPositionLimit, float)
+
     # --- uncertainty -------------------------------------------------------------------
     def links(self) -> list[Inertial]:
         """Link i = the body that joint i moves (with its fixed children merged), in joint i's frame."""

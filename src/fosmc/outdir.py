@@ -1,0 +1,111 @@
+"""Output directories that are never half-written and never mixed.
+
+``fosmc run`` (and ``fosmc tune``'s best files) are written into a fresh temporary directory
+beside the target and then put in its place in one step (``renameat2(RENAME_EXCHANGE)`` on
+Linux swaps the two directories atomically; elsewhere two renames, with a window of two system
+calls in which the target is missing). A kill at any moment leaves either the earlier complete
+output or the new complete one, plus at most a hidden ``.NAME.tmp-PID`` directory.
+
+A target that already holds something other than the same run is refused unless the caller
+asks to overwrite it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import ctypes.util
+import os
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Iterator
+
+from .errors import OutputError
+
+RUN_FILES = ("result.npz", "result.json", "config.toml", "summary.json")
+
+
+def check_target(path: str | os.PathLike, option: str = "--out") -> Path:
+    """``path`` as a usable output directory (it need not exist yet), or an OutputError naming
+    ``option``: empty, an existing file, or a place this user cannot write."""
+    text = os.fspath(path)
+    if not text.strip():
+        raise OutputError(f"{option} = {text!r}: give a directory name (an empty path would write into the current "
+                          "directory)")
+    p = Path(text).expanduser()
+    if p.exists() and not p.is_dir():
+        raise OutputError(f"{option} = {text!r} is an existing file, not a directory")
+    parent = next((a for a in [p, *p.absolute().parents] if a.exists()), None)
+    if parent is None or not parent.is_dir():
+        raise OutputError(f"{option} = {text!r}: cannot write there ({parent or p} is not a directory)")
+    try:  # a probe, not os.access: it also catches read-only mounts and pseudo file systems
+        with tempfile.TemporaryFile(dir=parent):
+            pass
+    except OSError as e:
+        raise OutputError(f"{option} = {text!r}: cannot write there ({parent}: {e.strerror or e})") from None
+    return p
+
+
+def is_empty(path: Path) -> bool:
+    return not path.exists() or not any(path.iterdir())
+
+
+def same_run(path: Path, config_toml: str) -> bool:
+    """True when ``path`` holds a run of exactly this config (re-running it is harmless)."""
+    saved = path / "config.toml"
+    return saved.is_file() and saved.read_text() == config_toml and (path / "result.json").is_file()
+
+
+def refuse_existing(path: Path, option: str, what: str) -> None:
+    raise OutputError(f"{option} = {os.fspath(path)!r} already holds {what}; choose another directory, or pass "
+                      "--overwrite to replace it (its files are removed first)")
+
+
+@contextlib.contextmanager
+def staged(target: Path) -> Iterator[Path]:
+    """A temporary directory to write into; on a clean exit it replaces ``target`` in one step
+    (on an error it is removed and ``target`` is left as it was)."""
+    target = target.absolute()
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = target.parent / f".{target.name}.tmp-{os.getpid()}"
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir()
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    replace_dir(tmp, target)
+
+
+def replace_dir(new: Path, target: Path) -> None:
+    """Put directory ``new`` at ``target`` (removing what was there)."""
+    if not target.exists():
+        os.replace(new, target)
+        return
+    if _exchange(new, target):
+        shutil.rmtree(new)  # now the earlier directory
+        return
+    old = target.parent / f".{target.name}.old-{os.getpid()}"
+    os.replace(target, old)
+    os.replace(new, target)
+    shutil.rmtree(old)
+
+
+_RENAME_EXCHANGE = 2
+_AT_FDCWD = -100
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap two directories atomically (Linux renameat2); False where that is not available."""
+    if not hasattr(os, "uname") or os.uname().sysname != "Linux":
+        return False
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        fn = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+    return fn(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE) == 0
