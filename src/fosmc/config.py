@@ -254,19 +254,57 @@ def _allowed_keys(model: type[BaseModel], loc: tuple) -> list[str]:
     return sorted(model.model_fields)
 
 
+_TYPE_ERRORS = ("float_type", "int_type", "list_type", "tuple_type", "bool_type", "string_type")
+
+
+def _is_member_tag(part: Any) -> bool:
+    """pydantic names the member of a union in the error location ('constrained-float',
+    'list[constrained-float]'); config keys never hold '-' or '['."""
+    return isinstance(part, str) and ("-" in part or "[" in part)
+
+
+def _useful_errors(errors: list[dict]) -> list[dict]:
+    """For a value that matched no member of a union (``mass_scale``: a number or a list), the
+    member errors that are about the value, not about it having the other member's type."""
+    groups: dict[str, list[dict]] = {}
+    for e in errors:
+        head = dotted(tuple(p for p in e["loc"] if not isinstance(p, int)))
+        groups.setdefault(head, []).append(e)
+    out = []
+    for group in groups.values():
+        if any(_is_member_tag(p) for e in group for p in e["loc"]):
+            specific = [e for e in group if e["type"] not in _TYPE_ERRORS]
+            group = specific or group[:1]
+        out.extend(group)
+    return out
+
+
 def _format_validation(err: ValidationError) -> str:
     lines = []
-    for e in err.errors():
+    for e in _useful_errors(err.errors()):
         if isinstance(e.get("ctx", {}).get("error"), ConfigError):  # raised by a law's reading of its keys
             lines.append(str(e["ctx"]["error"]))
             continue
-        key = ".".join(str(p) for p in e["loc"])
+        key = dotted(e["loc"])
         if e["type"] == "extra_forbidden":
             allowed = ", ".join(_allowed_keys(Config, e["loc"]))
             lines.append(f"{key}: unknown key (allowed here: {allowed})")
         else:
             lines.append(f"{key} = {e.get('input')!r}: {e['msg']}")
     return "; ".join(lines)
+
+
+def dotted(loc: tuple) -> str:
+    """A pydantic error location as a config key: ``plant.masses[0]``."""
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        elif _is_member_tag(part):
+            continue
+        else:
+            out += ("." if out else "") + str(part)
+    return out
 
 
 def config_from_dict(data: dict[str, Any]) -> Config:
