@@ -185,7 +185,7 @@ def test_a_kill_during_an_overwriting_save_leaves_a_complete_result(tmp_path):
     out = tmp_path / "r"
     cmd = [*CLI, "run", "paper", "--no-plots", "--overwrite", "--out", str(out)]
     subprocess.run([*cmd, "--set", "sim.t_final=0.5"], check=True, capture_output=True)
-    for delay in (0.3, 0.9, 1.5, 2.1):
+    for delay in (0.3, 0.9, 1.1, 1.3, 1.5, 2.1):
         proc = subprocess.Popen([*cmd, "--set", "sim.t_final=20"], stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL)
         time.sleep(delay)
@@ -193,7 +193,10 @@ def test_a_kill_during_an_overwriting_save_leaves_a_complete_result(tmp_path):
         proc.wait()
         r = Result.load(out)  # the earlier run or the new one, complete either way
         assert r.t[-1] in (pytest.approx(0.5), pytest.approx(20.0))
+        assert r.t.size == round(r.t[-1] / 1e-4) + 1
         assert json.loads((out / "summary.json").read_text())["t_final"] == pytest.approx(r.t[-1])
+    subprocess.run([*cmd, "--set", "sim.t_final=0.5"], check=True, capture_output=True)
+    assert [p.name for p in tmp_path.iterdir()] == ["r"]  # a killed write's staging is cleaned up
 
 
 def test_a_noise_monte_carlo_draws_a_sequence_per_run_and_one_row_replays(tmp_path):
@@ -266,3 +269,29 @@ def test_the_python_driven_engine_thins_the_same_way():
     for name in ("t", "q", "tau", "s", "xi"):
         np.testing.assert_array_equal(getattr(r, name), getattr(full, name)[idx], err_msg=name)
     assert run_summary(r, thin_cfg) == run_summary(full, cfg)
+
+
+def test_a_huge_study_is_planned_lazily():
+    from fosmc.sweep import count, iter_plan
+
+    spec = StudySpec(n=10**7, random={"uncertainty.seed": {"integers": [0, 10**9]}})
+    assert count(spec) == 10**7
+    t0 = time.perf_counter()
+    first = next(iter_plan(spec))
+    assert time.perf_counter() - t0 < 5 and first.run_id == plan(spec.model_copy(update={"n": 1}))[0].run_id
+
+
+def test_an_initial_state_outside_the_joint_limits_warns():
+    require("pinocchio")
+    from pathlib import Path
+
+    from fosmc.build import build_scenario
+    from fosmc.errors import ConfigWarning
+
+    cfg = load_config(Path(__file__).parent.parent / "examples" / "arm3" / "config.toml",
+                      {"plant.kind": "pinocchio", "plant.model": str(Path(__file__).parent.parent / "examples" / "arm3"
+                                                                     / "arm3.urdf"),
+                       "initial.q0": [7.0, 0.0, 0.0], "reference.kind": "constant", "reference.value": [0.0, 0.0, 0.0],
+                       "sim.t_final": 0.01})
+    with pytest.warns(ConfigWarning, match=r"initial.q0\[0\] = 7 \(joint 'joint1': \[-6.2832, 6.2832\]\)"):
+        build_scenario(cfg)

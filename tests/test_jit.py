@@ -44,3 +44,26 @@ def test_numba_still_has_blas():
     a = np.arange(9.0).reshape(3, 3)
     np.testing.assert_array_equal(matmul(a, a), a @ a)
     assert "scipy.linalg.cython_blas" in sys.modules
+
+
+CODE = """
+import hashlib
+from fosmc.build import run
+from fosmc.config import load_config
+r = run(load_config("paper", {"sim.t_final": 0.2, "sim.noise_q": 1e-4}))
+print(hashlib.sha1(r.tau.tobytes() + r.xi.tobytes()).hexdigest())
+"""
+
+
+@pytest.mark.slow
+def test_a_fresh_compile_and_the_cached_code_give_the_same_bits(tmp_path):
+    """The first run after compiling and every later run (machine code loaded from numba's
+    cache) must agree to the last bit; FMA contraction in the fast kernels made them differ."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    cold, warm = (subprocess.run([sys.executable, "-c", CODE], env=env, capture_output=True, text=True, check=True)
+                  .stdout.strip() for _ in range(2))
+    assert cold == warm

@@ -11,8 +11,8 @@ Kernel options (``kernel``):
   needed; without it, passing and slicing arrays costs no atomic reference-count updates,
   which were most of the time of a step (a GL step: 117 ns with NRT, 34 ns without).
   A kernel that tried to allocate would fail to compile, which keeps them allocation-free.
-* ``fast=True`` adds reassociation and contraction (no finite-math assumptions) so the sums
-  over exponential modes vectorise. Such kernels are never inlined: every caller (compiled
+* ``fast=True`` adds reassociation (no contraction into FMA, no finite-math assumptions) so the
+  sums over exponential modes vectorise. Such kernels are never inlined: every caller (compiled
   loop, Python-driven loop, real-time step, offline apply) then runs the same machine code and
   gets bit-identical results; inlined into callers with other flags they would round
   differently, and the sliding-mode loop amplifies last-bit differences.
@@ -70,9 +70,12 @@ from ._cache_guard import ensure_fresh_cache  # noqa: E402
 
 ensure_fresh_cache()
 
-# Reassociation and FMA contraction let LLVM vectorise the sums over exponential modes. No
-# 'nnan'/'ninf': non-finite values still propagate, so divergence is still detected.
-_FASTMATH = {"reassoc", "contract", "nsz", "arcp"}
+# Reassociation lets LLVM vectorise the sums over exponential modes. No 'contract': with it LLVM
+# fuses multiply-adds differently in freshly compiled code and in code loaded from numba's cache
+# (measured: the first run after a compile and every later run differed in the last bits), and
+# FMA also makes results depend on the CPU. No 'nnan'/'ninf': non-finite values still
+# propagate, so divergence is still detected.
+_FASTMATH = {"reassoc", "nsz", "arcp"}
 
 JIT_DISABLED = bool(_numba_config.DISABLE_JIT)
 

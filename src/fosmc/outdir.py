@@ -68,6 +68,7 @@ def staged(target: Path) -> Iterator[Path]:
     (on an error it is removed and ``target`` is left as it was)."""
     target = target.absolute()
     target.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale(target)
     tmp = target.parent / f".{target.name}.tmp-{os.getpid()}"
     if tmp.exists():
         shutil.rmtree(tmp)
@@ -78,6 +79,25 @@ def staged(target: Path) -> Iterator[Path]:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     replace_dir(tmp, target)
+
+
+def remove_stale(target: Path) -> None:
+    """Remove the staging directories of earlier writes to ``target`` whose process is gone
+    (a run killed while it wrote)."""
+    for p in target.parent.glob(f".{target.name}.*-*"):
+        kind, _, pid = p.name[len(target.name) + 2:].partition("-")
+        if kind in ("tmp", "old") and pid.isdigit() and not _alive(int(pid)):
+            shutil.rmtree(p, ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def replace_dir(new: Path, target: Path) -> None:
