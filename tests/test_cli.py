@@ -72,3 +72,22 @@ def test_tune_and_sweep_from_the_command_line(tmp_path):
     assert "1 runs done, 0 already in" in res.output
     res = CliRunner().invoke(main, ["sweep", "nostudy", "--out", str(tmp_path / "x")])
     assert res.exit_code == 2 and "neither a file nor a built-in study" in res.output
+
+
+def test_an_internal_error_prints_its_traceback_asks_for_a_report_and_exits_3(monkeypatch, tmp_path):
+    import fosmc.config
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(fosmc.config, "load_config", broken)
+    res = CliRunner().invoke(main, ["run", "paper", "--out", str(tmp_path / "x")])
+    assert res.exit_code == 3
+    assert "Traceback" in res.output and "RuntimeError: boom" in res.output
+    assert "this is a bug in fosmc" in res.output
+
+
+def test_help_states_the_exit_codes():
+    res = CliRunner().invoke(main, ["--help"])
+    for line in ("1  a run diverged", "2  bad input", "3  an internal error", "130 interrupted"):
+        assert line in res.output

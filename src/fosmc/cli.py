@@ -87,7 +87,8 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="Override a config key; VALUE is a TOML value.")
 @click.option("--out", "out", required=True, type=click.Path(file_okay=False), help="Output directory.")
 @click.option("--plots/--no-plots", default=True, help="Write the standard PNG plots (default: yes).")
-@click.option("--overwrite", is_flag=True, help="Replace an --out that holds another run (its files are removed).")
+@click.option("--overwrite", is_flag=True,
+              help="Replace an --out that holds another run (its files are removed; other files are never deleted).")
 @click.option("--log-every", type=click.IntRange(min=1), default=None, metavar="K",
               help="Keep every K-th sample in the result and plots (sim.log_every); metrics use every sample.")
 def run(config: str, sets: tuple[str, ...], out: str, plots: bool, overwrite: bool, log_every: int | None) -> None:
@@ -99,7 +100,7 @@ def run(config: str, sets: tuple[str, ...], out: str, plots: bool, overwrite: bo
     computed and exits with status 1.
     """
     from .config import load_config
-    from .outdir import check_target, is_empty, refuse_existing, same_run
+    from .outdir import check_overwrite, check_target, is_empty, refuse_existing, same_run
     from .plot_worker import PlotWorker
 
     target = check_target(out)
@@ -107,8 +108,11 @@ def run(config: str, sets: tuple[str, ...], out: str, plots: bool, overwrite: bo
     if log_every is not None:
         overrides["sim.log_every"] = log_every
     cfg = load_config(config, overrides)
-    if not overwrite and not is_empty(target) and not same_run(target, cfg.to_toml()):
-        refuse_existing(target, "--out", "other files" if not (target / "result.json").is_file() else "a different run")
+    if not is_empty(target):
+        if overwrite:
+            check_overwrite(target)
+        elif not same_run(target, cfg.to_toml()):
+            refuse_existing(target, "--out", "a different run" if (target / "result.json").is_file() else "other files")
     worker = PlotWorker() if plots else None  # matplotlib loads in it while the run computes
     try:
         _run_and_write(cfg, target, plots, worker)

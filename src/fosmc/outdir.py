@@ -57,6 +57,28 @@ def same_run(path: Path, config_toml: str) -> bool:
     return saved.is_file() and saved.read_text() == config_toml and (path / "result.json").is_file()
 
 
+def foreign_files(path: Path) -> list[str]:
+    """Files in ``path`` that a fosmc run does not write (``--overwrite`` never deletes those)."""
+    if not path.is_dir():
+        return []
+    return sorted(p.name for p in path.iterdir() if not (p.name in RUN_FILES or p.suffix == ".png"))
+
+
+def check_overwrite(path: Path, option: str = "--out") -> None:
+    """``--overwrite`` replaces a run directory, never the working directory (or one above it)
+    and never files a run did not write."""
+    here = Path.cwd().resolve()
+    target = path.resolve()
+    if target == here or target in here.parents:
+        raise OutputError(f"{option} = {os.fspath(path)!r} is the working directory or holds it; give a directory of "
+                          "its own")
+    foreign = foreign_files(path)
+    if foreign:
+        shown = ", ".join(foreign[:5]) + (", ..." if len(foreign) > 5 else "")
+        raise OutputError(f"{option} = {os.fspath(path)!r} holds files that are not a fosmc run ({shown}); "
+                          "--overwrite only replaces a run's own files: choose another directory")
+
+
 def refuse_existing(path: Path, option: str, what: str) -> None:
     raise OutputError(f"{option} = {os.fspath(path)!r} already holds {what}; choose another directory, or pass "
                       "--overwrite to replace it (its files are removed first)")
