@@ -89,23 +89,25 @@ def reference_of(cfg: Config, n: int | None = None):
 
 def build_scenario(cfg: Config) -> Scenario:
     """Plant, controller, reference, disturbance and run settings of ``cfg``, checked before the
-    first step (:func:`check_physics`, and the run's memory)."""
+    first step (:func:`check_physics`)."""
     true_model, plant, nominal = build_models(cfg)
     check_physics(cfg, true_model, nominal)
     controller = build_controller(cfg, nominal)
     n = nominal.n
     d = cfg.disturbance
     disturbance = make_disturbance(d.kind, n, **d.model_dump(exclude={"kind", "hold"}))
-    from .simulate import check_memory, compiled_unavailable
-
-    sc = Scenario(plant, controller, reference_of(cfg, n), disturbance, run_spec(cfg), cfg)
-    check_memory(sc.run, n, thinned=sc.run.log_every > 1 and compiled_unavailable(sc) is None)
-    return sc
+    return Scenario(plant, controller, reference_of(cfg, n), disturbance, run_spec(cfg), cfg)
 
 
 def check_config(cfg: Config) -> Scenario:
-    """Every check a run makes before its first step, without running it (``fosmc config show``)."""
-    return build_scenario(cfg)
+    """Every check a run makes before its first step, without running it (``fosmc config show``):
+    the scenario's (:func:`check_physics`) and the memory check of
+    :func:`fosmc.simulate.simulate`."""
+    from .simulate import check_memory, compiled_unavailable
+
+    sc = build_scenario(cfg)
+    check_memory(sc.run, sc.controller.n, thinned=sc.run.log_every > 1 and compiled_unavailable(sc) is None)
+    return sc
 
 
 def check_physics(cfg: Config, true_model, nominal) -> None:

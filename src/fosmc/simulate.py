@@ -221,7 +221,6 @@ def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, inf
     """The compiled loop over chunks of CHUNK samples, keeping every log_every-th sample of the
     logs and the metric signals (t, e1, tau, xi) of every sample. The numbers are those of a
     full-resolution run: the chunks continue one another's state exactly."""
-    from ._jit import handle_array
     from .engines.compiled import closed_loop
 
     ctrl, spec = sc.controller, sc.run
@@ -230,33 +229,13 @@ def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, inf
     t = np.arange(K) * dt
     e1, tau, xi = np.empty((K, n)), np.empty((K, n)), np.empty((K, 3))
     logs = {name: np.empty((keep.size, n)) for name in ("q", "dq", "qd", "dqd", "s", "e2")}
-    if hasattr(sc.reference, "packed"):
-        ref_kind, rp = sc.reference.packed()
-        rp = np.ascontiguousarray(rp, dtype=float)
-        ref = None
-    else:
-        ref_kind, rp = PRECOMPUTED, np.zeros(0)
-        ref = sample_reference(sc.reference, t)
-        if ref[0].shape[1] != n:
-            raise ShapeError(f"reference and disturbance must have {n} joints, like the controller")
-    td_all = disturbance_samples(sc.disturbance, N, dt)
-    if td_all.shape != (2 * N + 1, n):
-        raise ShapeError(f"reference and disturbance must have {n} joints, like the controller")
-    if spec.noisy:
-        rng = np.random.default_rng(spec.noise_seed)
-        noise_q = spec.noise_q * rng.standard_normal((K, n))
-        noise_dq = spec.noise_dq * rng.standard_normal((K, n))
-    else:
-        noise_q = noise_dq = np.zeros((0, n))
+    inp = _inputs(sc, N, n, t)
+    ref, td_all, noise_q, noise_dq = inp.ref, inp.td_all, inp.noise_q, inp.noise_dq
     rows = min(CHUNK, N) + 1
     buf = {name: np.empty((rows, n)) for name in logs}
     buf["q"][0], buf["dq"][0] = q0, dq0
     S, X = ctrl.init_state().S, np.zeros(io_size(n))
-    plant, nominal = compiled_form_of(sc.plant), compiled_form_of(ctrl.nominal)
-    codes = np.array([plant.code, nominal.code, hold, int(ref_kind)], dtype=np.int64)
-    handles = handle_array([ctrl.handle, plant.handle, nominal.handle])
-    bounds = np.array([spec.max_abs_state, spec.max_abs_torque], dtype=float)
-    scratch = (np.empty((8, n)), np.empty((n, n)), np.empty((3, n)))
+    codes, handles, bounds, p_plant, p_nominal, scratch = _loop_constants(sc, hold, inp.ref_kind)
     status = np.zeros(4, dtype=np.int64)
     empty = np.empty((0, n))
     k0 = 0
@@ -272,17 +251,17 @@ def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, inf
             qd, dqd, ddqd = ref[0][k0 : k1 + 1], ref[1][k0 : k1 + 1], ref[2][k0 : k1 + 1]
         nq = noise_q[k0 : k1 + 1] if noise_q.shape[0] else empty
         ndq = noise_dq[k0 : k1 + 1] if noise_dq.shape[0] else empty
-        closed_loop(0, m if last else m - 1, k0, dt, codes, handles, bounds, plant.params, nominal.params, rp,
+        closed_loop(0, m if last else m - 1, k0, dt, codes, handles, bounds, p_plant, p_nominal, inp.rp,
                     ctrl.P, ctrl.L, S, X, *scratch, td_all[2 * k0 : 2 * k1 + 1], nq, ndq, v["q"], v["dq"], qd, dqd,
                     ddqd, e1[k0 : k1 + 1], tau[k0 : k1 + 1], v["s"], v["e2"], xi[k0 : k1 + 1], status)
+        chunk = {**v, "qd": qd, "dqd": dqd}  # this chunk's rows of every thinned log
         end = k0 + int(status[1]) if status[0] else (k1 if last else k1 - 1)  # last sample written
         sel = keep[(keep >= k0) & (keep <= end)]
         at = np.searchsorted(keep, sel)
         for name in logs:
-            src = v[name] if not (ref is not None and name in ("qd", "dqd")) else (qd if name == "qd" else dqd)
-            logs[name][at] = src[sel - k0]
+            logs[name][at] = chunk[name][sel - k0]
         if status[0]:
-            raise _thinned_divergence(v, qd, dqd, e1, tau, xi, t, td_all, keep, logs, status, k0, info, spec)
+            raise _thinned_divergence(chunk, e1, tau, xi, t, td_all, keep, logs, status, k0, info, spec)
         if last:
             break
         buf["q"][0], buf["dq"][0] = buf["q"][m - 1], buf["dq"][m - 1]
@@ -295,17 +274,15 @@ def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, inf
                   logs["s"], logs["e2"], xi[keep], info, full=MetricSignals(t, e1, tau, xi))
 
 
-def _thinned_divergence(v, qd, dqd, e1, tau, xi, t, td_all, keep, logs, status, k0, info, spec):
+def _thinned_divergence(chunk, e1, tau, xi, t, td_all, keep, logs, status, k0, info, spec):
     """The DivergenceError of a thinned run: the kept rows up to the offending sample (always
     kept) and the metric signals up to it."""
     k = int(status[1])
     g = k0 + k
-    local = {"tau": tau[k0:], "s": v["s"], "q": v["q"], "dq": v["dq"]}
+    local = {"tau": tau[k0:], "s": chunk["s"], "q": chunk["q"], "dq": chunk["dq"]}
     msg, name, i = _divergence_message(status, local, t[g], g, spec)
     rows = keep[keep < g]
-    part = {name_: np.concatenate([logs[name_][: rows.size], (qd if name_ == "qd" else dqd if name_ == "dqd"
-                                                                 else v[name_])[k : k + 1]])
-            for name_ in logs}
+    part = {name_: np.concatenate([logs[name_][: rows.size], chunk[name_][k : k + 1]]) for name_ in logs}
     idx = np.r_[rows, g]
     from dataclasses import replace
 
@@ -351,20 +328,30 @@ def _joint_names(sc: Scenario) -> tuple[str, ...]:
     return tuple(getattr(model, "joint_names", ()))
 
 
-def _arrays(sc: Scenario, N: int, n: int, q0, dq0) -> LoopArrays:
+@dataclass(frozen=True, eq=False)
+class LoopInputs:
+    """What a run reads at every sample, whole-run long: the reference (compiled: ``kind`` and
+    parameters, evaluated in the loop; else its samples ``ref``), tau_d at t_k and t_k + dt/2,
+    and the measurement noise ((0, n) without)."""
+
+    ref_kind: int
+    rp: np.ndarray
+    ref: tuple[np.ndarray, np.ndarray, np.ndarray] | None
+    td_all: np.ndarray
+    noise_q: np.ndarray
+    noise_dq: np.ndarray
+
+
+def _inputs(sc: Scenario, N: int, n: int, t: np.ndarray) -> LoopInputs:
     spec = sc.run
-    dt = spec.dt
-    t = np.arange(N + 1) * dt
     if hasattr(sc.reference, "packed"):
         ref_kind, rp = sc.reference.packed()
-        rp = np.ascontiguousarray(rp, dtype=float)
-        qd, dqd, ddqd = np.empty((N + 1, n)), np.empty((N + 1, n)), np.empty((0, n))
-        ref_n = sc.reference.n
+        rp, ref, ref_n = np.ascontiguousarray(rp, dtype=float), None, sc.reference.n
     else:
         ref_kind, rp = PRECOMPUTED, np.zeros(0)
-        qd, dqd, ddqd = sample_reference(sc.reference, t)
-        ref_n = qd.shape[1]
-    td_all = disturbance_samples(sc.disturbance, N, dt)
+        ref = sample_reference(sc.reference, t)
+        ref_n = ref[0].shape[1]
+    td_all = disturbance_samples(sc.disturbance, N, spec.dt)
     if ref_n != n or td_all.shape != (2 * N + 1, n):
         raise ShapeError(f"reference and disturbance must have {n} joints, like the controller")
     if spec.noisy:
@@ -373,32 +360,50 @@ def _arrays(sc: Scenario, N: int, n: int, q0, dq0) -> LoopArrays:
         noise_dq = spec.noise_dq * rng.standard_normal((N + 1, n))
     else:
         noise_q = noise_dq = np.zeros((0, n))
+    return LoopInputs(int(ref_kind), rp, ref, td_all, noise_q, noise_dq)
+
+
+def _arrays(sc: Scenario, N: int, n: int, q0, dq0) -> LoopArrays:
+    t = np.arange(N + 1) * sc.run.dt
+    inp = _inputs(sc, N, n, t)
+    if inp.ref is None:
+        qd, dqd, ddqd = np.empty((N + 1, n)), np.empty((N + 1, n)), np.empty((0, n))
+    else:
+        qd, dqd, ddqd = inp.ref
     q, dq = np.empty((N + 1, n)), np.empty((N + 1, n))
     q[0], dq[0] = q0, dq0
     # every row up to a stop is written by the loop (a result never shows the rows after it)
     empty = lambda cols: np.empty((N + 1, cols))  # noqa: E731
-    return LoopArrays(t, int(ref_kind), rp, qd, dqd, ddqd, empty(n), td_all, noise_q, noise_dq, q, dq, empty(n),
-                      empty(n), empty(n), empty(3), sc.controller.init_state().S, np.zeros(io_size(n)))
+    return LoopArrays(t, inp.ref_kind, inp.rp, qd, dqd, ddqd, empty(n), inp.td_all, inp.noise_q, inp.noise_dq, q, dq,
+                      empty(n), empty(n), empty(n), empty(3), sc.controller.init_state().S, np.zeros(io_size(n)))
 
 
-def _run_compiled(sc: Scenario, a: LoopArrays, hold: int, status: np.ndarray, progress) -> None:
+def _loop_constants(sc: Scenario, hold: int, ref_kind: int) -> tuple:
+    """The compiled loop's arguments that do not change during a run: codes, handles, bounds,
+    the models' parameters and the scratch arrays."""
     from ._jit import handle_array
-    from .engines.compiled import closed_loop
 
-    ctrl, spec = sc.controller, sc.run
-    n = ctrl.n
+    ctrl, spec, n = sc.controller, sc.run, sc.controller.n
     plant, nominal = compiled_form_of(sc.plant), compiled_form_of(ctrl.nominal)
-    codes = np.array([plant.code, nominal.code, hold, a.ref_kind], dtype=np.int64)
+    codes = np.array([plant.code, nominal.code, hold, ref_kind], dtype=np.int64)
     handles = handle_array([ctrl.handle, plant.handle, nominal.handle])
     bounds = np.array([spec.max_abs_state, spec.max_abs_torque], dtype=float)
     scratch = (np.empty((8, n)), np.empty((n, n)), np.empty((3, n)))
+    return codes, handles, bounds, plant.params, nominal.params, scratch
+
+
+def _run_compiled(sc: Scenario, a: LoopArrays, hold: int, status: np.ndarray, progress) -> None:
+    from .engines.compiled import closed_loop
+
+    ctrl, spec = sc.controller, sc.run
+    codes, handles, bounds, p_plant, p_nominal, scratch = _loop_constants(sc, hold, a.ref_kind)
     K = a.q.shape[0]
     # without progress reports the loop runs in one call; with them, in chunks of 2 %
     every = K if progress is None else max((K - 1) // 50, 1)
     for k0 in range(0, K, every):
         if progress is not None:
             progress(k0 / K)
-        closed_loop(k0, min(k0 + every, K), 0, spec.dt, codes, handles, bounds, plant.params, nominal.params, a.rp,
+        closed_loop(k0, min(k0 + every, K), 0, spec.dt, codes, handles, bounds, p_plant, p_nominal, a.rp,
                     ctrl.P, ctrl.L, a.S, a.X, *scratch, a.td_all, a.noise_q, a.noise_dq, a.q, a.dq, a.qd, a.dqd,
                     a.ddqd, a.e1, a.tau, a.s, a.e2, a.xi, status)
         if status[0]:
