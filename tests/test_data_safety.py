@@ -295,3 +295,19 @@ def test_an_initial_state_outside_the_joint_limits_warns():
                        "sim.t_final": 0.01})
     with pytest.warns(ConfigWarning, match=r"initial.q0\[0\] = 7 \(joint 'joint1': \[-6.2832, 6.2832\]\)"):
         build_scenario(cfg)
+
+
+def test_a_table_from_before_study_hashes_resumes_when_its_saved_spec_matches(tmp_path):
+    spec = StudySpec(name="legacy", set={"sim.t_final": 0.1}, grid={"controller.sigma4": [5.0, 6.0, 7.0]})
+    sweep(spec, tmp_path, workers=1)
+    table = tmp_path / "results.parquet"
+    df = pd.read_parquet(table)
+    df.drop(columns=["study", "study_hash"]).iloc[:2].to_parquet(table, index=False)  # as written before
+    (tmp_path / "study.json").write_text(json.dumps(spec.model_dump(mode="json")))
+    info = sweep(spec, tmp_path, workers=1)
+    assert info["skipped"] == 2 and info["ran"] == 1
+    other = spec.model_copy(update={"seed": 5})
+    df.drop(columns=["study", "study_hash"]).to_parquet(table, index=False)
+    (tmp_path / "study.json").write_text(json.dumps(spec.model_dump(mode="json")))
+    with pytest.raises(OutputError, match="holds another study"):
+        sweep(other, tmp_path, workers=1)

@@ -322,21 +322,42 @@ def study_lock(out: Path) -> Iterator[None]:
 
 
 def check_identity(out: Path, spec: StudySpec, old) -> None:
-    """Refuse to resume into a directory that holds another study."""
+    """Refuse to resume into a directory that holds another study (its table's ``study_hash``,
+    or for a table written before tables carried one, the spec saved in ``study.json``)."""
     want = spec_hash(spec)
-    found = None
-    if old is not None and "study_hash" in old.columns and len(old):
+    if old is None or not len(old):
+        return
+    if "study_hash" in old.columns:
         found = str(old["study_hash"].iloc[0])
-    elif (out / "study.json").is_file():
-        with contextlib.suppress(ValueError, OSError):
-            found = json.loads((out / "study.json").read_text()).get("spec_hash")
-    if old is not None and found is None and len(old):
+    else:
         found = "unknown (a table without a study hash)"
-    if found is not None and found != want:
-        name = old["study"].iloc[0] if old is not None and "study" in old.columns and len(old) else "?"
+        with contextlib.suppress(ValueError, OSError, ValidationError):
+            found = spec_hash(StudySpec.model_validate(json.loads((out / "study.json").read_text())))
+    if found != want:
+        name = old["study"].iloc[0] if "study" in old.columns else "?"
         raise OutputError(f"{out} holds another study ({name!r}, spec {found}); this one is {spec.name!r} (spec "
                           f"{want}). Use another --out, or remove {out / RESULTS} and {out / 'study.json'} to start "
                           "this study there afresh")
+
+
+class _Table:
+    """The study's table as runs finish: the rows so far (with the study's identity), written
+    atomically every FLUSH_SECONDS, or at once by ``flush(force=True)``."""
+
+    def __init__(self, path: Path, old, identity: dict[str, str]):
+        self.path, self.old, self.identity = path, old, identity
+        self.rows: list[dict[str, Any]] = []
+        self.unsaved = False
+        self.last_flush = time.monotonic()
+
+    def add(self, record) -> None:
+        self.rows.append({**self.identity, **record.row()})
+        self.unsaved = True
+
+    def flush(self, force: bool = False) -> None:
+        if self.unsaved and (force or time.monotonic() - self.last_flush >= FLUSH_SECONDS):
+            _write(self.rows, self.old, self.path)
+            self.last_flush, self.unsaved = time.monotonic(), False
 
 
 @contextlib.contextmanager
@@ -384,41 +405,32 @@ def sweep(spec: StudySpec, out: str | Path, *, workers: int | None = None, signa
                                    "spec": spec.model_dump(mode="json")}, indent=2))
         os.replace(tmp, out / "study.json")
         n_workers = workers or spec.workers or os.cpu_count() or 1
-        rows: list[dict[str, Any]] = []
-        total, finished = total_planned - len(done), 0
+        table = _Table(path, old, identity)
+        total = total_planned - len(done)
         if progress is not None:
             progress(0, total)
-        last_flush = time.monotonic()
         t0 = time.perf_counter()
         jobs = (Job(base=spec.base, overrides=p.overrides, key=p.run_id) for p in todo)
-        backend = "processes" if scheduler is None else "dask"
-        unsaved = False
-        runs = iter_runs(jobs, backend=backend, workers=n_workers, scheduler=scheduler,
-                         save_dir=str(out / "signals") if signals else None, poll=FLUSH_SECONDS)
+        runs = iter_runs(jobs, backend="processes" if scheduler is None else "dask", workers=n_workers,
+                         scheduler=scheduler, save_dir=str(out / "signals") if signals else None, poll=FLUSH_SECONDS)
         try:
             with _terminate_as_interrupt():
                 try:
                     for record in runs:
                         if record is not None:
-                            rows.append({**identity, **record.row()})
-                            finished += 1
-                            unsaved = True
+                            table.add(record)
                             if progress is not None:
-                                progress(finished, total)
-                        if unsaved and (time.monotonic() - last_flush >= FLUSH_SECONDS or finished == total):
-                            _write(rows, old, path)
-                            last_flush, unsaved = time.monotonic(), False
+                                progress(len(table.rows), total)
+                        table.flush(force=len(table.rows) == total)
                 except KeyboardInterrupt:  # it came while a record was handled: collect what finished
                     for record in drain_after_interrupt(runs):
-                        rows.append({**identity, **record.row()})
-                        finished += 1
-                        unsaved = True
+                        table.add(record)
                     raise
         finally:
-            if unsaved:  # an interrupt or an error: keep every run that finished
-                _write(rows, old, path)
-        table = _read(path)
-    status = table["status"].value_counts().to_dict() if table is not None else {}
+            table.flush(force=True)  # an interrupt or an error: keep every run that finished
+        finished = len(table.rows)
+        final = _read(path)
+    status = final["status"].value_counts().to_dict() if final is not None else {}
     return {"path": str(path), "backend": scheduler or "processes", "planned": total_planned,
             "skipped": total_planned - total, "ran": finished,
             "status": {str(k): int(v) for k, v in status.items()}, "wall_time": time.perf_counter() - t0}
