@@ -232,7 +232,7 @@ def iter_runs(jobs: Iterable, *, backend: str = "threads", workers: int | None =
                     yield ready[0].result()
                     ready.pop(0)
                 top_up()
-        except KeyboardInterrupt:  # raised here, or thrown in by the caller (see interrupt_safely)
+        except KeyboardInterrupt:  # raised here, or thrown in by the caller (drain_after_interrupt)
             if ready:
                 ready.pop(0)  # the caller was handling it when the interrupt came
             finished = ready + [f for f in pending if f.done() and not f.cancelled() and f.exception() is None]
