@@ -12,6 +12,7 @@ nav:
   - Fractional operators: fractional.md
   - Reproducing the paper: reproduction.md
   - Your own robot: own-robot.md
+  - Running on a real arm: real-arm.md
   - Config keys: configs.md
   - Studies: studies.md
   - Result files: results.md

@@ -93,6 +93,11 @@ KEY_CASES = [
     ("initial.q0=[]", "initial.q0"), ("initial.dq0=[inf, 0]", "initial.dq0"),
     ("metrics.settle_threshold=0", "metrics.settle_threshold"), ("metrics.transient=-1", "metrics.transient"),
     ("sim.dt.x=1", "sim.dt"), ("noequals", "--set"), ("=1", "--set"),
+    ("sim.control_dt=1.5e-4", "sim.control_dt"), ("sim.control_dt=5e-5", "sim.control_dt"),
+    ("sim.control_dt=-1e-3", "sim.control_dt"), ("actuator.torque_limit=0", "actuator.torque_limit"),
+    ("actuator.torque_limit=-40", "actuator.torque_limit"), ("actuator.torque_limit=[30, -1]", "actuator.torque_limit"),
+    ('actuator.torque_limit="40"', "actuator.torque_limit"), ("actuator.torque_limit=[1, 2, 3]", "actuator.torque_limit"),
+    ("actuator.bogus=1", "actuator.bogus"),
 ]
 
 

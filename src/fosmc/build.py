@@ -70,7 +70,8 @@ def build_controller(cfg: Config, nominal) -> Any:
     """The controller of ``cfg.controller.kind`` on ``nominal``, from the keys its law reads."""
     law = registry.get(cfg.controller.kind)
     table = {k: v for k, v in cfg.controller.model_dump().items() if k not in ("kind", "nominal_masses")}
-    return law(nominal, **law.from_config(ControllerKeys(table)), dt=cfg.sim.dt, horizon=cfg.sim.t_final)
+    period = cfg.sim.dt if cfg.sim.control_dt is None else cfg.sim.control_dt  # the law runs at its own period
+    return law(nominal, **law.from_config(ControllerKeys(table)), dt=period, horizon=cfg.sim.t_final)
 
 
 def run_spec(cfg: Config) -> RunSpec:
@@ -78,7 +79,15 @@ def run_spec(cfg: Config) -> RunSpec:
     return RunSpec(dt=s.dt, t_final=s.t_final, q0=tuple(cfg.initial.q0), dq0=tuple(cfg.initial.dq0),
                    max_abs_state=s.max_abs_state, max_abs_torque=s.max_abs_torque, noise_q=s.noise_q,
                    noise_dq=s.noise_dq, noise_seed=cfg.seed if s.noise_seed is None else s.noise_seed,
-                   disturbance_hold=cfg.disturbance.hold, log_every=s.log_every)
+                   disturbance_hold=cfg.disturbance.hold, log_every=s.log_every, control_dt=s.control_dt,
+                   torque_limit=_torque_limit(cfg))
+
+
+def _torque_limit(cfg: Config) -> tuple[float, ...] | None:
+    limit = cfg.actuator.torque_limit
+    if limit is None:
+        return None
+    return (float(limit),) if isinstance(limit, (int, float)) else tuple(float(v) for v in limit)
 
 
 def reference_of(cfg: Config, n: int | None = None):
@@ -122,6 +131,7 @@ def check_physics(cfg: Config, true_model, nominal) -> None:
         if big:
             raise ConfigError(f"{key}[{big[0]}] = {v[big[0]]!r} exceeds sim.max_abs_state = {cfg.sim.max_abs_state:g} "
                               "(the run would stop as diverged at its first sample)")
+    run_spec(cfg).limits(n)  # one torque limit, or one per joint
     q0, dq0 = np.array(cfg.initial.q0, float), np.array(cfg.initial.dq0, float)
     for role, model, key in (("plant", true_model, "plant.model"), ("nominal", nominal, "plant.nominal_model")):
         M, b = np.empty((n, n)), np.empty(n)

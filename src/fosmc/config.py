@@ -56,14 +56,29 @@ class SimConfig(_Strict):
     noise_seed: Int | None = Field(None, ge=0, description="seed of the measurement noise; default: the config's seed "
                                    "(a study gives each run its own)")
     log_every: Int = Field(1, ge=1, description="keep every log_every-th sample in the result (metrics use all)")
+    control_dt: Num | None = Field(None, gt=0, description="the controller's period (s), an integer multiple of "
+                                   "sim.dt; default sim.dt")
 
     @model_validator(mode="after")
     def _enough_steps(self) -> "SimConfig":
-        steps = round(self.t_final / self.dt)
+        period, key = (self.dt, "sim.dt") if self.control_dt is None else (self.control_dt, "sim.control_dt")
+        if self.control_dt is not None:
+            ratio = self.control_dt / self.dt
+            if self.control_dt < self.dt or abs(ratio - round(ratio)) > 1e-9 * ratio:
+                raise ConfigError(f"sim.control_dt = {self.control_dt!r} must be an integer multiple of sim.dt = "
+                                  f"{self.dt!r} (>= it): the plant integrates whole steps per control period")
+        steps = round(self.t_final / period)
         if steps < MIN_STEPS:
-            raise ConfigError(f"sim.t_final = {self.t_final!r} with sim.dt = {self.dt!r} is {steps} step(s): a run needs "
-                              f"at least {MIN_STEPS} (t_final >= {MIN_STEPS} dt)")
+            raise ConfigError(f"sim.t_final = {self.t_final!r} with {key} = {period!r} is {steps} step(s): a run needs "
+                              f"at least {MIN_STEPS} (t_final >= {MIN_STEPS} {key.split('.')[1]})")
         return self
+
+
+class ActuatorConfig(_Strict):
+    """The actuator between the law and the plant."""
+
+    torque_limit: Pos | list[Pos] | None = Field(None, description="|tau_i| <= limit (N m): one value or one per "
+                                                 "joint; the law's command is logged as tau_cmd")
 
 
 class PlantConfig(_Strict):
@@ -212,6 +227,7 @@ class Config(_Strict):
     seed: Int = Field(0, ge=0, description="seeds the uncertainty draws and the measurement noise")
     sim: SimConfig = SimConfig()
     plant: PlantConfig = PlantConfig()
+    actuator: ActuatorConfig = ActuatorConfig()
     controller: ControllerConfig = Field(default_factory=ControllerConfig)
     reference: ReferenceConfig = ReferenceConfig()
     disturbance: DisturbanceConfig = DisturbanceConfig()
@@ -240,7 +256,7 @@ class Config(_Strict):
 
 def _drop_none(d: Any) -> Any:
     if isinstance(d, dict):
-        return {k: _drop_none(v) for k, v in d.items() if v is not None}
+        return {k: _drop_none(v) for k, v in d.items() if v is not None and v != {}}
     return d
 
 

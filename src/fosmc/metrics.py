@@ -9,6 +9,8 @@
 * ``tau_peak_steady``: max |tau| after ``transient`` seconds (ringing shows here, the initial
   kick does not);
 * ``xi_rate``: mean growth rate of each adaptive estimate over the second half (drift);
+* ``saturation_fraction``: per joint, the share of samples where the torque box clipped the
+  law's command; ``tau_cmd_peak``: max |command| (``tau_peak`` is the applied torque's);
 * ``t1_bound`` comes from the controller (eq. 23).
 """
 
@@ -61,6 +63,12 @@ def peak_after(t: np.ndarray, x: np.ndarray, start: float) -> np.ndarray:
     return np.max(np.abs(x[keep]), axis=0) if keep.any() else np.full(x.shape[1], np.nan)
 
 
+def saturation_fraction(tau: np.ndarray, tau_cmd: np.ndarray) -> np.ndarray:
+    """Per joint, the fraction of samples at which the actuator clipped the law's command."""
+    tau, tau_cmd = np.asarray(tau, dtype=float), np.asarray(tau_cmd, dtype=float)
+    return np.mean(~(tau == tau_cmd), axis=0) if tau.size else np.full(tau.shape[-1], np.nan)
+
+
 def xi_rate(t: np.ndarray, xi: np.ndarray) -> np.ndarray:
     """Mean growth rate of each adaptive estimate over the second half of the run (drift)."""
     xi = np.asarray(xi, dtype=float)
@@ -76,6 +84,7 @@ def summary(result: Result, *, settle_threshold: float = 1e-3, transient: float 
     are thinned)."""
     src = result if result.full is None else result.full
     t, e1, tau, xi = src.t, src.e1, src.tau, src.xi
+    tau_cmd = tau if src.tau_cmd is None else src.tau_cmd
     e_rms = rms(e1)
     out = {
         "label": result.label,
@@ -91,6 +100,8 @@ def summary(result: Result, *, settle_threshold: float = 1e-3, transient: float 
         "chattering": chattering_index(t, tau, transient).tolist(),
         "tau_peak_steady": peak_after(t, tau, transient).tolist(),
         "xi_rate": xi_rate(t, xi).tolist(),
+        "tau_cmd_peak": np.max(np.abs(tau_cmd), axis=0).tolist(),
+        "saturation_fraction": saturation_fraction(tau, tau_cmd).tolist(),
         "e_final": e1[-1].tolist(),
         "xi_final": xi[-1].tolist(),
         "t1_bound": t1,

@@ -34,8 +34,9 @@ PYTHON_NOMINAL = -1
 
 
 @kernel
-def rt_step(I, P, L, W, X, R, p_nom, t, q, dq, tau):
-    """W = [the law's S, steps taken]; X the law's input/output vector; R the reference."""
+def rt_step(I, P, L, W, X, R, p_nom, limit, t, q, dq, tau, tau_cmd):
+    """W = [the law's S, steps taken]; X the law's input/output vector; R the reference; the
+    command clipped to [-limit, limit] (the loops' ``saturate``) is the torque returned."""
     n = L[0]
     o = 5 * n + n * n
     for i in range(n):
@@ -48,13 +49,17 @@ def rt_step(I, P, L, W, X, R, p_nom, t, q, dq, tau):
     call_law(I[_LAW], P, L, W[: W.shape[0] - 1], X)
     W[W.shape[0] - 1] += 1.0
     for i in range(n):
-        tau[i] = X[o + n + i]
+        x = X[o + n + i]
+        tau_cmd[i] = x
+        tau[i] = limit[i] if x > limit[i] else (-limit[i] if x < -limit[i] else x)
 
 
 class RealTimeController:
-    """Allocation-free ``step(t, q, dq) -> tau`` around an existing controller and reference."""
+    """Allocation-free ``step(t, q, dq) -> tau`` around an existing controller and reference;
+    ``torque_limit`` (one value or one per joint, N m) clips the returned torque as the loops'
+    actuator box does, and ``tau_cmd`` is then the law's unclipped command."""
 
-    def __init__(self, controller, reference):
+    def __init__(self, controller, reference, *, torque_limit=None):
         if not hasattr(reference, "packed"):
             raise TypeError(f"RealTimeController needs a compiled reference; {type(reference).__name__} has none")
         n = controller.n
@@ -74,6 +79,11 @@ class RealTimeController:
         self._b0 = self._X[o : o + n]
         self._out = o + n
         self._tau = np.zeros(n)
+        self._tau_cmd = np.zeros(n)
+        from .scenario import RunSpec
+
+        box = None if torque_limit is None else tuple(np.atleast_1d(np.asarray(torque_limit, dtype=float)))
+        self._limit = RunSpec(dt=1.0, t_final=10.0, q0=(0.0,), dq0=(0.0,), torque_limit=box).limits(n)
         self._shape = (n,)
         self.n = n
         self.dt = controller.dt
@@ -85,8 +95,14 @@ class RealTimeController:
             raise ShapeError(f"q and dq must have shape {self._shape}, got {q.shape} and {dq.shape}")
         if self._nominal is not None:
             self._nominal.mass_and_bias(q, dq, self._M0, self._b0)
-        rt_step(self._I, self._P, self._L, self._W, self._X, self._R, self._p_nom, t, q, dq, self._tau)
+        rt_step(self._I, self._P, self._L, self._W, self._X, self._R, self._p_nom, self._limit, t, q, dq, self._tau,
+                self._tau_cmd)
         return self._tau
+
+    @property
+    def tau_cmd(self) -> np.ndarray:
+        """The law's command at the last step (the returned torque is it inside the torque box)."""
+        return self._tau_cmd.copy()
 
     @property
     def s(self) -> np.ndarray:

@@ -8,11 +8,12 @@ config, seed, package versions, label). Signals:
 ===========  ===========  ===========================================
 name         shape        meaning
 ===========  ===========  ===========================================
-t            (K,)         sample times t_k = k dt
+t            (K,)         control sample times t_k = k h (h = sim.control_dt, default sim.dt)
 q, dq        (K, n)       joint angles and rates (rad, rad/s)
 qd, dqd      (K, n)       reference and its rate
 e1           (K, n)       tracking error q - qd
-tau          (K, n)       control torque held over [t_k, t_k+1) (N m)
+tau          (K, n)       torque applied over [t_k, t_k+1) (N m), within the actuator's box
+tau_cmd      (K, n)       torque the law commanded at t_k (= tau without a torque limit)
 tau_d        (K, n)       disturbance at t_k (N m)
 s            (K, n)       sliding variable
 e2           (K, n)       e1' + mu1 e1^[mu11] + mu2 e1^[mu22] (NaN for laws without it)
@@ -31,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-SIGNALS = ("t", "q", "dq", "qd", "dqd", "e1", "tau", "tau_d", "s", "e2", "xi")
+SIGNALS = ("t", "q", "dq", "qd", "dqd", "e1", "tau", "tau_d", "s", "e2", "xi", "tau_cmd")
 
 
 @dataclass(frozen=True)
@@ -51,6 +52,7 @@ class RunInfo:
     disturbance_hold: str = ""
     noise_q: float = 0.0
     noise_dq: float = 0.0
+    control_dt: float = float("nan")
     seed: int | None = None
     t1_bound: float | None = None
     joint_names: tuple[str, ...] = ()
@@ -83,6 +85,7 @@ class MetricSignals:
     e1: np.ndarray
     tau: np.ndarray
     xi: np.ndarray
+    tau_cmd: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -104,6 +107,11 @@ class Result:
     xi: np.ndarray
     info: RunInfo = RunInfo()
     full: MetricSignals | None = field(default=None, repr=False)
+    tau_cmd: np.ndarray | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.tau_cmd is None:  # no torque box (or a result saved before tau_cmd was logged)
+            object.__setattr__(self, "tau_cmd", self.tau)
 
     @property
     def status(self) -> str:
@@ -127,7 +135,7 @@ class Result:
         idx = thin_index(self.t.size, every)
         full = None
         if keep_full:
-            full = self.full or MetricSignals(self.t, self.e1, self.tau, self.xi)
+            full = self.full or MetricSignals(self.t, self.e1, self.tau, self.xi, self.tau_cmd)
         return Result(**{name: getattr(self, name)[idx] for name in SIGNALS}, info=self.info, full=full)
 
     def signals(self) -> dict[str, np.ndarray]:
@@ -139,8 +147,11 @@ class Result:
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
         tmp = directory / "result.npz.tmp"
+        signals = self.signals()
+        if np.array_equal(self.tau_cmd, self.tau, equal_nan=True):
+            del signals["tau_cmd"]  # no torque box acted: tau_cmd is tau (and load gives it back)
         with open(tmp, "wb") as fh:
-            np.savez(fh, **self.signals())
+            np.savez(fh, **signals)
         os.replace(tmp, directory / "result.npz")
         tmp = directory / "result.json.tmp"
         tmp.write_text(json.dumps(self.info.to_dict(), indent=2, default=_json_default))
@@ -151,7 +162,7 @@ class Result:
     def load(cls, directory: str | Path) -> "Result":
         directory = Path(directory)
         with np.load(directory / "result.npz") as data:
-            arrays = {name: data[name] for name in SIGNALS}
+            arrays = {name: data[name] for name in SIGNALS if name in data.files}
         info = RunInfo.from_dict(json.loads((directory / "result.json").read_text()))
         return cls(**arrays, info=info)
 

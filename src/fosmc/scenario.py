@@ -11,6 +11,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from .errors import OptionError
 
 HOLDS = ("auto", "stage", "step")
@@ -20,7 +22,10 @@ HOLDS = ("auto", "stage", "step")
 class RunSpec:
     """The settings of one run.
 
-    dt: integration and control step (s); t_final: horizon (s); q0, dq0: initial state.
+    dt: the plant's integration step (s); control_dt: the controller's period, an integer
+    multiple of dt (None: dt); t_final: horizon (s); q0, dq0: initial state.
+    torque_limit: the actuator's box |tau_i| <= torque_limit[i] (None: unlimited); the law's
+    command is logged as ``tau_cmd``, the applied torque as ``tau``.
     max_abs_state, max_abs_torque: a run whose |q|, |dq| or |tau| exceed these (or turn
     non-finite) stops with :class:`~fosmc.errors.DivergenceError`.
     noise_q, noise_dq: standard deviations of the white noise on the measured q and dq, drawn
@@ -42,6 +47,8 @@ class RunSpec:
     noise_seed: int = 0
     disturbance_hold: str = "auto"
     log_every: int = 1
+    control_dt: float | None = None
+    torque_limit: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         for name, v in (("sim.dt", self.dt), ("sim.t_final", self.t_final), ("sim.max_abs_state", self.max_abs_state),
@@ -55,15 +62,49 @@ class RunSpec:
             raise OptionError("sim.log_every", self.log_every, "an integer >= 1")
         if not (isinstance(self.noise_seed, int) and not isinstance(self.noise_seed, bool) and self.noise_seed >= 0):
             raise OptionError("sim.noise_seed", self.noise_seed, "an integer >= 0")
+        if self.control_dt is not None:
+            c = self.control_dt
+            if not (isinstance(c, (int, float)) and math.isfinite(c) and c >= self.dt):
+                raise OptionError("sim.control_dt", c, f">= sim.dt = {self.dt:g} s")
+            ratio = c / self.dt
+            if abs(ratio - round(ratio)) > 1e-9 * ratio:
+                raise OptionError("sim.control_dt", c, f"an integer multiple of sim.dt = {self.dt:g} s",
+                                  reason=f"is not an integer multiple of sim.dt = {self.dt:g} s (ratio {ratio:.6g}): "
+                                         "the plant integrates whole steps per control period")
+        if self.torque_limit is not None:
+            limits = tuple(float(v) for v in self.torque_limit)
+            if not limits or not all(v > 0 for v in limits):
+                raise OptionError("actuator.torque_limit", list(self.torque_limit), "> 0 per joint (N m)")
+            object.__setattr__(self, "torque_limit", limits)
         if self.disturbance_hold not in HOLDS:
             raise OptionError("disturbance.hold", self.disturbance_hold, f"one of {HOLDS}")
         object.__setattr__(self, "q0", tuple(float(v) for v in self.q0))
         object.__setattr__(self, "dq0", tuple(float(v) for v in self.dq0))
 
     @property
+    def period(self) -> float:
+        """The controller's period h_c (control_dt, or dt)."""
+        return self.dt if self.control_dt is None else float(self.control_dt)
+
+    @property
+    def control_every(self) -> int:
+        """m: plant integration steps per control period."""
+        return 1 if self.control_dt is None else int(round(self.control_dt / self.dt))
+
+    @property
     def steps(self) -> int:
-        """N: the run has samples t_k = k dt for k = 0 .. N."""
-        return int(round(self.t_final / self.dt))
+        """N: the run has control samples t_k = k h_c for k = 0 .. N."""
+        return int(round(self.t_final / self.period))
+
+    def limits(self, n: int) -> np.ndarray:
+        """The torque box as n per-joint limits (infinite when there is none)."""
+        if self.torque_limit is None:
+            return np.full(n, np.inf)
+        if len(self.torque_limit) == 1:
+            return np.full(n, self.torque_limit[0])
+        if len(self.torque_limit) != n:
+            raise OptionError("actuator.torque_limit", list(self.torque_limit), f"one value or {n} (one per joint)")
+        return np.array(self.torque_limit, dtype=float)
 
     @property
     def noisy(self) -> bool:

@@ -50,17 +50,19 @@ class LoopArrays:
     dqd: np.ndarray
     ddqd: np.ndarray  # (0, n) for a compiled reference: the loop evaluates it at each sample
     e1: np.ndarray
-    td_all: np.ndarray  # (2N + 1, n): tau_d at t_k and t_k + dt/2
+    td_all: np.ndarray  # (2 m N + 1, n): tau_d at every plant step's start and middle (m steps per sample)
     noise_q: np.ndarray  # (N + 1, n), or (0, n) without noise
     noise_dq: np.ndarray
     q: np.ndarray
     dq: np.ndarray
     tau: np.ndarray
+    tau_cmd: np.ndarray
     s: np.ndarray
     e2: np.ndarray
     xi: np.ndarray
     S: np.ndarray
     X: np.ndarray
+    limit: np.ndarray  # the torque box per joint (inf: none)
 
 
 def compiled_unavailable(sc: Scenario) -> str | None:
@@ -119,7 +121,7 @@ def simulate(scenario: Scenario, *, engine: str = "auto", progress: Callable[[fl
         raise OptionError("engine", engine, "one of ('auto', 'python') for this scenario",
                           reason=f"is not possible here: {reason} (the compiled engine needs a plant and a nominal "
                                  "model with a compiled form; use 'auto' or 'python')")
-    n, dt, N = ctrl.n, spec.dt, spec.steps
+    n, dt, N = ctrl.n, spec.period, spec.steps
     q0, dq0 = np.asarray(spec.q0, dtype=float), np.asarray(spec.dq0, dtype=float)
     for name, v in (("initial.q0", q0), ("initial.dq0", dq0)):
         if v.shape != (n,):
@@ -129,7 +131,7 @@ def simulate(scenario: Scenario, *, engine: str = "auto", progress: Callable[[fl
     thinned = spec.log_every > 1 and use_compiled
     check_memory(spec, n, thinned=thinned)
     notes = []
-    if message := ctrl.step_size_check(dt):
+    if message := ctrl.step_size_check(dt):  # the controller's period
         warnings.warn(message, StepSizeWarning, stacklevel=2)
         notes.append(message)
     if sc.config is not None:
@@ -138,7 +140,8 @@ def simulate(scenario: Scenario, *, engine: str = "auto", progress: Callable[[fl
     hold_code = ("stage", "step").index(hold)
     cfg = sc.config
     info = RunInfo(
-        status="ok", label=ctrl.label, engine="compiled" if use_compiled else "python", dt=dt, t_final=N * dt,
+        status="ok", label=ctrl.label, engine="compiled" if use_compiled else "python", dt=spec.dt,
+        control_dt=dt, t_final=N * dt,
         n_joints=n, disturbance_hold=hold, noise_q=spec.noise_q, noise_dq=spec.noise_dq,
         seed=None if cfg is None else cfg.seed, t1_bound=ctrl.t1_bound(),
         joint_names=_joint_names(sc),
@@ -163,7 +166,7 @@ def simulate(scenario: Scenario, *, engine: str = "auto", progress: Callable[[fl
         if spec.log_every > 1:
             err.result = err.result.thinned(spec.log_every)
         raise err
-    result = _result(a, N + 1, info)
+    result = _result(a, N + 1, info, spec.control_every)
     # the Python-driven engine logs every sample and thins afterwards (same numbers, full memory)
     return result.thinned(spec.log_every) if spec.log_every > 1 else result
 
@@ -175,10 +178,11 @@ def memory_estimate(spec, n: int, *, thinned: bool = False) -> int:
     """Bytes one run allocates: the logs (every sample, or every log_every-th plus the metric
     signals at every sample), the disturbance samples, the noise, and the metrics' temporaries."""
     K = spec.steps + 1
-    logged = 8 * (1 + 8 * n + 3)  # t, q, dq, qd, dqd, e1, tau, s, e2 (n each), xi (3)
-    metric = 8 * (1 + 2 * n + 3)  # t, e1, tau, xi
+    logged = 8 * (1 + 9 * n + 3)  # t, q, dq, qd, dqd, e1, tau, tau_cmd, s, e2 (n each), xi (3)
+    metric = 8 * (1 + 3 * n + 3)  # t, e1, tau, tau_cmd, xi
     per_sample = (metric + logged / spec.log_every) if thinned else logged
-    per_sample += 2 * n * 8 + (2 * n * 8 if spec.noisy else 0)  # tau_d at t_k and t_k + dt/2; noise
+    per_sample += 2 * n * 8 * spec.control_every  # tau_d at every plant step's start and middle
+    per_sample += 2 * n * 8 if spec.noisy else 0
     per_sample += 2 * n * 8  # temporaries of the summary (e^2, |diff tau|)
     return int(K * per_sample)
 
@@ -207,7 +211,7 @@ def check_memory(spec, n: int, *, thinned: bool | None = None) -> None:
         return
     gib = 2**30
     raise ConfigError(
-        f"sim.t_final = {spec.t_final:g} s at sim.dt = {spec.dt:g} s is {spec.steps:,} steps: the run needs about "
+        f"sim.t_final = {spec.t_final:g} s at sim.dt = {spec.period:g} s is {spec.steps:,} steps: the run needs about "
         f"{need / gib:.3g} GiB, and {have / gib:.3g} GiB is available. Shorten sim.t_final, raise sim.dt, or keep "
         f"every K-th sample with sim.log_every = K (fosmc run --log-every K); the metrics still use every sample, "
         f"so about {memory_estimate(spec, n, thinned=True) / gib:.3g} GiB is the least this run can take at "
@@ -219,15 +223,16 @@ CHUNK = 1 << 15  # samples per call of the compiled loop when the logs are thinn
 
 def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, info: RunInfo) -> Result:
     """The compiled loop over chunks of CHUNK samples, keeping every log_every-th sample of the
-    logs and the metric signals (t, e1, tau, xi) of every sample. The numbers are those of a
-    full-resolution run: the chunks continue one another's state exactly."""
+    logs and the metric signals (t, e1, tau, tau_cmd, xi) of every sample. The numbers are those
+    of a full-resolution run: the chunks continue one another's state exactly."""
     from .engines.compiled import closed_loop
 
     ctrl, spec = sc.controller, sc.run
-    dt, K = spec.dt, N + 1
+    h, m, K = spec.period, spec.control_every, N + 1
     keep = thin_index(K, spec.log_every)
-    t = np.arange(K) * dt
+    t = np.arange(K) * h
     e1, tau, xi = np.empty((K, n)), np.empty((K, n)), np.empty((K, 3))
+    tau_cmd = tau if spec.torque_limit is None else np.empty((K, n))
     logs = {name: np.empty((keep.size, n)) for name in ("q", "dq", "qd", "dqd", "s", "e2")}
     inp = _inputs(sc, N, n, t)
     ref, td_all, noise_q, noise_dq = inp.ref, inp.td_all, inp.noise_q, inp.noise_dq
@@ -235,7 +240,7 @@ def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, inf
     buf = {name: np.empty((rows, n)) for name in logs}
     buf["q"][0], buf["dq"][0] = q0, dq0
     S, X = ctrl.init_state().S, np.zeros(io_size(n))
-    codes, handles, bounds, p_plant, p_nominal, scratch = _loop_constants(sc, hold, inp.ref_kind)
+    codes, handles, bounds, limit, p_plant, p_nominal, scratch = _loop_constants(sc, hold, inp.ref_kind)
     status = np.zeros(4, dtype=np.int64)
     empty = np.empty((0, n))
     k0 = 0
@@ -243,17 +248,18 @@ def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, inf
         progress(0.0)
     while True:
         k1 = min(k0 + CHUNK, N)
-        m, last = k1 - k0 + 1, k1 == N
-        v = {name: b[:m] for name, b in buf.items()}
+        r, last = k1 - k0 + 1, k1 == N
+        v = {name: b[:r] for name, b in buf.items()}
         if ref is None:
             qd, dqd, ddqd = v["qd"], v["dqd"], np.empty((0, n))
         else:
             qd, dqd, ddqd = ref[0][k0 : k1 + 1], ref[1][k0 : k1 + 1], ref[2][k0 : k1 + 1]
         nq = noise_q[k0 : k1 + 1] if noise_q.shape[0] else empty
         ndq = noise_dq[k0 : k1 + 1] if noise_dq.shape[0] else empty
-        closed_loop(0, m if last else m - 1, k0, dt, codes, handles, bounds, p_plant, p_nominal, inp.rp,
-                    ctrl.P, ctrl.L, S, X, *scratch, td_all[2 * k0 : 2 * k1 + 1], nq, ndq, v["q"], v["dq"], qd, dqd,
-                    ddqd, e1[k0 : k1 + 1], tau[k0 : k1 + 1], v["s"], v["e2"], xi[k0 : k1 + 1], status)
+        closed_loop(0, r if last else r - 1, k0, h, spec.dt, m, codes, handles, bounds, limit, p_plant, p_nominal,
+                    inp.rp, ctrl.P, ctrl.L, S, X, *scratch, td_all[2 * m * k0 : 2 * m * k1 + 1], nq, ndq, v["q"],
+                    v["dq"], qd, dqd, ddqd, e1[k0 : k1 + 1], tau[k0 : k1 + 1], tau_cmd[k0 : k1 + 1], v["s"], v["e2"],
+                    xi[k0 : k1 + 1], status)
         chunk = {**v, "qd": qd, "dqd": dqd}  # this chunk's rows of every thinned log
         end = k0 + int(status[1]) if status[0] else (k1 if last else k1 - 1)  # last sample written
         sel = keep[(keep >= k0) & (keep <= end)]
@@ -261,35 +267,37 @@ def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, inf
         for name in logs:
             logs[name][at] = chunk[name][sel - k0]
         if status[0]:
-            raise _thinned_divergence(chunk, e1, tau, xi, t, td_all, keep, logs, status, k0, info, spec)
+            raise _thinned_divergence(chunk, e1, tau, tau_cmd, xi, t, td_all, keep, logs, status, k0, info, spec)
         if last:
             break
-        buf["q"][0], buf["dq"][0] = buf["q"][m - 1], buf["dq"][m - 1]
+        buf["q"][0], buf["dq"][0] = buf["q"][r - 1], buf["dq"][r - 1]
         k0 = k1
         if progress is not None:
             progress(k0 / K)
     if progress is not None:
         progress(1.0)
-    return Result(t[keep], logs["q"], logs["dq"], logs["qd"], logs["dqd"], e1[keep], tau[keep], td_all[2 * keep],
-                  logs["s"], logs["e2"], xi[keep], info, full=MetricSignals(t, e1, tau, xi))
+    return Result(t[keep], logs["q"], logs["dq"], logs["qd"], logs["dqd"], e1[keep], tau[keep], td_all[2 * m * keep],
+                  logs["s"], logs["e2"], xi[keep], info, full=MetricSignals(t, e1, tau, xi, tau_cmd),
+                  tau_cmd=None if tau_cmd is tau else tau_cmd[keep])
 
 
-def _thinned_divergence(chunk, e1, tau, xi, t, td_all, keep, logs, status, k0, info, spec):
+def _thinned_divergence(chunk, e1, tau, tau_cmd, xi, t, td_all, keep, logs, status, k0, info, spec):
     """The DivergenceError of a thinned run: the kept rows up to the offending sample (always
     kept) and the metric signals up to it."""
     k = int(status[1])
     g = k0 + k
-    local = {"tau": tau[k0:], "s": chunk["s"], "q": chunk["q"], "dq": chunk["dq"]}
+    local = {"tau": tau_cmd[k0:], "s": chunk["s"], "q": chunk["q"], "dq": chunk["dq"]}
     msg, name, i = _divergence_message(status, local, t[g], g, spec)
     rows = keep[keep < g]
     part = {name_: np.concatenate([logs[name_][: rows.size], chunk[name_][k : k + 1]]) for name_ in logs}
     idx = np.r_[rows, g]
     from dataclasses import replace
 
-    full = MetricSignals(t[: g + 1], e1[: g + 1], tau[: g + 1], xi[: g + 1])
+    full = MetricSignals(t[: g + 1], e1[: g + 1], tau[: g + 1], xi[: g + 1], tau_cmd[: g + 1])
     result = Result(t[idx], part["q"], part["dq"], part["qd"], part["dqd"], e1[idx], tau[idx],
-                    td_all[2 * idx], part["s"], part["e2"], xi[idx],
-                    replace(info, status="diverged", message=msg), full=full)
+                    td_all[2 * spec.control_every * idx], part["s"], part["e2"], xi[idx],
+                    replace(info, status="diverged", message=msg), full=full,
+                    tau_cmd=None if tau_cmd is tau else tau_cmd[idx])
     return DivergenceError(msg, time=float(t[g]), signal=f"{name}[{i}]", result=result)
 
 
@@ -351,8 +359,9 @@ def _inputs(sc: Scenario, N: int, n: int, t: np.ndarray) -> LoopInputs:
         ref_kind, rp = PRECOMPUTED, np.zeros(0)
         ref = sample_reference(sc.reference, t)
         ref_n = ref[0].shape[1]
-    td_all = disturbance_samples(sc.disturbance, N, spec.dt)
-    if ref_n != n or td_all.shape != (2 * N + 1, n):
+    steps = N * spec.control_every  # the plant's integration steps
+    td_all = disturbance_samples(sc.disturbance, steps, spec.dt)
+    if ref_n != n or td_all.shape != (2 * steps + 1, n):
         raise ShapeError(f"reference and disturbance must have {n} joints, like the controller")
     if spec.noisy:
         rng = np.random.default_rng(spec.noise_seed)
@@ -364,7 +373,7 @@ def _inputs(sc: Scenario, N: int, n: int, t: np.ndarray) -> LoopInputs:
 
 
 def _arrays(sc: Scenario, N: int, n: int, q0, dq0) -> LoopArrays:
-    t = np.arange(N + 1) * sc.run.dt
+    t = np.arange(N + 1) * sc.run.period
     inp = _inputs(sc, N, n, t)
     if inp.ref is None:
         qd, dqd, ddqd = np.empty((N + 1, n)), np.empty((N + 1, n)), np.empty((0, n))
@@ -374,45 +383,49 @@ def _arrays(sc: Scenario, N: int, n: int, q0, dq0) -> LoopArrays:
     q[0], dq[0] = q0, dq0
     # every row up to a stop is written by the loop (a result never shows the rows after it)
     empty = lambda cols: np.empty((N + 1, cols))  # noqa: E731
+    tau = empty(n)
+    tau_cmd = tau if sc.run.torque_limit is None else empty(n)  # without a box the command is the torque
     return LoopArrays(t, inp.ref_kind, inp.rp, qd, dqd, ddqd, empty(n), inp.td_all, inp.noise_q, inp.noise_dq, q, dq,
-                      empty(n), empty(n), empty(n), empty(3), sc.controller.init_state().S, np.zeros(io_size(n)))
+                      tau, tau_cmd, empty(n), empty(n), empty(3), sc.controller.init_state().S, np.zeros(io_size(n)),
+                      sc.run.limits(n))
 
 
 def _loop_constants(sc: Scenario, hold: int, ref_kind: int) -> tuple:
     """The compiled loop's arguments that do not change during a run: codes, handles, bounds,
-    the models' parameters and the scratch arrays."""
+    the torque box, the models' parameters and the scratch arrays."""
     from ._jit import handle_array
 
     ctrl, spec, n = sc.controller, sc.run, sc.controller.n
     plant, nominal = compiled_form_of(sc.plant), compiled_form_of(ctrl.nominal)
-    codes = np.array([plant.code, nominal.code, hold, ref_kind], dtype=np.int64)
+    codes = np.array([plant.code, nominal.code, hold, ref_kind, int(spec.torque_limit is not None)], dtype=np.int64)
     handles = handle_array([ctrl.handle, plant.handle, nominal.handle])
     bounds = np.array([spec.max_abs_state, spec.max_abs_torque], dtype=float)
-    scratch = (np.empty((8, n)), np.empty((n, n)), np.empty((3, n)))
-    return codes, handles, bounds, plant.params, nominal.params, scratch
+    scratch = (np.empty((8, n)), np.empty((n, n)), np.empty((3, n)), np.empty((4, n)))
+    return codes, handles, bounds, spec.limits(n), plant.params, nominal.params, scratch
 
 
 def _run_compiled(sc: Scenario, a: LoopArrays, hold: int, status: np.ndarray, progress) -> None:
     from .engines.compiled import closed_loop
 
     ctrl, spec = sc.controller, sc.run
-    codes, handles, bounds, p_plant, p_nominal, scratch = _loop_constants(sc, hold, a.ref_kind)
+    codes, handles, bounds, limit, p_plant, p_nominal, scratch = _loop_constants(sc, hold, a.ref_kind)
     K = a.q.shape[0]
     # without progress reports the loop runs in one call; with them, in chunks of 2 %
     every = K if progress is None else max((K - 1) // 50, 1)
     for k0 in range(0, K, every):
         if progress is not None:
             progress(k0 / K)
-        closed_loop(k0, min(k0 + every, K), 0, spec.dt, codes, handles, bounds, p_plant, p_nominal, a.rp,
-                    ctrl.P, ctrl.L, a.S, a.X, *scratch, a.td_all, a.noise_q, a.noise_dq, a.q, a.dq, a.qd, a.dqd,
-                    a.ddqd, a.e1, a.tau, a.s, a.e2, a.xi, status)
+        closed_loop(k0, min(k0 + every, K), 0, spec.period, spec.dt, spec.control_every, codes, handles, bounds, limit,
+                    p_plant, p_nominal, a.rp, ctrl.P, ctrl.L, a.S, a.X, *scratch, a.td_all, a.noise_q, a.noise_dq,
+                    a.q, a.dq, a.qd, a.dqd, a.ddqd, a.e1, a.tau, a.tau_cmd, a.s, a.e2, a.xi, status)
         if status[0]:
             return
 
 
-def _result(a: LoopArrays, k_end: int, info: RunInfo) -> Result:
+def _result(a: LoopArrays, k_end: int, info: RunInfo, m: int = 1) -> Result:
     return Result(a.t[:k_end], a.q[:k_end], a.dq[:k_end], a.qd[:k_end], a.dqd[:k_end], a.e1[:k_end], a.tau[:k_end],
-                  a.td_all[: 2 * k_end - 1 : 2], a.s[:k_end], a.e2[:k_end], a.xi[:k_end], info)
+                  a.td_all[: 2 * m * (k_end - 1) + 1 : 2 * m], a.s[:k_end], a.e2[:k_end], a.xi[:k_end], info,
+                  tau_cmd=None if a.tau_cmd is a.tau else a.tau_cmd[:k_end])
 
 
 def _divergence_message(status: np.ndarray, arrays: dict, t_k: float, step: int, spec) -> tuple[str, str, int]:
@@ -428,8 +441,8 @@ def _divergence_message(status: np.ndarray, arrays: dict, t_k: float, step: int,
 
 def _divergence(a: LoopArrays, info: RunInfo, status: np.ndarray, spec) -> DivergenceError:
     k = int(status[1])
-    msg, name, i = _divergence_message(status, {"tau": a.tau, "s": a.s, "q": a.q, "dq": a.dq}, a.t[k], k, spec)
+    msg, name, i = _divergence_message(status, {"tau": a.tau_cmd, "s": a.s, "q": a.q, "dq": a.dq}, a.t[k], k, spec)
     from dataclasses import replace
 
-    result = _result(a, k + 1, replace(info, status="diverged", message=msg))
+    result = _result(a, k + 1, replace(info, status="diverged", message=msg), spec.control_every)
     return DivergenceError(msg, time=float(a.t[k]), signal=f"{name}[{i}]", result=result)

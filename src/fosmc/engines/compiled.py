@@ -1,7 +1,8 @@
 """The whole closed loop as one compiled function, for any plant and nominal model that declare
 a compiled form (the closed-form two-link arm, a CompiledModel) and any control law.
 
-``closed_loop`` runs rows ``k_start .. k_end - 1`` of the sampled-data loop (the steps of
+``closed_loop`` runs control samples ``k_start .. k_end - 1`` of the sampled-data loop (control
+period ``h``; the plant integrates ``m`` steps of ``hp`` per period) (the steps of
 :mod:`fosmc.engines.step`, inlined) and writes every signal into the caller's arrays; row k is
 sample ``k0 + k`` (``k0`` > 0 when the arrays hold one chunk of a longer run whose logs are
 thinned, ``sim.log_every``; the disturbance, noise and precomputed-reference arrays are then
@@ -22,23 +23,24 @@ from .._jit import kernel, view1, view2
 from ..models.base import TWO_LINK
 from ..models.two_link import two_link_mass_bias_terms, two_link_rk4_terms, two_link_terms
 from ..plants.kernels import plant_step
-from .step import check_control, check_state, control, nominal, plant_inputs, reference, sense
+from .step import check_control, check_state, control, copy_row, nominal, plant_inputs, reference, saturate, sense
 
-# codes: [plant code, nominal code, disturbance hold, reference kind]; handles: [law, plant mass_bias,
+# codes: [plant code, nominal code, disturbance hold, reference kind, 1 when a torque box acts
+# (tau_cmd is then its own array; without one it is tau itself)]; handles: [law, plant mass_bias,
 # nominal mass_bias]; bounds: [max |q|, |dq|; max |tau|]
 
 
 @kernel
 def closed_loop(
-    k_start, k_end, k0, h, codes, handles, bounds, p_true, p_nom, rp, P, L, S, X, rk_w, rk_M, held,
-    td_all, noise_q, noise_dq, q, dq, qd, dqd, ddqd, e1, tau, s, e2, xi, status,
+    k_start, k_end, k0, h, hp, m, codes, handles, bounds, limit, p_true, p_nom, rp, P, L, S, X, rk_w, rk_M, held, sub,
+    td_all, noise_q, noise_dq, q, dq, qd, dqd, ddqd, e1, tau, tau_cmd, s, e2, xi, status,
 ):
     N = q.shape[0] - 1
     n = q.shape[1]
-    plant_code, nominal_code, hold, ref_kind = codes[0], codes[1], codes[2], codes[3]
+    plant_code, nominal_code, hold, ref_kind, boxed = codes[0], codes[1], codes[2], codes[3], codes[4] == 1
     law, plant_mb, nominal_mb = handles[0], handles[1], handles[2]
     max_state, max_tau = bounds[0], bounds[1]
-    shared = plant_code == TWO_LINK and nominal_code == TWO_LINK and noise_q.shape[0] == 0
+    shared = plant_code == TWO_LINK and nominal_code == TWO_LINK and noise_q.shape[0] == 0 and m == 1
     o = 5 * n + n * n
     c2 = s2 = c1 = c12 = 0.0
     for k in range(k_start, k_end):
@@ -50,15 +52,28 @@ def closed_loop(
         else:
             nominal(nominal_code, nominal_mb, p_nom, X, n)
         control(law, P, L, S, X, k, tau, s, e2, xi)
-        if check_control(k, tau, s, max_tau, status):
+        if boxed:  # else tau_cmd is tau itself
+            saturate(k, tau, tau_cmd, limit)
+        if check_control(k, tau_cmd, s, max_tau, status):
             return
         if k == N:
             break
-        td = plant_inputs(hold, k, td_all, held)
-        if shared:
-            two_link_rk4_terms(p_true, c2, s2, c1, c12, q[k], dq[k], tau[k], td, h, q[k + 1], dq[k + 1])
-        else:
-            plant_step(plant_code, plant_mb, p_true, q[k], dq[k], tau[k], td, h, q[k + 1], dq[k + 1], rk_w, rk_M)
+        if m == 1:
+            td = plant_inputs(hold, k, td_all, held)
+            if shared:
+                two_link_rk4_terms(p_true, c2, s2, c1, c12, q[k], dq[k], tau[k], td, h, q[k + 1], dq[k + 1])
+            else:
+                plant_step(plant_code, plant_mb, p_true, q[k], dq[k], tau[k], td, h, q[k + 1], dq[k + 1], rk_w, rk_M)
+        else:  # m integration steps over the control period, tau_k held
+            copy_row(q[k], sub[0])
+            copy_row(dq[k], sub[1])
+            for j in range(m):
+                td = plant_inputs(hold, k * m + j, td_all, held)
+                plant_step(plant_code, plant_mb, p_true, sub[0], sub[1], tau[k], td, hp, sub[2], sub[3], rk_w, rk_M)
+                copy_row(sub[2], sub[0])
+                copy_row(sub[3], sub[1])
+            copy_row(sub[0], q[k + 1])
+            copy_row(sub[1], dq[k + 1])
         if check_state(k + 1, k0, q, dq, max_state, status, ref_kind, rp, h, qd, dqd, ddqd, e1, X):
             return
     status[0] = 0

@@ -18,7 +18,8 @@ def run(sc, arrays, hold: int, status: np.ndarray, progress=None) -> None:
     """Advance ``arrays`` (a :class:`fosmc.simulate.LoopArrays`) from sample 0; stops early with
     ``status`` set when a bound is crossed."""
     a, ctrl, run_spec = arrays, sc.controller, sc.run
-    n, N, h = ctrl.n, a.q.shape[0] - 1, run_spec.dt
+    n, N, h = ctrl.n, a.q.shape[0] - 1, run_spec.period
+    m, hp = run_spec.control_every, run_spec.dt
     max_tau, max_state = float(run_spec.max_abs_torque), float(run_spec.max_abs_state)
     law, P, L, S, X = ctrl.handle, ctrl.P, ctrl.L, a.S, a.X
     form = compiled_form_of(ctrl.nominal)
@@ -27,6 +28,8 @@ def run(sc, arrays, hold: int, status: np.ndarray, progress=None) -> None:
     python_nominal = ctrl.nominal.mass_and_bias
     step_plant = sc.plant.step
     held = np.empty((3, n))
+    sub = np.empty((4, n))
+    limit = a.limit
     every = max(N // 50, 1)
     ref = (a.ref_kind, a.rp, h, a.qd, a.dqd, a.ddqd, a.e1)
     for k in range(N + 1):
@@ -35,12 +38,20 @@ def run(sc, arrays, hold: int, status: np.ndarray, progress=None) -> None:
             python_nominal(xq, xdq, xM0, xb0)
         else:
             sense_nominal_step(k, a.q, a.dq, a.noise_q, a.noise_dq, X, *ref, form.code, form.handle, form.params)
-        if control_step(law, P, L, S, X, k, a.tau, a.s, a.e2, a.xi, max_tau, status):
+        if control_step(law, P, L, S, X, k, a.tau, a.tau_cmd, limit, a.s, a.e2, a.xi, max_tau, status):
             return
         if k == N:
             break
-        inputs_step(hold, k, a.td_all, held)
-        step_plant(a.q[k], a.dq[k], a.tau[k], held, h, a.q[k + 1], a.dq[k + 1])
+        if m == 1:
+            inputs_step(hold, k, a.td_all, held)
+            step_plant(a.q[k], a.dq[k], a.tau[k], held, h, a.q[k + 1], a.dq[k + 1])
+        else:  # m integration steps over the control period, tau_k held
+            sub[0], sub[1] = a.q[k], a.dq[k]
+            for j in range(m):
+                inputs_step(hold, k * m + j, a.td_all, held)
+                step_plant(sub[0], sub[1], a.tau[k], held, hp, sub[2], sub[3])
+                sub[0], sub[1] = sub[2], sub[3]
+            a.q[k + 1], a.dq[k + 1] = sub[0], sub[1]
         if state_step(k + 1, a.q, a.dq, max_state, status, *ref, X):
             return
         if progress is not None and k % every == 0:

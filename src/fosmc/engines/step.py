@@ -9,10 +9,13 @@ One sample k, in order:
 3. the nominal model at the measured state into X (``nominal``; engines with a Python-evaluated
    nominal model do this step from Python);
 4. ``control``: the law's kernel, its outputs into the logs at k;
-5. ``check_control``: tau_k within bounds and s_k finite;
-6. the plant over [t_k, t_k + h] with tau_k held (``plant_inputs`` gives the disturbance rows:
-   the RK4 stage samples, or tau_d(t_k) held), then ``check_state`` on (q_{k+1}, dq_{k+1})
-   (which, on a stop, also fills the reference row k+1 of the partial result).
+5. ``saturate``: the actuator's torque box (``actuator.torque_limit``): the law's command is
+   logged as tau_cmd_k, the applied torque as tau_k;
+6. ``check_control``: the command within bounds and s_k finite;
+7. the plant over the control period [t_k, t_k + h_c] with tau_k held, in ``m = h_c / h_p``
+   integration steps of h_p (``plant_inputs`` gives each step's disturbance rows: the RK4 stage
+   samples, or tau_d held over the step), then ``check_state`` on (q_{k+1}, dq_{k+1}) (which, on
+   a stop, also fills the reference row k+1 of the partial result).
 
 The compiled loop inlines these; the Python-driven engine calls the compiled wrappers at the
 end of this module once per sample around its Python plant, so both run the same code. A new
@@ -112,8 +115,23 @@ def control(law, P, L, S, X, k, tau, s, e2, xi):
 
 
 @kernel(inline=True)
-def check_control(k, tau, s, max_tau, status):
-    return _check_pair(k, tau, s, max_tau, _NO_BOUND, 0, status)
+def saturate(k, tau, tau_cmd, limit):
+    """tau_cmd[k] <- the law's torque; tau[k] <- it clipped to [-limit, limit] per joint (the
+    torque the actuator applies; an infinite limit leaves it unchanged, NaN stays NaN)."""
+    for i in range(tau.shape[1]):
+        x = tau[k, i]
+        tau_cmd[k, i] = x
+        if x > limit[i]:
+            tau[k, i] = limit[i]
+        elif x < -limit[i]:
+            tau[k, i] = -limit[i]
+
+
+@kernel(inline=True)
+def check_control(k, tau_cmd, s, max_tau, status):
+    """The law's commanded torque within max_tau and s_k finite (a saturated actuator does not
+    hide a command that diverges)."""
+    return _check_pair(k, tau_cmd, s, max_tau, _NO_BOUND, 0, status)
 
 
 @kernel(inline=True)
@@ -125,6 +143,12 @@ def check_state(k, k0, q, dq, max_state, status, ref_kind, rp, h, qd, dqd, ddqd,
         reference(ref_kind, rp, (k + k0) * h, k, q, qd, dqd, ddqd, e1, X)
         return True
     return False
+
+
+@kernel(inline=True)
+def copy_row(src, dst):
+    for i in range(src.shape[0]):
+        dst[i] = src[i]
 
 
 @kernel(inline=True)
@@ -156,10 +180,11 @@ def sense_nominal_step(k, q, dq, noise_q, noise_dq, X, ref_kind, rp, h, qd, dqd,
 
 
 @kernel
-def control_step(law, P, L, S, X, k, tau, s, e2, xi, max_tau, status):
-    """control + check_control; True when the run must stop."""
+def control_step(law, P, L, S, X, k, tau, tau_cmd, limit, s, e2, xi, max_tau, status):
+    """control + saturate + check_control; True when the run must stop."""
     control(law, P, L, S, X, k, tau, s, e2, xi)
-    return check_control(k, tau, s, max_tau, status)
+    saturate(k, tau, tau_cmd, limit)
+    return check_control(k, tau_cmd, s, max_tau, status)
 
 
 @kernel
