@@ -45,7 +45,7 @@ def test_logged_signals_are_consistent():
 
 def test_divergence_reports_time_and_signal_and_keeps_the_partial_result():
     ctrl, kw = _paper(t_final=1.0, dt=1e-3, max_abs_torque=1e7)
-    with pytest.warns(StepSizeWarning, match=r"sim.dt = 0.001 s is likely to make the sampled loop diverge"):
+    with pytest.warns(StepSizeWarning, match=r"the control period \(sim.control_dt, default sim.dt\) = 0.001 s is likely to make the sampled loop diverge"):
         with pytest.raises(DivergenceError, match=r"simulation diverged at t = [0-9.]+ s \(step \d+\): tau\[\d\] = .* exceeds the bound 1e\+07") as info:
             loop(CompiledPlant(TwoLinkArm()), ctrl, paper_reference(), paper_disturbance(), **kw)
     err = info.value

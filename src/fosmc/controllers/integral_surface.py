@@ -209,7 +209,8 @@ class _IntegralSurface(FractionalSMC):
             return None
         verdict = "diverge" if r >= DIVERGENCE_RATIO else "ring (torque spikes)"
         return (
-            f"sim.dt = {dt:g} s is likely to make the sampled loop {verdict}: sigma3 D^beta e2 feeds back "
+            f"the control period (sim.control_dt, default sim.dt) = {dt:g} s is likely to make the sampled loop "
+            f"{verdict}: sigma3 D^beta e2 feeds back "
             f"a = {a:.3f} of each step's change and dt*sigma5*gamma2/(1-a) = {r:.2f} (>= {RINGING_RATIO}); "
             "use a smaller step (the paper's gains converge at dt <= 2e-4 s)"
         )
