@@ -70,8 +70,8 @@ def build_controller(cfg: Config, nominal) -> Any:
     """The controller of ``cfg.controller.kind`` on ``nominal``, from the keys its law reads."""
     law = registry.get(cfg.controller.kind)
     table = {k: v for k, v in cfg.controller.model_dump().items() if k not in ("kind", "nominal_masses")}
-    period = cfg.sim.dt if cfg.sim.control_dt is None else cfg.sim.control_dt  # the law runs at its own period
-    return law(nominal, **law.from_config(ControllerKeys(table)), dt=period, horizon=cfg.sim.t_final)
+    return law(nominal, **law.from_config(ControllerKeys(table)), dt=run_spec(cfg).period,  # the law's own period
+               horizon=cfg.sim.t_final)
 
 
 def run_spec(cfg: Config) -> RunSpec:
@@ -80,14 +80,7 @@ def run_spec(cfg: Config) -> RunSpec:
                    max_abs_state=s.max_abs_state, max_abs_torque=s.max_abs_torque, noise_q=s.noise_q,
                    noise_dq=s.noise_dq, noise_seed=cfg.seed if s.noise_seed is None else s.noise_seed,
                    disturbance_hold=cfg.disturbance.hold, log_every=s.log_every, control_dt=s.control_dt,
-                   torque_limit=_torque_limit(cfg))
-
-
-def _torque_limit(cfg: Config) -> tuple[float, ...] | None:
-    limit = cfg.actuator.torque_limit
-    if limit is None:
-        return None
-    return (float(limit),) if isinstance(limit, (int, float)) else tuple(float(v) for v in limit)
+                   torque_limit=None if (box := cfg.actuator.torque_limit) is None else tuple(np.atleast_1d(box)))
 
 
 def reference_of(cfg: Config, n: int | None = None):

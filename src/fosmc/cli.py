@@ -16,7 +16,7 @@ import click
 # config model is defined (40 ms with the test extras installed); fosmc's configs need none
 os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
 
-from .errors import ConfigError, ConfigWarning, DivergenceError, FosmcError, StepSizeWarning
+from .errors import ConfigWarning, DivergenceError, FosmcError, StepSizeWarning
 
 EXIT_CODES = """\b
 Exit status:
@@ -283,10 +283,7 @@ def claims(names: tuple[str, ...], out: str, quick: bool, workers: int | None, s
         if done == total or done % max(total // 10, 1) == 0:
             click.echo(f"[{name}] {done}/{total} runs  {time.perf_counter() - t0:6.1f} s", err=True)
 
-    try:
-        res = run_claims(out, list(names) or None, quick=quick, workers=workers, scheduler=scheduler, progress=progress)
-    except ConfigError as e:
-        _fail(str(e))
+    res = run_claims(out, list(names) or None, quick=quick, workers=workers, scheduler=scheduler, progress=progress)
     for name, c in res["claims"].items():
         click.echo(f"{name}: {c['verdict']}\n")
     click.echo(f"wrote {res['report']} in {res['wall_time']:.1f} s")
@@ -316,26 +313,23 @@ def tune(config: str, out: str, trials: int, params: tuple[str, ...], ranges: tu
     from .tune import Objective
     from .tune import tune as do_tune
 
-    try:
-        cfg = load_config(config, _overrides(sets))
-        parsed = {}
-        for item in ranges:
-            name, _, values = item.partition("=")
-            lo_hi = _numbers((values,), f"--range {name}")
-            if len(lo_hi) != 2:
-                _fail(f"--range {item!r}: expected GAIN=LO,HI, e.g. sigma3=0.1,1")
-            parsed[name.strip()] = (lo_hi[0], lo_hi[1])
-        with click.progressbar(length=trials, label=f"tuning {cfg.name}", file=sys.stderr, show_eta=True) as bar:
-            seen = [0]
+    cfg = load_config(config, _overrides(sets))
+    parsed = {}
+    for item in ranges:
+        name, _, values = item.partition("=")
+        lo_hi = _numbers((values,), f"--range {name}")
+        if len(lo_hi) != 2:
+            _fail(f"--range {item!r}: expected GAIN=LO,HI, e.g. sigma3=0.1,1")
+        parsed[name.strip()] = (lo_hi[0], lo_hi[1])
+    with click.progressbar(length=trials, label=f"tuning {cfg.name}", file=sys.stderr, show_eta=True) as bar:
+        seen = [0]
 
-            def progress(done: int, total: int) -> None:
-                bar.update(done - seen[0])
-                seen[0] = done
+        def progress(done: int, total: int) -> None:
+            bar.update(done - seen[0])
+            seen[0] = done
 
-            res = do_tune(cfg, out, trials=trials, params=list(params) or None, ranges=parsed,
-                          objective=Objective(effort, chattering), seed=seed, workers=workers, progress=progress)
-    except ConfigError as e:
-        _fail(str(e))
+        res = do_tune(cfg, out, trials=trials, params=list(params) or None, ranges=parsed,
+                      objective=Objective(effort, chattering), seed=seed, workers=workers, progress=progress)
     click.echo(f"{res['trials']} trials in the study ({res['complete']} converged, {res['pruned']} pruned); "
                f"best objective {res['best_value']:.6g}")
     click.echo(json.dumps(res["best_params"]))
@@ -378,10 +372,7 @@ def model_inspect(path: str, q: tuple[str, ...], dq: tuple[str, ...], gravity: s
     g = _numbers((gravity,), "--gravity") if gravity else None
     if g is not None and len(g) != 3:
         _fail("--gravity needs 3 values, e.g. 0,0,-9.81")
-    try:
-        info = inspect_model(path, _numbers(q, "--q"), _numbers(dq, "--dq"), gravity=g)
-    except ConfigError as e:
-        _fail(str(e))
+    info = inspect_model(path, _numbers(q, "--q"), _numbers(dq, "--dq"), gravity=g)
     click.echo(json.dumps(info, indent=2) if as_json else format_report(info))
 
 

@@ -28,6 +28,7 @@ from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, Strict, Validati
 from .controllers import registry
 from .controllers.keys import ControllerKeys
 from .errors import ConfigError, ConfigWarning
+from .scenario import steps_per_period
 
 # Strict scalar types: a quoted number is not a number, true is not 1, and every number is
 # finite (``Bound`` alone may be ``inf``: a divergence bound that never trips). An integer is a
@@ -62,11 +63,9 @@ class SimConfig(_Strict):
     @model_validator(mode="after")
     def _enough_steps(self) -> "SimConfig":
         period, key = (self.dt, "sim.dt") if self.control_dt is None else (self.control_dt, "sim.control_dt")
-        if self.control_dt is not None:
-            ratio = self.control_dt / self.dt
-            if self.control_dt < self.dt or abs(ratio - round(ratio)) > 1e-9 * ratio:
-                raise ConfigError(f"sim.control_dt = {self.control_dt!r} must be an integer multiple of sim.dt = "
-                                  f"{self.dt!r} (>= it): the plant integrates whole steps per control period")
+        if self.control_dt is not None and steps_per_period(self.control_dt, self.dt) is None:
+            raise ConfigError(f"sim.control_dt = {self.control_dt!r} must be an integer multiple of sim.dt = "
+                              f"{self.dt!r} (>= it): the plant integrates whole steps per control period")
         steps = round(self.t_final / period)
         if steps < MIN_STEPS:
             raise ConfigError(f"sim.t_final = {self.t_final!r} with {key} = {period!r} is {steps} step(s): a run needs "

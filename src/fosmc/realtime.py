@@ -24,6 +24,7 @@ import numpy as np
 from ._jit import call_law, handle_array, kernel, view2
 from .controllers.layout import io_size
 from .errors import ShapeError
+from .scenario import torque_box
 from .models.base import compiled_form_of
 from .plants.kernels import mass_bias
 from .references import reference_eval
@@ -80,10 +81,7 @@ class RealTimeController:
         self._out = o + n
         self._tau = np.zeros(n)
         self._tau_cmd = np.zeros(n)
-        from .scenario import RunSpec
-
-        box = None if torque_limit is None else tuple(np.atleast_1d(np.asarray(torque_limit, dtype=float)))
-        self._limit = RunSpec(dt=1.0, t_final=10.0, q0=(0.0,), dq0=(0.0,), torque_limit=box).limits(n)
+        self._limit = torque_box(torque_limit, n)
         self._shape = (n,)
         self.n = n
         self.dt = controller.dt

@@ -136,7 +136,9 @@ class Result:
         full = None
         if keep_full:
             full = self.full or MetricSignals(self.t, self.e1, self.tau, self.xi, self.tau_cmd)
-        return Result(**{name: getattr(self, name)[idx] for name in SIGNALS}, info=self.info, full=full)
+        arrays = {name: getattr(self, name)[idx] for name in SIGNALS if name != "tau_cmd"}
+        boxed = self.tau_cmd is not self.tau
+        return Result(**arrays, info=self.info, full=full, tau_cmd=self.tau_cmd[idx] if boxed else None)
 
     def signals(self) -> dict[str, np.ndarray]:
         return {name: getattr(self, name) for name in SIGNALS}

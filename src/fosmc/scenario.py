@@ -18,6 +18,29 @@ from .errors import OptionError
 HOLDS = ("auto", "stage", "step")
 
 
+def steps_per_period(control_dt: float, dt: float) -> int | None:
+    """How many plant steps of ``dt`` make one control period ``control_dt`` (None when it is
+    not a whole number >= 1: the plant integrates whole steps per period)."""
+    ratio = control_dt / dt
+    m = round(ratio)
+    return m if m >= 1 and abs(ratio - m) <= 1e-9 * ratio else None
+
+
+def torque_box(limit, n: int) -> np.ndarray:
+    """``actuator.torque_limit`` (None, one value or one per joint) as n per-joint limits,
+    infinite where there is none."""
+    if limit is None:
+        return np.full(n, np.inf)
+    values = np.atleast_1d(np.asarray(limit, dtype=float))
+    if values.size == 0 or not np.all(values > 0):
+        raise OptionError("actuator.torque_limit", values.tolist(), "> 0 per joint (N m)")
+    if values.size == 1:
+        return np.full(n, values[0])
+    if values.size != n:
+        raise OptionError("actuator.torque_limit", values.tolist(), f"one value or {n} (one per joint)")
+    return values
+
+
 @dataclass(frozen=True)
 class RunSpec:
     """The settings of one run.
@@ -64,18 +87,14 @@ class RunSpec:
             raise OptionError("sim.noise_seed", self.noise_seed, "an integer >= 0")
         if self.control_dt is not None:
             c = self.control_dt
-            if not (isinstance(c, (int, float)) and math.isfinite(c) and c >= self.dt):
-                raise OptionError("sim.control_dt", c, f">= sim.dt = {self.dt:g} s")
-            ratio = c / self.dt
-            if abs(ratio - round(ratio)) > 1e-9 * ratio:
+            if not (isinstance(c, (int, float)) and math.isfinite(c) and steps_per_period(c, self.dt)):
                 raise OptionError("sim.control_dt", c, f"an integer multiple of sim.dt = {self.dt:g} s",
-                                  reason=f"is not an integer multiple of sim.dt = {self.dt:g} s (ratio {ratio:.6g}): "
-                                         "the plant integrates whole steps per control period")
+                                  reason=f"is not an integer multiple (>= 1) of sim.dt = {self.dt:g} s: the plant "
+                                         "integrates whole steps per control period")
         if self.torque_limit is not None:
-            limits = tuple(float(v) for v in self.torque_limit)
-            if not limits or not all(v > 0 for v in limits):
-                raise OptionError("actuator.torque_limit", list(self.torque_limit), "> 0 per joint (N m)")
-            object.__setattr__(self, "torque_limit", limits)
+            values = tuple(float(v) for v in self.torque_limit)
+            torque_box(values, len(values))  # every value > 0
+            object.__setattr__(self, "torque_limit", values)
         if self.disturbance_hold not in HOLDS:
             raise OptionError("disturbance.hold", self.disturbance_hold, f"one of {HOLDS}")
         object.__setattr__(self, "q0", tuple(float(v) for v in self.q0))
@@ -89,7 +108,7 @@ class RunSpec:
     @property
     def control_every(self) -> int:
         """m: plant integration steps per control period."""
-        return 1 if self.control_dt is None else int(round(self.control_dt / self.dt))
+        return 1 if self.control_dt is None else steps_per_period(self.control_dt, self.dt)
 
     @property
     def steps(self) -> int:
@@ -98,13 +117,7 @@ class RunSpec:
 
     def limits(self, n: int) -> np.ndarray:
         """The torque box as n per-joint limits (infinite when there is none)."""
-        if self.torque_limit is None:
-            return np.full(n, np.inf)
-        if len(self.torque_limit) == 1:
-            return np.full(n, self.torque_limit[0])
-        if len(self.torque_limit) != n:
-            raise OptionError("actuator.torque_limit", list(self.torque_limit), f"one value or {n} (one per joint)")
-        return np.array(self.torque_limit, dtype=float)
+        return torque_box(self.torque_limit, n)
 
     @property
     def noisy(self) -> bool:
