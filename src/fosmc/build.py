@@ -70,17 +70,22 @@ def build_controller(cfg: Config, nominal) -> Any:
     """The controller of ``cfg.controller.kind`` on ``nominal``, from the keys its law reads."""
     law = registry.get(cfg.controller.kind)
     table = {k: v for k, v in cfg.controller.model_dump().items() if k not in ("kind", "nominal_masses")}
-    return law(nominal, **law.from_config(ControllerKeys(table)), dt=run_spec(cfg).period,  # the law's own period
-               horizon=cfg.sim.t_final)
+    kwargs = law.from_config(ControllerKeys(table))
+    if getattr(law, "reads_actuator", False):  # a law that projects onto the actuator's box itself
+        kwargs.update(torque_limit=run_spec(cfg).torque_limit, rate_limit=cfg.actuator.rate_limit)
+    return law(nominal, **kwargs, dt=run_spec(cfg).period, horizon=cfg.sim.t_final)  # the law's own period
 
 
 def run_spec(cfg: Config) -> RunSpec:
-    s = cfg.sim
+    s, sensor = cfg.sim, cfg.sensor
+    noise_q, noise_dq = cfg.noise()
     return RunSpec(dt=s.dt, t_final=s.t_final, q0=tuple(cfg.initial.q0), dq0=tuple(cfg.initial.dq0),
-                   max_abs_state=s.max_abs_state, max_abs_torque=s.max_abs_torque, noise_q=s.noise_q,
-                   noise_dq=s.noise_dq, noise_seed=cfg.seed if s.noise_seed is None else s.noise_seed,
+                   max_abs_state=s.max_abs_state, max_abs_torque=s.max_abs_torque, noise_q=noise_q,
+                   noise_dq=noise_dq, noise_seed=cfg.seed if s.noise_seed is None else s.noise_seed,
                    disturbance_hold=cfg.disturbance.hold, log_every=s.log_every, control_dt=s.control_dt,
-                   torque_limit=None if (box := cfg.actuator.torque_limit) is None else tuple(np.atleast_1d(box)))
+                   torque_limit=None if (box := cfg.actuator.torque_limit) is None else tuple(np.atleast_1d(box)),
+                   rate_limit=cfg.actuator.rate_limit, delay=sensor.delay, q_resolution=sensor.q_resolution,
+                   velocity=sensor.velocity, velocity_cutoff=sensor.velocity_cutoff)
 
 
 def reference_of(cfg: Config, n: int | None = None):

@@ -52,8 +52,8 @@ class SimConfig(_Strict):
     t_final: Num = Field(10.0, gt=0, description="horizon (s)")
     max_abs_state: Bound = Field(1e4, gt=0, allow_inf_nan=True, description="divergence bound on |q| and |dq|")
     max_abs_torque: Bound = Field(1e9, gt=0, allow_inf_nan=True, description="divergence bound on |tau|")
-    noise_q: Num = Field(0.0, ge=0, description="std of the white noise on measured q (rad)")
-    noise_dq: Num = Field(0.0, ge=0, description="std of the white noise on measured dq (rad/s)")
+    noise_q: Num = Field(0.0, ge=0, description="older spelling of sensor.noise_q (still read)")
+    noise_dq: Num = Field(0.0, ge=0, description="older spelling of sensor.noise_dq (still read)")
     noise_seed: Int | None = Field(None, ge=0, description="seed of the measurement noise; default: the config's seed "
                                    "(a study gives each run its own)")
     log_every: Int = Field(1, ge=1, description="keep every log_every-th sample in the result (metrics use all)")
@@ -78,6 +78,32 @@ class ActuatorConfig(_Strict):
 
     torque_limit: Pos | list[Pos] | None = Field(None, description="|tau_i| <= limit (N m): one value or one per "
                                                  "joint; the law's command is logged as tau_cmd")
+    rate_limit: Pos | None = Field(None, description="|tau_k - tau_(k-1)| <= rate_limit * control_dt per joint "
+                                   "(N m/s), from tau = 0 before the first sample")
+
+
+class SensorConfig(_Strict):
+    """What the controller measures: the true state through delay, quantisation, differencing
+    and noise (the logs keep the true state)."""
+
+    delay: Int = Field(0, ge=0, description="whole control periods between measurement and actuation")
+    q_resolution: NonNeg = Field(0.0, description="encoder step (rad): q is rounded to a multiple of it (0: exact); "
+                                 "2^16 counts per revolution is 2 pi / 65536 = 9.587e-5")
+    velocity: Literal["true", "difference"] = Field("true", description="dq measured, or the backward difference "
+                                                    "of the measured q over the control period")
+    velocity_cutoff: Pos | None = Field(None, description="first-order low-pass on the differenced velocity (Hz)")
+    noise_q: NonNeg = Field(0.0, description="std of the white noise on measured q (rad), before quantisation")
+    noise_dq: NonNeg = Field(0.0, description="std of the white noise on measured dq (rad/s; velocity = 'true')")
+
+    @model_validator(mode="after")
+    def _cutoff_needs_difference(self) -> "SensorConfig":
+        if self.velocity_cutoff is not None and self.velocity != "difference":
+            raise ConfigError("sensor.velocity_cutoff filters the differenced velocity: set sensor.velocity = "
+                              "'difference' (or drop velocity_cutoff)")
+        if self.noise_dq > 0 and self.velocity == "difference":
+            raise ConfigError("sensor.noise_dq is noise on a measured velocity; with sensor.velocity = 'difference' "
+                              "the velocity comes from q (use sensor.noise_q)")
+        return self
 
 
 class PlantConfig(_Strict):
@@ -227,12 +253,26 @@ class Config(_Strict):
     sim: SimConfig = SimConfig()
     plant: PlantConfig = PlantConfig()
     actuator: ActuatorConfig = ActuatorConfig()
+    sensor: SensorConfig = SensorConfig()
     controller: ControllerConfig = Field(default_factory=ControllerConfig)
     reference: ReferenceConfig = ReferenceConfig()
     disturbance: DisturbanceConfig = DisturbanceConfig()
     uncertainty: UncertaintyConfig = UncertaintyConfig()
     initial: InitialConfig = InitialConfig()
     metrics: MetricsConfig = MetricsConfig()
+
+    @model_validator(mode="after")
+    def _one_noise_spelling(self) -> "Config":
+        for key in ("noise_q", "noise_dq"):
+            old, new = getattr(self.sim, key), getattr(self.sensor, key)
+            if old and new and old != new:
+                raise ConfigError(f"sim.{key} = {old!r} and sensor.{key} = {new!r}: sim.{key} is the older "
+                                  f"spelling of sensor.{key}; give one")
+        return self
+
+    def noise(self) -> tuple[float, float]:
+        """The measurement noise (std on q, on dq), from sensor.* or the older sim.* keys."""
+        return (self.sensor.noise_q or self.sim.noise_q, self.sensor.noise_dq or self.sim.noise_dq)
 
     def to_dict(self) -> dict[str, Any]:
         return self.model_dump(mode="json")

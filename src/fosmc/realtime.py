@@ -21,9 +21,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._jit import call_law, handle_array, kernel, view2
+from ._jit import call_law, handle_array, kernel, view1, view2
+from .engines.step import saturate
 from .controllers.layout import io_size
-from .errors import ShapeError
+from .errors import OptionError, ShapeError
 from .scenario import torque_box
 from .models.base import compiled_form_of
 from .plants.kernels import mass_bias
@@ -35,9 +36,10 @@ PYTHON_NOMINAL = -1
 
 
 @kernel
-def rt_step(I, P, L, W, X, R, p_nom, limit, t, q, dq, tau, tau_cmd):
+def rt_step(I, P, L, W, X, R, p_nom, limit, rate_h, t, q, dq, tau, tau_cmd):
     """W = [the law's S, steps taken]; X the law's input/output vector; R the reference; the
-    command clipped to [-limit, limit] (the loops' ``saturate``) is the torque returned."""
+    command clipped to [-limit, limit] and to the last torque +- rate_h (the loops'
+    ``saturate``; rate_h = rate_limit * dt, inf: none) is the torque returned."""
     n = L[0]
     o = 5 * n + n * n
     for i in range(n):
@@ -47,20 +49,24 @@ def rt_step(I, P, L, W, X, R, p_nom, limit, t, q, dq, tau, tau_cmd):
     if I[_NOMINAL] != PYTHON_NOMINAL:
         mass_bias(I[_NOMINAL], I[_NOMINAL_HANDLE], p_nom, X[0:n], X[n : 2 * n],
                   view2(X, 5 * n, n, n), X[o : o + n])
-    call_law(I[_LAW], P, L, W[: W.shape[0] - 1], X)
+    call_law(I[_LAW], P, L, W[: W.shape[0] - 1 - n], X)
     W[W.shape[0] - 1] += 1.0
     for i in range(n):
-        x = X[o + n + i]
-        tau_cmd[i] = x
-        tau[i] = limit[i] if x > limit[i] else (-limit[i] if x < -limit[i] else x)
+        tau[i] = X[o + n + i]
+    saturate(0, view2(tau, 0, 1, n), view2(tau_cmd, 0, 1, n), limit, rate_h, view1(W, W.shape[0] - 1 - n, n))
 
 
 class RealTimeController:
     """Allocation-free ``step(t, q, dq) -> tau`` around an existing controller and reference;
-    ``torque_limit`` (one value or one per joint, N m) clips the returned torque as the loops'
-    actuator box does, and ``tau_cmd`` is then the law's unclipped command."""
+    ``torque_limit`` (one value or one per joint, N m) and ``rate_limit`` (N m/s) bound the
+    returned torque as the loops' actuator does (the rate from tau = 0 before the first step),
+    and ``tau_cmd`` is then the law's command. A law built with the implicit discretisation
+    projects onto its own box (``[actuator]`` of its config) before this.
 
-    def __init__(self, controller, reference, *, torque_limit=None):
+    The measurement chain of the simulations (``[sensor]``: delay, quantisation, differenced
+    velocity, noise) is not modelled here: on hardware q and dq come from the real sensors."""
+
+    def __init__(self, controller, reference, *, torque_limit=None, rate_limit=None):
         if not hasattr(reference, "packed"):
             raise TypeError(f"RealTimeController needs a compiled reference; {type(reference).__name__} has none")
         n = controller.n
@@ -72,7 +78,8 @@ class RealTimeController:
         self._P, self._L = controller.P, controller.L
         self._R = np.ascontiguousarray(rp, dtype=float)
         self._p_nom = np.zeros(1) if form is None else form.params
-        self._W0 = np.concatenate([controller.layout.S0, [0.0]])
+        # [the law's S, the last applied torque (rate limit), steps taken]
+        self._W0 = np.concatenate([controller.layout.S0, np.zeros(n), [0.0]])
         self._W = self._W0.copy()
         self._X = np.zeros(io_size(n))
         o = 5 * n + n * n
@@ -82,6 +89,9 @@ class RealTimeController:
         self._tau = np.zeros(n)
         self._tau_cmd = np.zeros(n)
         self._limit = torque_box(torque_limit, n)
+        if rate_limit is not None and not (isinstance(rate_limit, (int, float)) and 0 < rate_limit < np.inf):
+            raise OptionError("rate_limit", rate_limit, "> 0 (N m/s), finite")
+        self._rate_h = np.inf if rate_limit is None else float(rate_limit) * controller.dt
         self._shape = (n,)
         self.n = n
         self.dt = controller.dt
@@ -93,8 +103,8 @@ class RealTimeController:
             raise ShapeError(f"q and dq must have shape {self._shape}, got {q.shape} and {dq.shape}")
         if self._nominal is not None:
             self._nominal.mass_and_bias(q, dq, self._M0, self._b0)
-        rt_step(self._I, self._P, self._L, self._W, self._X, self._R, self._p_nom, self._limit, t, q, dq, self._tau,
-                self._tau_cmd)
+        rt_step(self._I, self._P, self._L, self._W, self._X, self._R, self._p_nom, self._limit, self._rate_h, t, q, dq,
+                self._tau, self._tau_cmd)
         return self._tau
 
     @property

@@ -16,6 +16,7 @@ import numpy as np
 from .errors import OptionError
 
 HOLDS = ("auto", "stage", "step")
+VELOCITIES = ("true", "difference")
 
 
 def steps_per_period(control_dt: float, dt: float) -> int | None:
@@ -72,6 +73,11 @@ class RunSpec:
     log_every: int = 1
     control_dt: float | None = None
     torque_limit: tuple[float, ...] | None = None
+    rate_limit: float | None = None
+    delay: int = 0
+    q_resolution: float = 0.0
+    velocity: str = "true"
+    velocity_cutoff: float | None = None
 
     def __post_init__(self) -> None:
         for name, v in (("sim.dt", self.dt), ("sim.t_final", self.t_final), ("sim.max_abs_state", self.max_abs_state),
@@ -95,6 +101,20 @@ class RunSpec:
             values = tuple(float(v) for v in self.torque_limit)
             torque_box(values, len(values))  # every value > 0
             object.__setattr__(self, "torque_limit", values)
+        if self.rate_limit is not None and not (isinstance(self.rate_limit, (int, float)) and self.rate_limit > 0
+                                                and math.isfinite(self.rate_limit)):
+            raise OptionError("actuator.rate_limit", self.rate_limit, "> 0 (N m/s)")
+        if not (isinstance(self.delay, int) and not isinstance(self.delay, bool) and self.delay >= 0):
+            raise OptionError("sensor.delay", self.delay, "an integer >= 0 (control periods)")
+        if not (isinstance(self.q_resolution, (int, float)) and self.q_resolution >= 0
+                and math.isfinite(self.q_resolution)):
+            raise OptionError("sensor.q_resolution", self.q_resolution, ">= 0 (rad)")
+        if self.velocity not in VELOCITIES:
+            raise OptionError("sensor.velocity", self.velocity, f"one of {list(VELOCITIES)}")
+        c = self.velocity_cutoff
+        if c is not None and not (self.velocity == "difference" and isinstance(c, (int, float)) and c > 0
+                                  and math.isfinite(c)):
+            raise OptionError("sensor.velocity_cutoff", c, "> 0 (Hz), with sensor.velocity = 'difference'")
         if self.disturbance_hold not in HOLDS:
             raise OptionError("disturbance.hold", self.disturbance_hold, f"one of {HOLDS}")
         object.__setattr__(self, "q0", tuple(float(v) for v in self.q0))
@@ -122,6 +142,32 @@ class RunSpec:
     @property
     def noisy(self) -> bool:
         return self.noise_q > 0 or self.noise_dq > 0
+
+    @property
+    def actuated(self) -> bool:
+        """A torque box or a rate limit stands between the law's command and the plant."""
+        return self.torque_limit is not None or self.rate_limit is not None
+
+    @property
+    def exact_sensor(self) -> bool:
+        """The controller reads the true (q, dq), perhaps plus white noise."""
+        return self.delay == 0 and self.q_resolution == 0 and self.velocity == "true"
+
+    def loop_params(self) -> np.ndarray:
+        """The loop's sensor and actuator settings (engines.step.LOOP_* layout): [1 when the
+        sensor is not exact, delay, q_resolution, 1 for differenced velocity, the low-pass
+        coefficient (1: none), rate_limit * control period (inf: none)]."""
+        h = self.period
+        alpha = 1.0 if self.velocity_cutoff is None else -math.expm1(-2 * math.pi * self.velocity_cutoff * h)
+        rate = math.inf if self.rate_limit is None else self.rate_limit * h
+        return np.array([float(not self.exact_sensor), self.delay, self.q_resolution,
+                         float(self.velocity == "difference"), alpha, rate])
+
+    def loop_state(self, n: int) -> np.ndarray:
+        """The loop's own state, carried across chunks: [the last applied torque (n), the last
+        measured q (n), the filtered velocity (n), samples sensed, the delay line of (q, dq)
+        measurements ((delay + 1) x 2n)]."""
+        return np.zeros(3 * n + 1 + (self.delay + 1) * 2 * n)
 
 
 @dataclass(frozen=True)

@@ -63,6 +63,8 @@ class LoopArrays:
     S: np.ndarray
     X: np.ndarray
     limit: np.ndarray  # the torque box per joint (inf: none)
+    lp: np.ndarray  # the sensor's and actuator's settings (RunSpec.loop_params)
+    ls: np.ndarray  # their state, advanced by the loop (RunSpec.loop_state)
 
 
 def compiled_unavailable(sc: Scenario) -> str | None:
@@ -232,7 +234,7 @@ def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, inf
     keep = thin_index(K, spec.log_every)
     t = np.arange(K) * h
     e1, tau, xi = np.empty((K, n)), np.empty((K, n)), np.empty((K, 3))
-    tau_cmd = tau if spec.torque_limit is None else np.empty((K, n))
+    tau_cmd = np.empty((K, n)) if spec.actuated else tau
     logs = {name: np.empty((keep.size, n)) for name in ("q", "dq", "qd", "dqd", "s", "e2")}
     inp = _inputs(sc, N, n, t)
     ref, td_all, noise_q, noise_dq = inp.ref, inp.td_all, inp.noise_q, inp.noise_dq
@@ -241,6 +243,7 @@ def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, inf
     buf["q"][0], buf["dq"][0] = q0, dq0
     S, X = ctrl.init_state().S, np.zeros(io_size(n))
     codes, handles, bounds, limit, p_plant, p_nominal, scratch = _loop_constants(sc, hold, inp.ref_kind)
+    lp, ls = spec.loop_params(), spec.loop_state(n)
     status = np.zeros(4, dtype=np.int64)
     empty = np.empty((0, n))
     k0 = 0
@@ -256,7 +259,7 @@ def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, inf
             qd, dqd, ddqd = ref[0][k0 : k1 + 1], ref[1][k0 : k1 + 1], ref[2][k0 : k1 + 1]
         nq = noise_q[k0 : k1 + 1] if noise_q.shape[0] else empty
         ndq = noise_dq[k0 : k1 + 1] if noise_dq.shape[0] else empty
-        closed_loop(0, r if last else r - 1, k0, h, spec.dt, m, codes, handles, bounds, limit, p_plant, p_nominal,
+        closed_loop(0, r if last else r - 1, k0, h, spec.dt, m, codes, handles, bounds, limit, lp, ls, p_plant, p_nominal,
                     inp.rp, ctrl.P, ctrl.L, S, X, *scratch, td_all[2 * m * k0 : 2 * m * k1 + 1], nq, ndq, v["q"],
                     v["dq"], qd, dqd, ddqd, e1[k0 : k1 + 1], tau[k0 : k1 + 1], tau_cmd[k0 : k1 + 1], v["s"], v["e2"],
                     xi[k0 : k1 + 1], status)
@@ -384,10 +387,10 @@ def _arrays(sc: Scenario, N: int, n: int, q0, dq0) -> LoopArrays:
     # every row up to a stop is written by the loop (a result never shows the rows after it)
     empty = lambda cols: np.empty((N + 1, cols))  # noqa: E731
     tau = empty(n)
-    tau_cmd = tau if sc.run.torque_limit is None else empty(n)  # without a box the command is the torque
+    tau_cmd = empty(n) if sc.run.actuated else tau  # without a box the command is the torque
     return LoopArrays(t, inp.ref_kind, inp.rp, qd, dqd, ddqd, empty(n), inp.td_all, inp.noise_q, inp.noise_dq, q, dq,
                       tau, tau_cmd, empty(n), empty(n), empty(3), sc.controller.init_state().S, np.zeros(io_size(n)),
-                      sc.run.limits(n))
+                      sc.run.limits(n), sc.run.loop_params(), sc.run.loop_state(n))
 
 
 def _loop_constants(sc: Scenario, hold: int, ref_kind: int) -> tuple:
@@ -397,7 +400,7 @@ def _loop_constants(sc: Scenario, hold: int, ref_kind: int) -> tuple:
 
     ctrl, spec, n = sc.controller, sc.run, sc.controller.n
     plant, nominal = compiled_form_of(sc.plant), compiled_form_of(ctrl.nominal)
-    codes = np.array([plant.code, nominal.code, hold, ref_kind, int(spec.torque_limit is not None)], dtype=np.int64)
+    codes = np.array([plant.code, nominal.code, hold, ref_kind, int(spec.actuated)], dtype=np.int64)
     handles = handle_array([ctrl.handle, plant.handle, nominal.handle])
     bounds = np.array([spec.max_abs_state, spec.max_abs_torque], dtype=float)
     scratch = (np.empty((8, n)), np.empty((n, n)), np.empty((3, n)), np.empty((4, n)))
@@ -416,7 +419,7 @@ def _run_compiled(sc: Scenario, a: LoopArrays, hold: int, status: np.ndarray, pr
         if progress is not None:
             progress(k0 / K)
         closed_loop(k0, min(k0 + every, K), 0, spec.period, spec.dt, spec.control_every, codes, handles, bounds, limit,
-                    p_plant, p_nominal, a.rp, ctrl.P, ctrl.L, a.S, a.X, *scratch, a.td_all, a.noise_q, a.noise_dq,
+                    a.lp, a.ls, p_plant, p_nominal, a.rp, ctrl.P, ctrl.L, a.S, a.X, *scratch, a.td_all, a.noise_q, a.noise_dq,
                     a.q, a.dq, a.qd, a.dqd, a.ddqd, a.e1, a.tau, a.tau_cmd, a.s, a.e2, a.xi, status)
         if status[0]:
             return

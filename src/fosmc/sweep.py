@@ -61,7 +61,7 @@ from .errors import ConfigError, OutputError
 RESULTS = "results.parquet"
 LOCK = ".lock"
 FLUSH_SECONDS = 2.0
-NOISE_KEYS = ("sim.noise_q", "sim.noise_dq")
+NOISE_KEYS = ("sensor.noise_q", "sensor.noise_dq", "sim.noise_q", "sim.noise_dq")  # (older spelling last)
 
 
 class RandomSpec(BaseModel):
@@ -192,7 +192,9 @@ def _noisy(overrides: dict[str, Any], base_noisy: bool) -> bool:
     given = [overrides[k] for k in NOISE_KEYS if k in overrides]
     if any(isinstance(v, (int, float)) and v > 0 for v in given):
         return True
-    return base_noisy and not all(k in overrides and overrides[k] == 0 for k in NOISE_KEYS)
+    # a noisy base stays noisy unless the run sets both noises to 0 (in either spelling)
+    zeroed = all(any(overrides.get(f"{table}.{key}") == 0 for table in ("sensor", "sim")) for key in ("noise_q", "noise_dq"))
+    return base_noisy and not zeroed
 
 
 def _base_noisy(spec: StudySpec) -> bool:
@@ -202,7 +204,7 @@ def _base_noisy(spec: StudySpec) -> bool:
         cfg = load_config(spec.base)
     except ConfigError as e:
         raise ConfigError(f"study.base = {spec.base!r}: {e}") from None
-    return cfg.sim.noise_q > 0 or cfg.sim.noise_dq > 0
+    return any(v > 0 for v in cfg.noise())
 
 
 def spec_hash(spec: StudySpec) -> str:

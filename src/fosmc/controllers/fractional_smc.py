@@ -11,7 +11,8 @@ import enum
 import numpy as np
 
 from .._lazy import lazy_module
-from .law import Controller
+from .implicit import MATRICES, Discretization, actuator_limits, check_implicit
+from .law import Controller, _kernel_of
 from .options import ControllerOptions
 
 K = lazy_module("fosmc.controllers.blocks")
@@ -29,6 +30,8 @@ class Params(enum.IntEnum):
     ETA = 1
     STEP = 2  # [h, boundary_layer]
     FRACTIONAL = 3  # the operator design's parameter vector
+    IMPLICIT = 4  # implicit_blocks' parameters (empty for the explicit discretisation)
+    LIMITS = 5  # (n,) torque limits the implicit law projects onto (empty for the explicit one)
 
 
 class State(enum.IntEnum):
@@ -40,6 +43,12 @@ class State(enum.IntEnum):
     X0 = 5  # (n,) e2(0), with caputo only
     COUNTER = 6  # (1,) steps taken
     WORK = 7  # (WORK_ROWS, n) scratch
+    # the implicit discretisation's (empty for the explicit one):
+    GOVERNOR = 8  # (2, n) the reference governor's offset and its rate
+    SATURATED = 9  # (n,) 1 where the last torque was on a bound of the box
+    TAU_PREV = 10  # (n,) the last torque (rate limit)
+    PROBE = 11  # (n, state_size) a copy of the operator history (methods other than soe)
+    IWORK = 12  # (implicit_blocks.MATRICES + 3 n, n) scratch
 
 
 class FractionalSMC(Controller):
@@ -47,15 +56,30 @@ class FractionalSMC(Controller):
     the control period, the options, and the state of :class:`State`."""
 
     adaptive: bool = True
+    implicit_kernel = None  # the step of discretization = "implicit", for the laws that have one
+    reads_actuator = False  # the builder passes [actuator] torque_limit and rate_limit to the law
 
-    def __init__(self, nominal, options: ControllerOptions | None, *, order: float, dt: float, horizon: float):
+    def __init__(self, nominal, options: ControllerOptions | None, *, order: float, dt: float, horizon: float,
+                 discretization: Discretization | None = None, torque_limit=None, rate_limit: float | None = None):
         from ..fractional.operator import design
 
         super().__init__(nominal, dt=dt, horizon=horizon)
         self.options = options or ControllerOptions()
+        self.discretization = discretization or Discretization()
+        check_implicit(self.options, self.discretization)
         o = self.options
         self.operator = design(order, self.dt, self.horizon + 2 * self.dt, method=o.fractional_method,
                                tolerance=o.soe_tolerance)
+        self.torque_limit, self.rate_limit = actuator_limits(torque_limit, rate_limit, self.n)
+
+    @property
+    def implicit(self) -> bool:
+        return self.discretization.implicit
+
+    def kernel_function(self):
+        if not self.implicit:
+            return super().kernel_function()
+        return _kernel_of(type(self), "implicit_kernel")
 
     def _gains_vector(self) -> np.ndarray:
         raise NotImplementedError
@@ -72,11 +96,23 @@ class FractionalSMC(Controller):
                 Codes.METHOD: self.operator.code}
 
     def parameters(self):
+        implicit = self.implicit
         return {Params.GAINS: self._gains_vector(), Params.ETA: self._rates(),
-                Params.STEP: np.array([self.dt, self.options.boundary_layer]), Params.FRACTIONAL: self.operator.params}
+                Params.STEP: np.array([self.dt, self.options.boundary_layer]), Params.FRACTIONAL: self.operator.params,
+                Params.IMPLICIT: (self.discretization.packed(self.operator.integral_weight(), self.rate_limit)
+                                  if implicit else np.zeros(0)),
+                Params.LIMITS: self.torque_limit if implicit else np.zeros(0)}
 
     def initial_state(self):
         n, op = self.n, self.operator
         return {State.FRAC: op.init_state(n), State.FRAC_CAPUTO: op.init_state(n if self.options.caputo else 0),
                 State.Z: np.zeros((2, n)), State.G_PREV: np.zeros((2, n)), State.XI: self._initial_xi(),
-                State.X0: np.zeros(n), State.COUNTER: np.zeros(1), State.WORK: np.zeros((K.WORK_ROWS, n))}
+                State.X0: np.zeros(n), State.COUNTER: np.zeros(1), State.WORK: np.zeros((K.WORK_ROWS, n)),
+                **self._implicit_state()}
+
+    def _implicit_state(self):
+        n, on = self.n, self.implicit
+        probe = (n if on and self.operator.method != "soe" else 0, self.operator.state_size)
+        return {State.GOVERNOR: np.zeros((2 if on else 0, n)), State.SATURATED: np.zeros(n if on else 0),
+                State.TAU_PREV: np.zeros(n if on else 0), State.PROBE: np.zeros(probe),
+                State.IWORK: np.zeros((MATRICES + 3 * n if on else 0, n))}

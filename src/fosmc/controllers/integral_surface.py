@@ -25,6 +25,7 @@ import numpy as np
 
 from .._lazy import lazy_module
 from .fractional_smc import FractionalSMC
+from .implicit import Discretization, implicit_surface_step
 from .gains import Adaptation, check_range
 from .options import ControllerOptions
 
@@ -189,9 +190,13 @@ def integral_surface_step(P, L, S, X):
 
 class _IntegralSurface(FractionalSMC):
     kernel = staticmethod(integral_surface_step)
+    implicit_kernel = staticmethod(implicit_surface_step)
+    reads_actuator = True
 
-    def __init__(self, nominal, gains, options: ControllerOptions | None, *, dt: float, horizon: float):
-        super().__init__(nominal, options, order=gains.beta, dt=dt, horizon=horizon)
+    def __init__(self, nominal, gains, options: ControllerOptions | None, *, dt: float, horizon: float,
+                 discretization: Discretization | None = None, torque_limit=None, rate_limit: float | None = None):
+        super().__init__(nominal, options, order=gains.beta, dt=dt, horizon=horizon, discretization=discretization,
+                         torque_limit=torque_limit, rate_limit=rate_limit)
         self.gains = gains
 
     def _gains_vector(self) -> np.ndarray:
@@ -202,6 +207,8 @@ class _IntegralSurface(FractionalSMC):
         return t1_bound(g.sigma4, g.sigma5, g.gamma1, g.gamma2, self.n)
 
     def step_size_check(self, dt: float) -> str | None:
+        if self.implicit:
+            return None  # the newest increment of the fractional term is solved for, not fed back
         g = self._gains_vector()
         sigma3, beta, sigma5, gamma2 = g[2], g[5], g[11], g[13]
         a, r = feedthrough_ratio(sigma3, beta, sigma5, gamma2, dt)
@@ -223,15 +230,17 @@ class AFoIFxTSM(_IntegralSurface):
     label = "AFoIFxTSM"
 
     def __init__(self, nominal, gains: SurfaceGains = SurfaceGains(), adaptation: Adaptation = Adaptation(),
-                 options: ControllerOptions | None = None, *, dt: float, horizon: float):
-        super().__init__(nominal, gains, options, dt=dt, horizon=horizon)
+                 options: ControllerOptions | None = None, *, dt: float, horizon: float,
+                 discretization: Discretization | None = None, torque_limit=None, rate_limit: float | None = None):
+        super().__init__(nominal, gains, options, dt=dt, horizon=horizon, discretization=discretization,
+                         torque_limit=torque_limit, rate_limit=rate_limit)
         self.adaptation = adaptation
 
     @classmethod
     def from_config(cls, keys):
         """controller.sigma1 ... gamma2 (SurfaceGains), eta1..eta3, xi0 (Adaptation), the options."""
         return {"gains": keys.build(SurfaceGains), "adaptation": keys.build(Adaptation),
-                "options": keys.build(ControllerOptions)}
+                "options": keys.build(ControllerOptions), "discretization": keys.build(Discretization)}
 
 
 class FoIFxTSM(_IntegralSurface):
@@ -242,8 +251,10 @@ class FoIFxTSM(_IntegralSurface):
     adaptive = False
 
     def __init__(self, nominal, gains: SurfaceGains = SurfaceGains(), bounds: KnownBounds = KnownBounds(),
-                 options: ControllerOptions | None = None, *, dt: float, horizon: float):
-        super().__init__(nominal, gains, options, dt=dt, horizon=horizon)
+                 options: ControllerOptions | None = None, *, dt: float, horizon: float,
+                 discretization: Discretization | None = None, torque_limit=None, rate_limit: float | None = None):
+        super().__init__(nominal, gains, options, dt=dt, horizon=horizon, discretization=discretization,
+                         torque_limit=torque_limit, rate_limit=rate_limit)
         self.bounds = bounds
 
     @classmethod
@@ -253,7 +264,8 @@ class FoIFxTSM(_IntegralSurface):
         xi = keys.get("xi", (d.xi1, d.xi2, d.xi3), tuple[float, float, float])
         bounds = keys.make(KnownBounds, dict(zip(("xi1", "xi2", "xi3"), xi)),
                            {"xi1": "xi[0]", "xi2": "xi[1]", "xi3": "xi[2]"})
-        return {"gains": keys.build(SurfaceGains), "bounds": bounds, "options": keys.build(ControllerOptions)}
+        return {"gains": keys.build(SurfaceGains), "bounds": bounds, "options": keys.build(ControllerOptions),
+                "discretization": keys.build(Discretization)}
 
     def _rates(self) -> np.ndarray:
         return np.zeros(3)
@@ -269,8 +281,10 @@ class AblationController(_IntegralSurface):
     label = "AFoIFxTSM ablation (R-A)"
 
     def __init__(self, nominal, gains: AblationGains = AblationGains(), adaptation: Adaptation = Adaptation(),
-                 options: ControllerOptions | None = None, *, dt: float, horizon: float):
-        super().__init__(nominal, gains, options, dt=dt, horizon=horizon)
+                 options: ControllerOptions | None = None, *, dt: float, horizon: float,
+                 discretization: Discretization | None = None, torque_limit=None, rate_limit: float | None = None):
+        super().__init__(nominal, gains, options, dt=dt, horizon=horizon, discretization=discretization,
+                         torque_limit=torque_limit, rate_limit=rate_limit)
         self.adaptation = adaptation
 
     @classmethod
@@ -278,7 +292,7 @@ class AblationController(_IntegralSurface):
         """controller.sigma3, beta, mu1, mu11, sigma4, sigma5, gamma1 (AblationGains), eta1..eta3,
         xi0, the options."""
         return {"gains": keys.build(AblationGains), "adaptation": keys.build(Adaptation),
-                "options": keys.build(ControllerOptions)}
+                "options": keys.build(ControllerOptions), "discretization": keys.build(Discretization)}
 
     def t1_bound(self) -> None:
         return None  # gamma2 = 1: no fixed-time reaching bound

@@ -112,12 +112,17 @@ class Controller:
     def L(self) -> np.ndarray:
         return self.layout.L
 
+    def kernel_function(self) -> Callable:
+        """The plain step function this instance runs (the class's ``kernel``; a law with
+        several discretisations picks one here)."""
+        return _kernel_of(type(self))
+
     @functools.cached_property
     def compiled(self):
-        """The law's compiled kernel (numba dispatcher), shared by every instance of the law."""
+        """The law's compiled kernel (numba dispatcher), shared by every instance running it."""
         from .._jit import compile_law
 
-        return compile_law(_kernel_of(type(self)))
+        return compile_law(self.kernel_function())
 
     @functools.cached_property
     def handle(self) -> int:
@@ -148,9 +153,9 @@ class Controller:
         return StepOutput(tau, s, e2, X[o + 4 * n : o + 4 * n + 3].copy())
 
 
-def _kernel_of(cls: type) -> Callable:
+def _kernel_of(cls: type, name: str = "kernel") -> Callable:
     for base in cls.__mro__:
-        if "kernel" in base.__dict__:
-            k = base.__dict__["kernel"]
+        if base.__dict__.get(name) is not None:
+            k = base.__dict__[name]
             return k.__func__ if isinstance(k, staticmethod) else k
-    raise TypeError(f"{cls.__name__} defines no kernel")
+    raise TypeError(f"{cls.__name__} defines no {name}")

@@ -23,16 +23,19 @@ from .._jit import kernel, view1, view2
 from ..models.base import TWO_LINK
 from ..models.two_link import two_link_mass_bias_terms, two_link_rk4_terms, two_link_terms
 from ..plants.kernels import plant_step
-from .step import check_control, check_state, control, copy_row, nominal, plant_inputs, reference, saturate, sense
+from .step import (LOOP_RATE, LOOP_REAL_SENSOR, check_control, check_state, control, copy_row, nominal, plant_inputs,
+                   reference, saturate, sense, sense_real)
 
-# codes: [plant code, nominal code, disturbance hold, reference kind, 1 when a torque box acts
-# (tau_cmd is then its own array; without one it is tau itself)]; handles: [law, plant mass_bias,
-# nominal mass_bias]; bounds: [max |q|, |dq|; max |tau|]
+# codes: [plant code, nominal code, disturbance hold, reference kind, 1 when a torque box or a
+# rate limit acts (tau_cmd is then its own array; without one it is tau itself)]; handles: [law,
+# plant mass_bias, nominal mass_bias]; bounds: [max |q|, |dq|; max |tau|]; lp, ls: the sensor's
+# and actuator's settings and state (RunSpec.loop_params, loop_state)
 
 
 @kernel
 def closed_loop(
-    k_start, k_end, k0, h, hp, m, codes, handles, bounds, limit, p_true, p_nom, rp, P, L, S, X, rk_w, rk_M, held, sub,
+    k_start, k_end, k0, h, hp, m, codes, handles, bounds, limit, lp, ls, p_true, p_nom, rp, P, L, S, X, rk_w, rk_M, held,
+    sub,
     td_all, noise_q, noise_dq, q, dq, qd, dqd, ddqd, e1, tau, tau_cmd, s, e2, xi, status,
 ):
     N = q.shape[0] - 1
@@ -40,11 +43,15 @@ def closed_loop(
     plant_code, nominal_code, hold, ref_kind, boxed = codes[0], codes[1], codes[2], codes[3], codes[4] == 1
     law, plant_mb, nominal_mb = handles[0], handles[1], handles[2]
     max_state, max_tau = bounds[0], bounds[1]
-    shared = plant_code == TWO_LINK and nominal_code == TWO_LINK and noise_q.shape[0] == 0 and m == 1
+    exact = lp[LOOP_REAL_SENSOR] == 0.0
+    shared = plant_code == TWO_LINK and nominal_code == TWO_LINK and noise_q.shape[0] == 0 and m == 1 and exact
     o = 5 * n + n * n
     c2 = s2 = c1 = c12 = 0.0
     for k in range(k_start, k_end):
-        sense(k, q, dq, noise_q, noise_dq, X)
+        if exact:
+            sense(k, q, dq, noise_q, noise_dq, X)
+        else:
+            sense_real(k + k0, k, h, q, dq, noise_q, noise_dq, X, lp, ls)
         reference(ref_kind, rp, (k + k0) * h, k, q, qd, dqd, ddqd, e1, X)
         if shared:
             c2, s2, c1, c12 = two_link_terms(q[k, 0], q[k, 1])
@@ -53,7 +60,7 @@ def closed_loop(
             nominal(nominal_code, nominal_mb, p_nom, X, n)
         control(law, P, L, S, X, k, tau, s, e2, xi)
         if boxed:  # else tau_cmd is tau itself
-            saturate(k, tau, tau_cmd, limit)
+            saturate(k, tau, tau_cmd, limit, lp[LOOP_RATE], ls)
         if check_control(k, tau_cmd, s, max_tau, status):
             return
         if k == N:

@@ -29,16 +29,17 @@ def run(sc, arrays, hold: int, status: np.ndarray, progress=None) -> None:
     step_plant = sc.plant.step
     held = np.empty((3, n))
     sub = np.empty((4, n))
-    limit = a.limit
+    limit, lp, ls = a.limit, a.lp, a.ls
     every = max(N // 50, 1)
     ref = (a.ref_kind, a.rp, h, a.qd, a.dqd, a.ddqd, a.e1)
     for k in range(N + 1):
         if form is None:
-            sense_step(k, a.q, a.dq, a.noise_q, a.noise_dq, X, *ref)
+            sense_step(k, a.q, a.dq, a.noise_q, a.noise_dq, X, lp, ls, *ref)
             python_nominal(xq, xdq, xM0, xb0)
         else:
-            sense_nominal_step(k, a.q, a.dq, a.noise_q, a.noise_dq, X, *ref, form.code, form.handle, form.params)
-        if control_step(law, P, L, S, X, k, a.tau, a.tau_cmd, limit, a.s, a.e2, a.xi, max_tau, status):
+            sense_nominal_step(k, a.q, a.dq, a.noise_q, a.noise_dq, X, lp, ls, *ref, form.code, form.handle,
+                               form.params)
+        if control_step(law, P, L, S, X, k, a.tau, a.tau_cmd, limit, lp, ls, a.s, a.e2, a.xi, max_tau, status):
             return
         if k == N:
             break

@@ -2,15 +2,17 @@
 
 One sample k, in order:
 
-1. ``sense``: the controller's measurement of the state, the true (q_k, dq_k) plus this sample's
-   noise, written into the law's input vector X;
+1. ``measure``: the controller's measurement of the state into the law's input vector X: the
+   true (q_k, dq_k) plus this sample's noise (``sense``), or through the sensor model
+   (``sense_real``: encoder quantisation, differenced and filtered velocity, delay line);
 2. ``reference``: q_d, q_d', q_d'' at t_k into X (evaluated there when the reference has a
    compiled form, else copied from samples taken beforehand), and the logs q_d, q_d', e1 at k;
 3. the nominal model at the measured state into X (``nominal``; engines with a Python-evaluated
    nominal model do this step from Python);
 4. ``control``: the law's kernel, its outputs into the logs at k;
-5. ``saturate``: the actuator's torque box (``actuator.torque_limit``): the law's command is
-   logged as tau_cmd_k, the applied torque as tau_k;
+5. ``saturate``: the actuator's torque box (``actuator.torque_limit``) and slew limit
+   (``actuator.rate_limit``): the law's command is logged as tau_cmd_k, the applied torque as
+   tau_k;
 6. ``check_control``: the command within bounds and s_k finite;
 7. the plant over the control period [t_k, t_k + h_c] with tau_k held, in ``m = h_c / h_p``
    integration steps of h_p (``plant_inputs`` gives each step's disturbance rows: the RK4 stage
@@ -74,6 +76,53 @@ def sense(k, q, dq, noise_q, noise_dq, X):
             X[n + i] = dq[k, i]
 
 
+# loop parameters (RunSpec.loop_params) and the loop state (RunSpec.loop_state)
+LOOP_REAL_SENSOR, LOOP_DELAY, LOOP_Q_RESOLUTION, LOOP_DIFFERENCE, LOOP_ALPHA, LOOP_RATE = range(6)
+
+
+@kernel(inline=True)
+def sense_real(kg, k, h, q, dq, noise_q, noise_dq, X, lp, ls):
+    """The measurement chain, for sample kg of the run (row k of the arrays): q_k (+ noise)
+    rounded to the encoder step; dq_k (+ noise), or the backward difference of the measured q
+    over the control period h (0 at the first sample: the sensor starts at rest) through the
+    first-order low-pass y += alpha (x - y); then the delay line: the law reads the measurement
+    of sample kg - delay (the first one before that exists)."""
+    n = q.shape[1]
+    d = int(lp[LOOP_DELAY])
+    res, diff, alpha = lp[LOOP_Q_RESOLUTION], lp[LOOP_DIFFERENCE] != 0.0, lp[LOOP_ALPHA]
+    first = ls[3 * n] == 0.0
+    line = 3 * n + 1
+    put = line + (kg % (d + 1)) * 2 * n
+    noisy = noise_q.shape[0] > 0
+    for i in range(n):
+        x = q[k, i] + noise_q[k, i] if noisy else q[k, i]
+        if res > 0.0:
+            x = res * math.floor(x / res + 0.5)
+        if diff:
+            raw = 0.0 if first else (x - ls[n + i]) / h
+            v = ls[2 * n + i] + alpha * (raw - ls[2 * n + i])
+            ls[2 * n + i] = v
+            ls[n + i] = x
+        else:
+            v = dq[k, i] + noise_dq[k, i] if noisy else dq[k, i]
+        ls[put + i] = x
+        ls[put + n + i] = v
+    ls[3 * n] += 1.0
+    get = line + (max(kg - d, 0) % (d + 1)) * 2 * n
+    for i in range(n):
+        X[i] = ls[get + i]
+        X[n + i] = ls[get + n + i]
+
+
+@kernel(inline=True)
+def measure(kg, k, h, q, dq, noise_q, noise_dq, X, lp, ls):
+    """sense (the true state, perhaps with white noise) or, with a real sensor, sense_real."""
+    if lp[LOOP_REAL_SENSOR] != 0.0:
+        sense_real(kg, k, h, q, dq, noise_q, noise_dq, X, lp, ls)
+    else:
+        sense(k, q, dq, noise_q, noise_dq, X)
+
+
 @kernel(inline=True)
 def reference(kind, rp, t, k, q, qd, dqd, ddqd, e1, X):
     """q_d, q_d', q_d'' at t = t_k into X[2n:5n] and q_d[k], q_d'[k], e1[k] = q[k] - q_d[k] into
@@ -115,16 +164,23 @@ def control(law, P, L, S, X, k, tau, s, e2, xi):
 
 
 @kernel(inline=True)
-def saturate(k, tau, tau_cmd, limit):
-    """tau_cmd[k] <- the law's torque; tau[k] <- it clipped to [-limit, limit] per joint (the
-    torque the actuator applies; an infinite limit leaves it unchanged, NaN stays NaN)."""
+def saturate(k, tau, tau_cmd, limit, rate_h, prev):
+    """tau_cmd[k] <- the law's torque; tau[k] <- it clipped per joint to [-limit, limit] and,
+    with a rate limit (rate_h = rate_limit * h finite), to prev +- rate_h, prev the torque
+    applied at the last sample (0 before the first): the torque the actuator applies. An
+    infinite limit leaves it unchanged; NaN stays NaN."""
     for i in range(tau.shape[1]):
         x = tau[k, i]
         tau_cmd[k, i] = x
-        if x > limit[i]:
-            tau[k, i] = limit[i]
-        elif x < -limit[i]:
-            tau[k, i] = -limit[i]
+        lo, hi = -limit[i], limit[i]
+        if rate_h < math.inf:
+            lo = max(lo, prev[i] - rate_h)
+            hi = min(hi, prev[i] + rate_h)
+        if x > hi:
+            tau[k, i] = hi
+        elif x < lo:
+            tau[k, i] = lo
+        prev[i] = tau[k, i]
 
 
 @kernel(inline=True)
@@ -165,25 +221,25 @@ def plant_inputs(hold, k, td_all, held):
 
 # --- the same steps called from Python, once per sample (the Python-driven engine) ----------
 @kernel
-def sense_step(k, q, dq, noise_q, noise_dq, X, ref_kind, rp, h, qd, dqd, ddqd, e1):
-    """sense + reference (the nominal model is then evaluated from Python)."""
-    sense(k, q, dq, noise_q, noise_dq, X)
+def sense_step(k, q, dq, noise_q, noise_dq, X, lp, ls, ref_kind, rp, h, qd, dqd, ddqd, e1):
+    """measure + reference (the nominal model is then evaluated from Python)."""
+    measure(k, k, h, q, dq, noise_q, noise_dq, X, lp, ls)
     reference(ref_kind, rp, k * h, k, q, qd, dqd, ddqd, e1, X)
 
 
 @kernel
-def sense_nominal_step(k, q, dq, noise_q, noise_dq, X, ref_kind, rp, h, qd, dqd, ddqd, e1, code, handle, p):
-    """sense + reference + nominal."""
-    sense(k, q, dq, noise_q, noise_dq, X)
+def sense_nominal_step(k, q, dq, noise_q, noise_dq, X, lp, ls, ref_kind, rp, h, qd, dqd, ddqd, e1, code, handle, p):
+    """measure + reference + nominal."""
+    measure(k, k, h, q, dq, noise_q, noise_dq, X, lp, ls)
     reference(ref_kind, rp, k * h, k, q, qd, dqd, ddqd, e1, X)
     nominal(code, handle, p, X, q.shape[1])
 
 
 @kernel
-def control_step(law, P, L, S, X, k, tau, tau_cmd, limit, s, e2, xi, max_tau, status):
+def control_step(law, P, L, S, X, k, tau, tau_cmd, limit, lp, ls, s, e2, xi, max_tau, status):
     """control + saturate + check_control; True when the run must stop."""
     control(law, P, L, S, X, k, tau, s, e2, xi)
-    saturate(k, tau, tau_cmd, limit)
+    saturate(k, tau, tau_cmd, limit, lp[LOOP_RATE], ls)
     return check_control(k, tau_cmd, s, max_tau, status)
 
 

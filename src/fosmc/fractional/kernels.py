@@ -173,6 +173,35 @@ def frac_step(code, p, state, x, out_i, out_d):
         _oustaloup_step(p, state, x, out_i, out_d)
 
 
+@kernel(fast=True)
+def _soe_next_integral(p, state, x, out):
+    """out <- I at the next sample if that sample repeated x (the current one): c_i0 x plus the
+    history just advanced by _soe_step. Only the history is read, so this is the exact
+    history part of I_{n+1} (I_{n+1} = out + (c_i0 - c_i1) (f_{n+1} - x))."""
+    K = int(p[2])
+    w0 = SOE_HEADER
+    hi0 = SOE_STATE_HEADER
+    for c in range(x.shape[0]):
+        acc = 0.0
+        for j in range(K):
+            acc += p[w0 + j] * state[c, hi0 + j]
+        out[c] = p[3] * x[c] + acc
+
+
+@kernel(inline=True)
+def next_integral(code, p, state, scratch, x, out, tmp):
+    """out <- I^{1-b} at the next sample with that sample equal to x (the one just consumed),
+    without advancing ``state``: for ``soe`` from its history directly, for the other methods
+    by stepping a copy in ``scratch`` (same shape as state; tmp: one row of channels)."""
+    if code == SOE:
+        _soe_next_integral(p, state, x, out)
+        return
+    for c in range(state.shape[0]):
+        for j in range(state.shape[1]):
+            scratch[c, j] = state[c, j]
+    frac_step(code, p, scratch, x, out, tmp)
+
+
 @kernel
 def frac_apply(code, p, state, xs, out_i, out_d):
     """Run frac_step over a (T, channels) array, row by row."""

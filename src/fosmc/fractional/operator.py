@@ -91,6 +91,16 @@ class FractionalOperator:
         kernels.frac_step(self.code, self.params, state, x, out_i, out_d)
         return out_i, out_d
 
+    def integral_weight(self) -> float:
+        """The weight of the newest sample in ``I`` from the second sample on: every method is
+        affine in that sample, ``I_n = integral_weight() * f_n + (history)``, which is what an
+        implicit law solves for (for ``soe`` it is h^(1-beta)/Gamma(3-beta)). Measured by
+        stepping copies of one state with two inputs, so it holds for every method."""
+        state = self.init_state(1)
+        self.step(state, np.zeros(1))
+        zero, one = state.copy(), state.copy()
+        return float(self.step(one, np.ones(1))[0][0] - self.step(zero, np.zeros(1))[0][0])
+
     def apply(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Offline: run the streaming kernel over ``x`` of shape ``(T,)`` or ``(T, n)``."""
         x = np.asarray(x, dtype=float)

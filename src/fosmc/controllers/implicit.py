@@ -1,0 +1,215 @@
+"""The semi-implicit discretisation of the integral-surface laws (``controller.discretization =
+"implicit"``): what survives a real sampled loop (a 1 kHz period, a torque box, a plant
+lighter than its model, large initial errors). The paper gives only the continuous law; the
+explicit discretisation (the default) is fosmc's reading of it and the one Table 3 is made with.
+
+At sample k (period h; measured q_k, dq_k; nominal M0, b0 at that state) the law chooses the
+commanded acceleration a_k = M0^-1 (tau_k - b0) so that the nominal one-step prediction of the
+surface lands on the backward-Euler reaching law
+
+    s_{k+1} = s_k - h [sigma4 s_{k+1}^[gamma1] + sigma5 s_{k+1}^[gamma2] + K_k zeta],
+    zeta in Sgn(s_{k+1}),  K_k = xi1 + xi2 ||q_k|| + xi3 ||dq_k||^2,
+
+the implicit sliding-mode discretisation of Acary & Brogliato (Syst. Control Lett. 59(5),
+2010): when |s_k| <= h K_k the solution is s_{k+1} = 0 with zeta = s_k / (h K_k) (the
+projection onto [-1, 1]), so the switching term is continuous in the state and the loop does
+not chatter; otherwise zeta = sign(s_k) and |s_{k+1}| solves a scalar monotone equation
+(Newton, :func:`fosmc.controllers.implicit_blocks.reaching`).
+
+The prediction: e2_{k+1} = e2_k + Delta with Delta = h (a_k - qdd_r + P_k) (P_k the mu-terms of
+e2'), the integrals of e2^[alpha] advanced explicitly (z_{k+1} = z_k + h e2_k^[alpha]), and the
+fractional integral split exactly into the part the next sample changes and the history,
+I_{k+1} = I^ + c_I Delta, with I^ the next integral if e2 stayed at e2_k (read from the
+operator's advanced history) and c_I the operator's weight of its newest sample
+(:meth:`fosmc.fractional.operator.FractionalOperator.integral_weight`; h^(1-beta)/Gamma(3-beta)
+for ``soe``). Solving s_{k+1} - s_k = -h R* for Delta:
+
+    Delta = -[h R* + h (sigma1 e2^[alpha1] + sigma2 e2^[alpha2]) + sigma3 (I^ - I_k)] / (1 + sigma3 c_I),
+    R* = (s_k - s_{k+1}) / h,   a_k = Delta / h + qdd_r - P_k,   tau_u = b0 + M0 a_k.
+
+The explicit law feeds sigma3 D^beta e2 back, whose newest increment (weight ~0.92 at the
+paper's gains) carries the torque of the previous sample: with a model heavier than the
+plant, or h = 1 ms, that loop is unstable. Here the newest sample is solved for, and only the
+history (weights ~1e-2) is fed back; the design is worked out in docs/real-arm.md.
+
+Around it, each a key of ``[controller]`` (read only when ``discretization = "implicit"``):
+
+* torque box (``[actuator] torque_limit``, ``rate_limit``): tau is the projection of tau_u onto
+  the box, in the acceleration metric ||M0^-1 (tau - tau_u)|| by default (``box_projection =
+  "acceleration"``; ``"clip"`` per joint): with a strongly coupled M0 per-joint clipping can turn
+  one joint's demand into the wrong sign on the other;
+* anti-windup (``anti_windup = true``): the integrals of e2^[alpha] of a joint on a bound are
+  not advanced, and the estimates xi are frozen while the box acts (conditional integration);
+* adaptation without drift: xi_{k+1} = clip((xi_k + h eta phi_k chi_k ||s_k||) / (1 + h
+  adapt_leakage), 0, xi_max), phi = (1, ||q||, ||dq||^2), chi_k = 1 only while some |s_k,i| >
+  h K_k (the gain is not yet enough to hold s at 0) and ||s_k|| > adapt_dead_zone: dead zone,
+  leakage (sigma-modification) with its own rate, projection (Ioannou & Sun, Robust Adaptive
+  Control, 1996);
+* start-up (``startup = "ramp"``): sigma3 rises linearly over ``startup_time`` instead of
+  firing the zero-history kick at t = 0;
+* a reference governor for errors the box cannot remove quickly (``governor_acceleration`` >
+  0): the law tracks q_r = q_d + e_g, where the offset e_g starts at the measured error and is
+  steered to 0 with |e_g''| <= governor_acceleration and |e_g'| <= governor_velocity
+  (:func:`fosmc.controllers.implicit_blocks.governed_reference`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._lazy import lazy_module
+from ..errors import OptionError
+from .gains import check_range
+
+K = lazy_module("fosmc.controllers.blocks")
+KI = lazy_module("fosmc.controllers.implicit_blocks")
+
+DISCRETIZATIONS = ("explicit", "implicit")
+STARTUPS = ("kick", "ramp")
+PROJECTIONS = ("acceleration", "clip")  # codes of implicit_blocks.ACCELERATION, CLIP
+MATRICES = 12  # scratch rows of State.IWORK before its three n x n matrices (implicit_blocks)
+
+
+@dataclass(frozen=True)
+class Discretization:
+    """How the law is sampled (see the module docstring); every field but ``discretization``
+    is read only by the implicit one."""
+
+    discretization: str = "explicit"
+    adapt_leakage: float = 0.0
+    adapt_dead_zone: float = 0.0
+    xi_max: tuple[float, float, float] = (1e3, 1e3, 1e3)
+    startup: str = "kick"
+    startup_time: float = 5e-3
+    box_projection: str = "acceleration"
+    anti_windup: bool = True
+    governor_acceleration: float = 0.0
+    governor_velocity: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name, allowed in (("discretization", DISCRETIZATIONS), ("startup", STARTUPS),
+                              ("box_projection", PROJECTIONS)):
+            if getattr(self, name) not in allowed:
+                raise OptionError(name, getattr(self, name), f"one of {list(allowed)}")
+        for name in ("adapt_leakage", "adapt_dead_zone", "governor_acceleration"):
+            check_range(name, getattr(self, name), 0.0, low_closed=True)
+        for name in ("startup_time", "governor_velocity"):
+            check_range(name, getattr(self, name), 0.0)
+        for i, v in enumerate(self.xi_max):
+            check_range(f"xi_max[{i}]", v, 0.0)
+
+    @property
+    def implicit(self) -> bool:
+        return self.discretization == "implicit"
+
+    def packed(self, integral_weight: float, rate_limit: float) -> np.ndarray:
+        """The Params.IMPLICIT vector (layout: the constants of implicit_blocks)."""
+        ramp = self.startup_time if self.startup == "ramp" else 0.0
+        return np.array([integral_weight, self.adapt_leakage, self.adapt_dead_zone, *self.xi_max, ramp,
+                         self.governor_acceleration, self.governor_velocity, PROJECTIONS.index(self.box_projection),
+                         float(self.anti_windup), rate_limit])
+
+
+def check_implicit(options, d: Discretization) -> None:
+    """The implicit law solves the set-valued sign exactly and uses the RL integral of e2."""
+    if not d.implicit:
+        return
+    if options.switching != "sign":
+        raise OptionError("controller.switching", options.switching,
+                          "'sign' with discretization = 'implicit' (it solves the set-valued sign exactly; "
+                          "a boundary layer is not needed)")
+    if options.caputo:
+        raise OptionError("controller.caputo", options.caputo,
+                          "false with discretization = 'implicit' (use startup = 'ramp' to avoid the t = 0 kick)")
+
+
+def actuator_limits(torque_limit, rate_limit, n: int) -> tuple[np.ndarray, float]:
+    """(per-joint torque limits, inf where none; rate limit, inf when none)."""
+    from ..scenario import torque_box
+
+    rate = math.inf if rate_limit is None else float(rate_limit)
+    return torque_box(torque_limit, n), rate
+
+
+def implicit_surface_step(P, L, S, X):
+    """One sample of the semi-implicit integral-surface law (module docstring); gains in the
+    SurfaceGains layout."""
+    n = L[0]
+    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out, e2_out, xi_out = K.io(X, n)
+    (g, eta, h, _width, fp, adaptive, _switch, _caputo, code,
+     fstate, _fstate_c, z, g_prev, xi, _x0, counter, work) = K.fractional_smc_blocks(P, L, S)
+    ip, limits, gov, saturated, tau_prev, probe, iw = KI.implicit_blocks(P, L, S)
+    sigma1, sigma2, sigma3 = g[0], g[1], g[2]
+    alpha1, alpha2 = g[3], g[4]
+    mu1, mu2, mu11, mu22 = g[6], g[7], g[8], g[9]
+    sigma4, sigma5, gamma1, gamma2 = g[10], g[11], g[12], g[13]
+    anti_windup = ip[KI.ANTI_WINDUP] != 0.0
+    k = counter[0]
+    qr, dqr, ddqr = iw[KI.QR], iw[KI.DQR], iw[KI.DDQR]
+    KI.governed_reference(ip[KI.GOV_A], ip[KI.GOV_V], h, k == 0.0, gov, q, dq, qd, dqd, ddqd, qr, dqr, ddqr)
+    e1, de1, e2, dterm = work[K.E1], work[K.DE1], work[K.E2], work[K.SHIFT2]
+    for i in range(n):
+        e1[i] = q[i] - qr[i]
+        de1[i] = dq[i] - dqr[i]
+        p11, p22 = K.sig_pair(e1[i], mu11, mu22)
+        e2[i] = de1[i] + mu1 * p11 + mu2 * p22
+        dterm[i] = 0.0 if e1[i] == 0.0 else (mu1 * mu11 * p11 + mu2 * mu22 * p22) / e1[i] * de1[i]
+    K.frac_step(code, fp, fstate, e2, work[K.FI], work[K.FD])
+    ihat = iw[KI.IHAT]
+    KI.next_integral(code, fp, fstate, probe, e2, ihat, work[K.TMP])
+    ramp = ip[KI.RAMP]
+    s3, s3n = sigma3, sigma3
+    if ramp > 0.0:
+        s3 = sigma3 * min(1.0, k * h / ramp)
+        s3n = sigma3 * min(1.0, (k + 1.0) * h / ramp)
+    frac_i, acc = work[K.FI], work[K.W]
+    rho, nq, ndq2 = K.robust_gain(xi, q, dq)
+    hk = h * rho
+    b = 1.0 + s3n * ip[KI.C_I]
+    short = False  # some |s_i| > h K: the gain cannot hold s at 0 this step
+    for i in range(n):
+        g1, g2 = K.sig_pair(e2[i], alpha1, alpha2)
+        if k > 0.0 and not (anti_windup and saturated[i] != 0.0):
+            z[0, i] += 0.5 * h * (g_prev[0, i] + g1)
+            z[1, i] += 0.5 * h * (g_prev[1, i] + g2)
+        g_prev[0, i] = g1
+        g_prev[1, i] = g2
+        si = e2[i] + sigma1 * z[0, i] + sigma2 * z[1, i] + s3 * frac_i[i]
+        s_out[i] = si
+        e2_out[i] = e2[i]
+        s_next, _zeta = KI.reaching(si, hk, h * sigma4, h * sigma5, gamma1, gamma2)
+        if abs(si) > hk:
+            short = True
+        delta = -((si - s_next) + h * (sigma1 * g1 + sigma2 * g2) + s3n * ihat[i] - s3 * frac_i[i]) / b
+        acc[i] = delta / h + ddqr[i] - dterm[i]
+    tau_u, lo, hi = iw[KI.TAU_U], iw[KI.LO], iw[KI.HI]
+    rate = ip[KI.RATE]
+    for i in range(n):
+        t = b0[i]
+        for j in range(n):
+            t += M0[i, j] * acc[j]
+        tau_u[i] = t
+        lo[i], hi[i] = -limits[i], limits[i]
+        if rate < math.inf:  # the actuator starts at rest: tau_{-1} = 0
+            lo[i] = max(lo[i], tau_prev[i] - rate * h)
+            hi[i] = min(hi[i], tau_prev[i] + rate * h)
+    boxed = KI.project_box(M0, n, int(ip[KI.PROJECTION]), iw, tau, saturated)
+    for i in range(n):
+        tau_prev[i] = tau[i]
+    for j in range(3):
+        xi_out[j] = xi[j]
+    if adaptive and not (anti_windup and boxed):
+        ns = 0.0
+        for i in range(n):
+            ns += s_out[i] * s_out[i]
+        ns = math.sqrt(ns)
+        grow = short and ns > ip[KI.DEAD_ZONE]
+        leak = 1.0 + h * ip[KI.LEAK]
+        for j in range(3):
+            phi = 1.0 if j == 0 else (nq if j == 1 else ndq2)
+            x = xi[j] + (h * eta[j] * phi * ns if grow else 0.0)
+            xi[j] = min(max(x / leak, 0.0), ip[KI.XI_MAX + j])
+    counter[0] += 1.0
