@@ -23,6 +23,8 @@ _KERNEL_FILES = (
     "controllers/fractional_smc.py",
     "controllers/integral_surface.py",
     "controllers/aftfosmc.py",
+    "controllers/implicit.py",
+    "controllers/implicit_blocks.py",
     "models/base.py",
     "models/two_link.py",
     "plants/kernels.py",

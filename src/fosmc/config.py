@@ -218,6 +218,8 @@ class DisturbanceConfig(_Strict):
     amplitude: list[Num] | None = None
     frequency: list[Num] | None = None
     phase: list[Num] | None = None
+    step: list[Num] | None = Field(None, description="a step added to tau_d from step_time on (N m, one per joint)")
+    step_time: NonNeg | None = Field(None, description="when disturbance.step starts (s)")
 
 
 class UncertaintyConfig(_Strict):

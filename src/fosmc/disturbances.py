@@ -1,6 +1,8 @@
-"""External torque disturbances tau_d(t): sums of sinusoids plus a constant, per joint.
+"""External torque disturbances tau_d(t): sums of sinusoids plus a constant, per joint, and
+optionally a step.
 
-tau_d,i(t) = offset_i + sum_k amplitudes[i, k] sin(frequencies[i, k] t + phases[i, k]).
+tau_d,i(t) = offset_i + sum_k amplitudes[i, k] sin(frequencies[i, k] t + phases[i, k])
+             + step_i [t >= step_time].
 ``evaluate(t)`` returns shape ``(T, n)``. Each distinct (frequency, phase) is evaluated once
 per time (the paper's two joints share sin 10t), terms with zero amplitude are skipped, and
 each joint adds its terms in the order k = 0, 1, ...: the values are those of the formula
@@ -40,6 +42,8 @@ class SinusoidalDisturbance:
     amplitudes: np.ndarray
     frequencies: np.ndarray
     phases: np.ndarray
+    step: np.ndarray | None = None  # (n,) added from step_time on
+    step_time: float = 0.0
 
     @property
     def n(self) -> int:
@@ -47,8 +51,9 @@ class SinusoidalDisturbance:
 
     def packed(self) -> np.ndarray:
         """The parameters as one vector (what identifies this disturbance's values)."""
+        step = [] if self.step is None else [self.step_time, *np.ravel(self.step)]
         return np.concatenate([[self.n, self.amplitudes.shape[1]], np.ravel(self.offset), np.ravel(self.amplitudes),
-                               np.ravel(self.frequencies), np.ravel(self.phases)]).astype(float)
+                               np.ravel(self.frequencies), np.ravel(self.phases), step]).astype(float)
 
     def evaluate(self, t):
         t = np.ascontiguousarray(np.atleast_1d(np.asarray(t, dtype=float)))
@@ -71,6 +76,8 @@ class SinusoidalDisturbance:
                 sb[u] += ph
                 np.sin(sb[u], out=sb[u])
             _combine(offset, amplitudes, term, sb, out[a : a + _BLOCK])
+        if self.step is not None:
+            out[t >= self.step_time] += np.asarray(self.step, dtype=float)
         return out
 
 
@@ -89,8 +96,24 @@ def zero_disturbance(n: int) -> SinusoidalDisturbance:
     return SinusoidalDisturbance(np.zeros(n), z, z.copy(), z.copy())
 
 
-def make_disturbance(kind: str, n: int, **params) -> SinusoidalDisturbance:
-    """Build a disturbance from config values (``disturbance.kind`` and its keys)."""
+def make_disturbance(kind: str, n: int, *, step=None, step_time=None, **params) -> SinusoidalDisturbance:
+    """Build a disturbance from config values (``disturbance.kind`` and its keys; ``step`` (n
+    values) is added from ``step_time`` on, to any kind)."""
+    d = _make(kind, n, **params)
+    if step is None:
+        if step_time is not None:
+            raise ConfigError("disturbance.step_time needs disturbance.step (the step's size per joint, N m)")
+        return d
+    value = np.asarray(step, dtype=float)
+    if value.shape != (n,):
+        raise ConfigError(f"disturbance.step must be a list of {n} numbers, got {value.shape}")
+    if step_time is None or not step_time >= 0:
+        raise ConfigError(f"disturbance.step_time = {step_time!r}: the step's time (s, >= 0) is required with "
+                          "disturbance.step")
+    return SinusoidalDisturbance(d.offset, d.amplitudes, d.frequencies, d.phases, value, float(step_time))
+
+
+def _make(kind: str, n: int, **params) -> SinusoidalDisturbance:
     if kind == "paper":
         if n != 2:
             raise ConfigError(f"disturbance.kind = 'paper' is defined for 2 joints, the plant has {n}")

@@ -22,9 +22,11 @@ import numpy as np
 from .._lazy import lazy_module
 from .gains import Adaptation, check_range
 from .fractional_smc import FractionalSMC
+from .implicit import Discretization
 from .options import ControllerOptions
 
 K = lazy_module("fosmc.controllers.blocks")
+KI = lazy_module("fosmc.controllers.implicit_blocks")
 
 OLD_NAMES = {"lam": "mu1", "gamma": "mu11", "alpha": "beta", "k1": "sigma5", "k2": "sigma4", "rho": "gamma1"}
 
@@ -75,23 +77,68 @@ def aftfosmc_step(P, L, S, X):
     K.finish(M0, b0, w, tau, adaptive, eta, h, xi, xi_out, s_out, nq, ndq2, counter)
 
 
+def implicit_aftfosmc_step(P, L, S, X):
+    """One sample of R-B discretised as the integral-surface law is with discretization =
+    "implicit" (fosmc.controllers.implicit): the next s_b lands on the backward-Euler reaching
+    law s_b' = -(k2 s_b^[rho] + k1 s_b + K zeta), with the prediction
+    s_b,k+1 - s_b,k = h (a_k - qdd_r) + lam (I^ - I_k) (I^ the next integral of e1^[gamma] with
+    that signal held: it changes at the velocity level, by O(h)); then the same box,
+    anti-windup (xi frozen; R-B has no other integrator), adaptation and governor."""
+    n = L[0]
+    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out, e2_out, xi_out = K.io(X, n)
+    (g, eta, h, _width, fp, adaptive, _switch, _caputo, code,
+     fstate, _fstate_c, _z, _g_prev, xi, _x0, counter, work) = K.fractional_smc_blocks(P, L, S)
+    ip, limits, gov, saturated, tau_prev, probe, iw = KI.implicit_blocks(P, L, S)
+    lam, gam, k2, rho_e, k1 = g[0], g[1], g[3], g[4], g[5]
+    k = counter[0]
+    qr, dqr, ddqr = iw[KI.QR], iw[KI.DQR], iw[KI.DDQR]
+    KI.governed_reference(ip[KI.GOV_A], ip[KI.GOV_V], h, k == 0.0, gov, q, dq, qd, dqd, ddqd, qr, dqr, ddqr)
+    de1, y = work[K.DE1], work[K.E2]
+    for i in range(n):
+        de1[i] = dq[i] - dqr[i]
+        y[i] = K.sig(q[i] - qr[i], gam)
+    K.frac_step(code, fp, fstate, y, work[K.FI], work[K.FD])
+    ihat = iw[KI.IHAT]
+    KI.next_integral(code, fp, fstate, probe, y, ihat, work[K.TMP])
+    lk, lkn = KI.sigma_ramp(lam, ip[KI.RAMP], k, h)
+    frac_i, acc = work[K.FI], work[K.W]
+    rho, nq, ndq2 = K.robust_gain(xi, q, dq)
+    hk = h * rho
+    short = False
+    for i in range(n):
+        si = de1[i] + lk * frac_i[i]
+        s_out[i] = si
+        e2_out[i] = math.nan
+        s_next, _zeta = KI.reaching(si, hk, h * k2, h * k1, rho_e, 1.0)
+        if abs(si) > hk:
+            short = True
+        acc[i] = ddqr[i] - ((si - s_next) + lkn * ihat[i] - lk * frac_i[i]) / h
+    KI.finish(M0, b0, acc, tau, ip, limits, tau_prev, iw, saturated, adaptive, eta, h, xi, xi_out, s_out, nq, ndq2,
+              short)
+    counter[0] += 1.0
+
+
 class AFTFOSMC(FractionalSMC):
     kind = "aftfosmc"
     label = "AFTFOSMC (R-B)"
     kernel = staticmethod(aftfosmc_step)
+    implicit_kernel = staticmethod(implicit_aftfosmc_step)
+    reads_actuator = True
 
     def __init__(self, nominal, gains: AFTFOSMCGains = AFTFOSMCGains(), adaptation: Adaptation = Adaptation(),
-                 options: ControllerOptions | None = None, *, dt: float, horizon: float):
-        super().__init__(nominal, options, order=gains.alpha, dt=dt, horizon=horizon)
+                 options: ControllerOptions | None = None, *, dt: float, horizon: float,
+                 discretization: Discretization | None = None, torque_limit=None, rate_limit: float | None = None):
+        super().__init__(nominal, options, order=gains.alpha, dt=dt, horizon=horizon, discretization=discretization,
+                         torque_limit=torque_limit, rate_limit=rate_limit)
         self.gains = gains
         self.adaptation = adaptation
 
     @classmethod
     def from_config(cls, keys):
         """controller.lam, gamma, alpha, k1, k2, rho (each falling back to the proposed method's
-        key, OLD_NAMES), eta1..eta3, xi0, the options."""
+        key, OLD_NAMES), eta1..eta3, xi0, the options, the discretisation."""
         return {"gains": keys.build(AFTFOSMCGains, old_names=OLD_NAMES), "adaptation": keys.build(Adaptation),
-                "options": keys.build(ControllerOptions)}
+                "options": keys.build(ControllerOptions), "discretization": keys.build(Discretization)}
 
     def _gains_vector(self) -> np.ndarray:
         return self.gains.packed()

@@ -160,11 +160,7 @@ def implicit_surface_step(P, L, S, X):
     K.frac_step(code, fp, fstate, e2, work[K.FI], work[K.FD])
     ihat = iw[KI.IHAT]
     KI.next_integral(code, fp, fstate, probe, e2, ihat, work[K.TMP])
-    ramp = ip[KI.RAMP]
-    s3, s3n = sigma3, sigma3
-    if ramp > 0.0:
-        s3 = sigma3 * min(1.0, k * h / ramp)
-        s3n = sigma3 * min(1.0, (k + 1.0) * h / ramp)
+    s3, s3n = KI.sigma_ramp(sigma3, ip[KI.RAMP], k, h)
     frac_i, acc = work[K.FI], work[K.W]
     rho, nq, ndq2 = K.robust_gain(xi, q, dq)
     hk = h * rho
@@ -185,31 +181,6 @@ def implicit_surface_step(P, L, S, X):
             short = True
         delta = -((si - s_next) + h * (sigma1 * g1 + sigma2 * g2) + s3n * ihat[i] - s3 * frac_i[i]) / b
         acc[i] = delta / h + ddqr[i] - dterm[i]
-    tau_u, lo, hi = iw[KI.TAU_U], iw[KI.LO], iw[KI.HI]
-    rate = ip[KI.RATE]
-    for i in range(n):
-        t = b0[i]
-        for j in range(n):
-            t += M0[i, j] * acc[j]
-        tau_u[i] = t
-        lo[i], hi[i] = -limits[i], limits[i]
-        if rate < math.inf:  # the actuator starts at rest: tau_{-1} = 0
-            lo[i] = max(lo[i], tau_prev[i] - rate * h)
-            hi[i] = min(hi[i], tau_prev[i] + rate * h)
-    boxed = KI.project_box(M0, n, int(ip[KI.PROJECTION]), iw, tau, saturated)
-    for i in range(n):
-        tau_prev[i] = tau[i]
-    for j in range(3):
-        xi_out[j] = xi[j]
-    if adaptive and not (anti_windup and boxed):
-        ns = 0.0
-        for i in range(n):
-            ns += s_out[i] * s_out[i]
-        ns = math.sqrt(ns)
-        grow = short and ns > ip[KI.DEAD_ZONE]
-        leak = 1.0 + h * ip[KI.LEAK]
-        for j in range(3):
-            phi = 1.0 if j == 0 else (nq if j == 1 else ndq2)
-            x = xi[j] + (h * eta[j] * phi * ns if grow else 0.0)
-            xi[j] = min(max(x / leak, 0.0), ip[KI.XI_MAX + j])
+    KI.finish(M0, b0, acc, tau, ip, limits, tau_prev, iw, saturated, adaptive, eta, h, xi, xi_out, s_out, nq, ndq2,
+              short)
     counter[0] += 1.0

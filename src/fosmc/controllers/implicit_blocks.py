@@ -32,20 +32,14 @@ def implicit_blocks(P, L, S):
 
 
 @kernel(inline=True)
-def reaching(r, hk, hs4, hs5, g1, g2):
-    """(s*, zeta): the solution of s* = r - h [sigma4 s*^[g1] + sigma5 s*^[g2] + K zeta] with
-    zeta in Sgn(s*) (hk = h K, hs4 = h sigma4, hs5 = h sigma5). |r| <= hK: s* = 0 and
-    zeta = r / (hK), the projection onto [-1, 1]. Otherwise zeta = sign(r) and x = |s*| solves
-    x + hs4 x^g1 + hs5 x^g2 = |r| - hK, strictly increasing in x; with x = y^(1/g1) the left side
-    is convex in y, so Newton from y = (|r| - hK)^g1 (right of the root) decreases to it
-    monotonically."""
-    rho = abs(r) - hk
-    if rho <= 0.0:
-        return 0.0, (r / hk if hk > 0.0 else 0.0)
+def _root_from_the_right(rho, hs4, hs5, g1, g2):
+    """x > 0 with x + hs4 x^g1 + hs5 x^g2 = rho (> 0). With x = y^(1/g1) the left side is
+    convex and increasing in y, so Newton from y = rho^g1 (right of the root) decreases to it
+    monotonically, whatever the gains and the step."""
     p = 1.0 / g1
     e = g2 / g1
     y = rho**g1
-    for _ in range(60):
+    for _ in range(80):
         x = y**p
         ye = y**e
         f = x + hs4 * y + hs5 * ye - rho
@@ -57,8 +51,52 @@ def reaching(r, hk, hs4, hs5, g1, g2):
         y = y_new
         if done:
             break
+    return y**p
+
+
+@kernel(inline=True)
+def reaching(r, hk, hs4, hs5, g1, g2):
+    """(s*, zeta): the solution of s* = r - h [sigma4 s*^[g1] + sigma5 s*^[g2] + K zeta] with
+    zeta in Sgn(s*) (hk = h K, hs4 = h sigma4, hs5 = h sigma5). |r| <= hK: s* = 0 and
+    zeta = r / (hK), the projection onto [-1, 1]. Otherwise zeta = sign(r) and x = |s*| solves
+    x + hs4 x^g1 + hs5 x^g2 = |r| - hK, strictly increasing in x.
+
+    The root is found by Halley's method on x from x = rho (f = x + hs4 x^g1 + hs5 x^g2 - rho,
+    whose three derivatives come from the same two powers), stopped when the predicted error of
+    the iterate, |f3 / (6 f1) - (f2 / (2 f1))^2| |dx|^3 (fj the j-th derivative), is below
+    1e-8 x: one iteration where the step is small against the reaching time. That is below the
+    scheme's own local error (backward Euler: O(h^2) of s's scale), and an error of 1e-8 |s*|
+    moves the commanded acceleration by 1e-8 |s*| / h (5e-7 rad/s^2 in the paper's run at
+    h = 1e-4), far below any sensor's resolution. Where an iterate leaves (0, rho] (near s = 0,
+    where x^g1 is steep), the monotone Newton of _root_from_the_right takes over, to machine
+    precision."""
+    rho = abs(r) - hk
+    if rho <= 0.0:
+        return 0.0, (r / hk if hk > 0.0 else 0.0)
     sgn = 1.0 if r > 0.0 else -1.0
-    return sgn * y**p, sgn
+    c2a, c2b = g1 * (g1 - 1.0), g2 * (g2 - 1.0)
+    c3a, c3b = c2a * (g1 - 2.0), c2b * (g2 - 2.0)
+    x = rho
+    root_power, linear = g1 == 0.5, g2 == 1.0  # the paper's gamma1 and R-B's linear term: no log needed
+    for _ in range(8):
+        lx = math.log(x) if not (root_power and linear) else 0.0
+        p1 = hs4 * (math.sqrt(x) if root_power else math.exp(g1 * lx))
+        p2 = hs5 * (x if linear else math.exp(g2 * lx))
+        f = x + p1 + p2 - rho
+        ix = 1.0 / x
+        d1 = 1.0 + (g1 * p1 + g2 * p2) * ix
+        id1 = 1.0 / d1
+        a2 = 0.5 * (c2a * p1 + c2b * p2) * ix * ix * id1  # f2 / (2 f1)
+        a3 = (c3a * p1 + c3b * p2) * ix * ix * ix * id1 * (1.0 / 6.0)  # f3 / (6 f1)
+        dx = f * id1 / (1.0 - f * id1 * a2)
+        x_new = x - dx
+        if not 0.0 < x_new <= rho:
+            break
+        adx = abs(dx)
+        if abs(a3 - a2 * a2) * adx * adx * adx <= 1e-8 * x_new:
+            return sgn * x_new, sgn
+        x = x_new
+    return sgn * _root_from_the_right(rho, hs4, hs5, g1, g2), sgn
 
 
 @kernel(inline=True)
@@ -214,3 +252,48 @@ def governed_reference(A, V, h, first, gov, q, dq, qd, dqd, ddqd, qr, dqr, ddqr)
             v = v + h * u
             gov[0, i] = e + h * v
             gov[1, i] = v
+
+
+@kernel(inline=True)
+def finish(M0, b0, acc, tau, ip, limits, tau_prev, w, saturated, adaptive, eta, h, xi, xi_out, s, nq, ndq2, short):
+    """tau_u = b0 + M0 acc projected onto the box (torque limits, and the rate limit around the
+    last torque: the actuator starts at rest, tau_{-1} = 0); log the estimates used, then
+    advance them: xi <- clip((xi + h eta phi ||s|| [short and ||s|| > dead zone]) / (1 + h
+    leakage), 0, xi_max), frozen while the box acts (with anti-windup)."""
+    n = b0.shape[0]
+    tau_u, lo, hi = w[TAU_U], w[LO], w[HI]
+    rate = ip[RATE]
+    for i in range(n):
+        t = b0[i]
+        for j in range(n):
+            t += M0[i, j] * acc[j]
+        tau_u[i] = t
+        lo[i], hi[i] = -limits[i], limits[i]
+        if rate < math.inf:
+            lo[i] = max(lo[i], tau_prev[i] - rate * h)
+            hi[i] = min(hi[i], tau_prev[i] + rate * h)
+    boxed = project_box(M0, n, int(ip[PROJECTION]), w, tau, saturated)
+    for i in range(n):
+        tau_prev[i] = tau[i]
+    for j in range(3):
+        xi_out[j] = xi[j]
+    if adaptive and not (ip[ANTI_WINDUP] != 0.0 and boxed):
+        ns = 0.0
+        for i in range(n):
+            ns += s[i] * s[i]
+        ns = math.sqrt(ns)
+        grow = short and ns > ip[DEAD_ZONE]
+        leak = 1.0 + h * ip[LEAK]
+        for j in range(3):
+            phi = 1.0 if j == 0 else (nq if j == 1 else ndq2)
+            x = xi[j] + (h * eta[j] * phi * ns if grow else 0.0)
+            xi[j] = min(max(x / leak, 0.0), ip[XI_MAX + j])
+
+
+@kernel(inline=True)
+def sigma_ramp(sigma, ramp, k, h):
+    """(sigma at sample k, at sample k + 1): a fractional term's weight, rising linearly over
+    the first ``ramp`` seconds (ramp = 0: constant)."""
+    if ramp > 0.0:
+        return sigma * min(1.0, k * h / ramp), sigma * min(1.0, (k + 1.0) * h / ramp)
+    return sigma, sigma
