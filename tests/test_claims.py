@@ -37,8 +37,13 @@ def test_every_claim_has_a_table_a_figure_and_a_verdict(quick_claims):
     out, res = quick_claims
     report = (out / "report.md").read_text()
     for name in CLAIMS:
-        assert (out / name / "results.parquet").is_file() and (out / name / f"{name}.png").stat().st_size > 10_000
-        assert res["claims"][name]["verdict"] and f"![{name}]({name}/{name}.png)" in report
+        specs = CLAIMS[name].study(True)
+        for part in (list(specs) if isinstance(specs, dict) else [None]):  # a claim of several studies
+            where, fig = (out / name, name) if part is None else (out / name / part, part)
+            assert (where / "results.parquet").is_file() and (where / f"{fig}.png").stat().st_size > 10_000
+            link = f"{name}/{fig}.png" if part is None else f"{name}/{part}/{fig}.png"
+            assert f"]({link})" in report
+        assert res["claims"][name]["verdict"]
     assert report.count("**Verdict.**") == len(CLAIMS)
     assert json.loads((out / "claims.json").read_text()).keys() == CLAIMS.keys()
 
@@ -76,3 +81,17 @@ def test_unknown_claim_is_refused(tmp_path):
 
     with pytest.raises(ConfigError, match="unknown claim"):
         run_claims(tmp_path, ["nope"])
+
+
+def test_hardware_claim_puts_four_laws_side_by_side(quick_claims):
+    out, res = quick_claims
+    facts = res["claims"]["hardware"]
+    assert set(facts) >= {"step", "limit", "mass", "initial", "switching", "montecarlo"}
+    step = facts["step"]["table"]
+    assert set(step) == {"AFoIFxTSM explicit", "AFoIFxTSM implicit", "AFTFOSMC explicit", "AFTFOSMC implicit"}
+    df = pd.read_parquet(out / "hardware" / "step" / "results.parquet")
+    for _, r in df.iterrows():  # the verdict's table is the study's table
+        law = f"{'AFoIFxTSM' if r['controller.kind'] == 'afoifxtsm' else 'AFTFOSMC'} {r['controller.discretization']}"
+        assert (step[law][r["sim.control_dt"]] is None) == (r["status"] != "ok")
+    assert step["AFoIFxTSM explicit"][1e-3] is None  # the published law diverges at 1 kHz ...
+    assert all(v is not None for v in step["AFoIFxTSM implicit"].values())  # ... the implicit one does not

@@ -254,10 +254,10 @@ class NumpyImplicitLaw:
         xi_used = self.xi.copy()
         if self.adaptive and not (d.anti_windup and not inside):
             ns = np.linalg.norm(s)
-            grow = np.any(np.abs(s) > h * Kh) and ns > d.adapt_dead_zone
-            phi = np.array([1.0, np.linalg.norm(q), np.linalg.norm(dq) ** 2])
-            x = (self.xi + (h * self.eta * phi * ns if grow else 0.0)) / (1 + h * d.adapt_leakage)
-            self.xi = np.minimum(np.maximum(x, 0.0), np.array(d.xi_max))
+            if np.any(np.abs(s) > h * Kh) and ns > d.adapt_dead_zone:  # else: the dead zone, xi frozen
+                phi = np.array([1.0, np.linalg.norm(q), np.linalg.norm(dq) ** 2])
+                x = (self.xi + h * self.eta * phi * ns) / (1 + h * d.adapt_leakage)
+                self.xi = np.minimum(np.maximum(x, 0.0), np.array(d.xi_max))
         return tau, xi_used
 
 

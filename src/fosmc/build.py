@@ -66,24 +66,46 @@ def build_models(cfg: Config) -> tuple[Any, Any, Any]:
     return true_model, RK4Plant(true_model), nominal
 
 
-def build_controller(cfg: Config, nominal) -> Any:
-    """The controller of ``cfg.controller.kind`` on ``nominal``, from the keys its law reads."""
+def build_controller(cfg: Config, nominal, true_model=None) -> Any:
+    """The controller of ``cfg.controller.kind`` on ``nominal``, from the keys its law reads
+    (``true_model``: where ``actuator.torque_limit = "model"`` reads its limits)."""
     law = registry.get(cfg.controller.kind)
     table = {k: v for k, v in cfg.controller.model_dump().items() if k not in ("kind", "nominal_masses")}
     kwargs = law.from_config(ControllerKeys(table))
+    spec = run_spec(cfg, true_model)
     if getattr(law, "reads_actuator", False):  # a law that projects onto the actuator's box itself
-        kwargs.update(torque_limit=run_spec(cfg).torque_limit, rate_limit=cfg.actuator.rate_limit)
-    return law(nominal, **kwargs, dt=run_spec(cfg).period, horizon=cfg.sim.t_final)  # the law's own period
+        kwargs.update(torque_limit=spec.torque_limit, rate_limit=cfg.actuator.rate_limit)
+    return law(nominal, **kwargs, dt=spec.period, horizon=cfg.sim.t_final)  # the law's own period
 
 
-def run_spec(cfg: Config) -> RunSpec:
+def model_torque_limits(cfg: Config, true_model) -> tuple[float, ...]:
+    """``actuator.torque_limit = "model"``: the per-joint limits the plant's model file gives."""
+    reader = getattr(true_model, "torque_limits", None)
+    if true_model is None or reader is None:
+        raise ConfigError("actuator.torque_limit = 'model' reads the limits of a URDF or MJCF model "
+                          f"(plant.kind = {cfg.plant.kind!r} has none): give the limit in N m")
+    limits = np.asarray(reader(), dtype=float)
+    missing = [name for name, v in zip(getattr(true_model, "joint_names", range(len(limits))), limits)
+               if not (np.isfinite(v) and v > 0)]
+    if missing:
+        raise ConfigError(f"actuator.torque_limit = 'model': {getattr(true_model, 'source', '') or 'the model'} gives no "
+                          f"torque limit for joint(s) {missing} (URDF <limit effort>, MJCF ctrlrange/forcerange/"
+                          "actuatorfrcrange): give the limits in N m")
+    return tuple(float(v) for v in limits)
+
+
+def run_spec(cfg: Config, true_model=None) -> RunSpec:
+    """The run's settings; ``true_model`` resolves ``actuator.torque_limit = "model"``."""
     s, sensor = cfg.sim, cfg.sensor
+    box = cfg.actuator.torque_limit
+    if box == "model":
+        box = model_torque_limits(cfg, true_model)
     noise_q, noise_dq = cfg.noise()
     return RunSpec(dt=s.dt, t_final=s.t_final, q0=tuple(cfg.initial.q0), dq0=tuple(cfg.initial.dq0),
                    max_abs_state=s.max_abs_state, max_abs_torque=s.max_abs_torque, noise_q=noise_q,
                    noise_dq=noise_dq, noise_seed=cfg.seed if s.noise_seed is None else s.noise_seed,
                    disturbance_hold=cfg.disturbance.hold, log_every=s.log_every, control_dt=s.control_dt,
-                   torque_limit=None if (box := cfg.actuator.torque_limit) is None else tuple(np.atleast_1d(box)),
+                   torque_limit=None if box is None else tuple(np.atleast_1d(box)),
                    rate_limit=cfg.actuator.rate_limit, delay=sensor.delay, q_resolution=sensor.q_resolution,
                    velocity=sensor.velocity, velocity_cutoff=sensor.velocity_cutoff)
 
@@ -99,11 +121,14 @@ def build_scenario(cfg: Config) -> Scenario:
     first step (:func:`check_physics`)."""
     true_model, plant, nominal = build_models(cfg)
     check_physics(cfg, true_model, nominal)
-    controller = build_controller(cfg, nominal)
+    controller = build_controller(cfg, nominal, true_model)
     n = nominal.n
     d = cfg.disturbance
     disturbance = make_disturbance(d.kind, n, **d.model_dump(exclude={"kind", "hold"}))
-    return Scenario(plant, controller, reference_of(cfg, n), disturbance, run_spec(cfg), cfg)
+    spec = run_spec(cfg, true_model)
+    if hasattr(plant, "check_torque_box"):  # a plant that would clamp the torque itself (MuJoCo)
+        plant.check_torque_box(spec.limits(n))
+    return Scenario(plant, controller, reference_of(cfg, n), disturbance, spec, cfg)
 
 
 def check_config(cfg: Config) -> Scenario:
@@ -129,7 +154,7 @@ def check_physics(cfg: Config, true_model, nominal) -> None:
         if big:
             raise ConfigError(f"{key}[{big[0]}] = {v[big[0]]!r} exceeds sim.max_abs_state = {cfg.sim.max_abs_state:g} "
                               "(the run would stop as diverged at its first sample)")
-    run_spec(cfg).limits(n)  # one torque limit, or one per joint
+    run_spec(cfg, true_model).limits(n)  # one torque limit, or one per joint
     q0, dq0 = np.array(cfg.initial.q0, float), np.array(cfg.initial.dq0, float)
     for role, model, key in (("plant", true_model, "plant.model"), ("nominal", nominal, "plant.nominal_model")):
         M, b = np.empty((n, n)), np.empty(n)

@@ -263,16 +263,17 @@ def sweep(study: str, out: str, sets: tuple[str, ...], workers: int | None, sign
         _fail(f"{counts['error']} run(s) ended in error: see the 'message' column of {info['path']}", 1)
 
 
-@main.command(epilog="\b\nExamples:\n  fosmc claims --out studies/claims\n  fosmc claims fixed_time beta --out studies/claims --quick\n  fosmc claims robustness --out studies/claims --scheduler local-cluster")
+@main.command(epilog="\b\nExamples:\n  fosmc claims --out studies/claims\n  fosmc claims fixed_time beta --out studies/claims --quick\n  fosmc claims hardware --out studies/claims\n  fosmc claims robustness --out studies/claims --scheduler local-cluster")
 @click.argument("names", nargs=-1)
 @click.option("--out", "out", default="results/claims", show_default=True, type=click.Path(file_okay=False))
 @click.option("--quick", is_flag=True, help="Few points and short horizons (a look, not a verdict).")
 @click.option("--workers", type=click.IntRange(min=1), default=None, help="Worker processes, >= 1 (default: every core).")
 @click.option("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler address or 'local-cluster'.")
 def claims(names: tuple[str, ...], out: str, quick: bool, workers: int | None, scheduler: str | None) -> None:
-    """Test the paper's claims: NAMES among fixed_time, beta, chattering, step_map, robustness
-    (default: all). Writes OUT/<name>/results.parquet + a figure each, and OUT/report.md with the
-    measured verdicts. Re-running resumes the studies."""
+    """Test the paper's claims: NAMES among fixed_time, beta, chattering, step_map, robustness,
+    hardware (default: all). Writes OUT/<name>/results.parquet + a figure each (hardware: six
+    studies in OUT/hardware/<study>/), and OUT/report.md with the measured verdicts. Re-running
+    resumes the studies."""
     from .experiments.claims import run_claims
     from .outdir import check_target
 

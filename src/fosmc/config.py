@@ -76,8 +76,10 @@ class SimConfig(_Strict):
 class ActuatorConfig(_Strict):
     """The actuator between the law and the plant."""
 
-    torque_limit: Pos | list[Pos] | None = Field(None, description="|tau_i| <= limit (N m): one value or one per "
-                                                 "joint; the law's command is logged as tau_cmd")
+    torque_limit: Pos | list[Pos] | Literal["model"] | None = Field(
+        None, description="|tau_i| <= limit (N m): one value, one per joint, or 'model' (the URDF's <limit effort>, "
+        "the MJCF's actuator ctrlrange x gear / forcerange / joint actuatorfrcrange); the law's command is logged as "
+        "tau_cmd")
     rate_limit: Pos | None = Field(None, description="|tau_k - tau_(k-1)| <= rate_limit * control_dt per joint "
                                    "(N m/s), from tau = 0 before the first sample")
 

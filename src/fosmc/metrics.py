@@ -9,8 +9,13 @@
 * ``tau_peak_steady``: max |tau| after ``transient`` seconds (ringing shows here, the initial
   kick does not);
 * ``xi_rate``: mean growth rate of each adaptive estimate over the second half (drift);
-* ``saturation_fraction``: per joint, the share of samples where the torque box clipped the
-  law's command; ``tau_cmd_peak``: max |command| (``tau_peak`` is the applied torque's);
+* ``saturation_fraction``: per joint, the share of samples where the actuator changed the
+  law's command or the applied torque sits on the torque box; ``tau_cmd_peak``: max |command| (``tau_peak`` is the applied torque's);
+* ``e_peak_late``: max |e| over the second half of the run (what is left after convergence);
+* ``overshoot``: per joint, how far e crossed zero against the sign of its initial value,
+  max_k max(0, -sign(e_0) e_k) (0 for a zero initial error);
+* ``xi_settled_after``: the last time the adaptive estimates differ from their final values
+  by more than 1 % of ||xi_final|| (0 when they never do; how long the adaptation moved);
 * ``t1_bound`` comes from the controller (eq. 23).
 """
 
@@ -63,10 +68,31 @@ def peak_after(t: np.ndarray, x: np.ndarray, start: float) -> np.ndarray:
     return np.max(np.abs(x[keep]), axis=0) if keep.any() else np.full(x.shape[1], np.nan)
 
 
-def saturation_fraction(tau: np.ndarray, tau_cmd: np.ndarray) -> np.ndarray:
-    """Per joint, the fraction of samples at which the actuator clipped the law's command."""
+def saturation_fraction(tau: np.ndarray, tau_cmd: np.ndarray, limit=None) -> np.ndarray:
+    """Per joint, the fraction of samples at which the actuator changed the law's command or the
+    applied torque sits on the box |tau_i| = limit_i (a law that projects onto the box itself,
+    the implicit one, commands torques inside it)."""
     tau, tau_cmd = np.asarray(tau, dtype=float), np.asarray(tau_cmd, dtype=float)
-    return np.mean(~(tau == tau_cmd), axis=0) if tau.size else np.full(tau.shape[-1], np.nan)
+    if not tau.size:
+        return np.full(tau.shape[-1], np.nan)
+    hit = ~(tau == tau_cmd)
+    if limit is not None:
+        hit |= np.abs(tau) >= np.asarray(limit, dtype=float)
+    return np.mean(hit, axis=0)
+
+
+def overshoot(e: np.ndarray) -> np.ndarray:
+    """Per joint, max(0, max_k -sign(e_0) e_k)."""
+    e = np.asarray(e, dtype=float)
+    return np.maximum(0.0, np.max(-np.sign(e[0]) * e, axis=0))
+
+
+def xi_settled_after(t: np.ndarray, xi: np.ndarray, tol: float = 0.01) -> float:
+    """The last t_k with ||xi_k - xi_final|| > tol ||xi_final|| (t_0 when there is none)."""
+    xi = np.asarray(xi, dtype=float)
+    far = np.linalg.norm(xi - xi[-1], axis=1) > tol * np.linalg.norm(xi[-1])
+    idx = np.nonzero(far)[0]
+    return float(t[idx[-1]]) if idx.size else float(t[0])
 
 
 def xi_rate(t: np.ndarray, xi: np.ndarray) -> np.ndarray:
@@ -101,7 +127,10 @@ def summary(result: Result, *, settle_threshold: float = 1e-3, transient: float 
         "tau_peak_steady": peak_after(t, tau, transient).tolist(),
         "xi_rate": xi_rate(t, xi).tolist(),
         "tau_cmd_peak": np.max(np.abs(tau_cmd), axis=0).tolist(),
-        "saturation_fraction": saturation_fraction(tau, tau_cmd).tolist(),
+        "saturation_fraction": saturation_fraction(tau, tau_cmd, result.info.torque_limit).tolist(),
+        "e_peak_late": np.max(np.abs(e1[len(t) // 2 :]), axis=0).tolist(),
+        "overshoot": overshoot(e1).tolist(),
+        "xi_settled_after": xi_settled_after(t, xi),
         "e_final": e1[-1].tolist(),
         "xi_final": xi[-1].tolist(),
         "t1_bound": t1,

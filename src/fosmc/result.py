@@ -53,6 +53,7 @@ class RunInfo:
     noise_q: float = 0.0
     noise_dq: float = 0.0
     control_dt: float = float("nan")
+    torque_limit: tuple[float, ...] | None = None
     seed: int | None = None
     t1_bound: float | None = None
     joint_names: tuple[str, ...] = ()
@@ -73,6 +74,8 @@ class RunInfo:
         for key in ("joint_names", "warnings"):
             if key in kw:
                 kw[key] = tuple(kw[key])
+        if kw.get("torque_limit") is not None:
+            kw["torque_limit"] = tuple(kw["torque_limit"])
         return cls(**kw)
 
 

@@ -143,7 +143,7 @@ def simulate(scenario: Scenario, *, engine: str = "auto", progress: Callable[[fl
     cfg = sc.config
     info = RunInfo(
         status="ok", label=ctrl.label, engine="compiled" if use_compiled else "python", dt=spec.dt,
-        control_dt=dt, t_final=N * dt,
+        control_dt=dt, t_final=N * dt, torque_limit=None if spec.torque_limit is None else tuple(spec.limits(n)),
         n_joints=n, disturbance_hold=hold, noise_q=spec.noise_q, noise_dq=spec.noise_dq,
         seed=None if cfg is None else cfg.seed, t1_bound=ctrl.t1_bound(),
         joint_names=_joint_names(sc),

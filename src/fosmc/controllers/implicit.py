@@ -40,11 +40,11 @@ Around it, each a key of ``[controller]`` (read only when ``discretization = "im
   one joint's demand into the wrong sign on the other;
 * anti-windup (``anti_windup = true``): the integrals of e2^[alpha] of a joint on a bound are
   not advanced, and the estimates xi are frozen while the box acts (conditional integration);
-* adaptation without drift: xi_{k+1} = clip((xi_k + h eta phi_k chi_k ||s_k||) / (1 + h
-  adapt_leakage), 0, xi_max), phi = (1, ||q||, ||dq||^2), chi_k = 1 only while some |s_k,i| >
-  h K_k (the gain is not yet enough to hold s at 0) and ||s_k|| > adapt_dead_zone: dead zone,
-  leakage (sigma-modification) with its own rate, projection (Ioannou & Sun, Robust Adaptive
-  Control, 1996);
+* adaptation without drift: outside the dead zone, i.e. while some |s_k,i| > h K_k (the gain
+  cannot yet hold s at 0) and ||s_k|| > adapt_dead_zone, xi_{k+1} = clip((xi_k + h eta phi_k
+  ||s_k||) / (1 + h adapt_leakage), 0, xi_max), phi = (1, ||q||, ||dq||^2); inside it xi is
+  frozen: dead zone, leakage (sigma-modification) with its own rate, projection (Ioannou &
+  Sun, Robust Adaptive Control, 1996);
 * start-up (``startup = "ramp"``): sigma3 rises linearly over ``startup_time`` instead of
   firing the zero-history kick at t = 0;
 * a reference governor for errors the box cannot remove quickly (``governor_acceleration`` >

@@ -258,8 +258,9 @@ def governed_reference(A, V, h, first, gov, q, dq, qd, dqd, ddqd, qr, dqr, ddqr)
 def finish(M0, b0, acc, tau, ip, limits, tau_prev, w, saturated, adaptive, eta, h, xi, xi_out, s, nq, ndq2, short):
     """tau_u = b0 + M0 acc projected onto the box (torque limits, and the rate limit around the
     last torque: the actuator starts at rest, tau_{-1} = 0); log the estimates used, then
-    advance them: xi <- clip((xi + h eta phi ||s|| [short and ||s|| > dead zone]) / (1 + h
-    leakage), 0, xi_max), frozen while the box acts (with anti-windup)."""
+    advance them outside the dead zone (some |s_i| > hK and ||s|| > adapt_dead_zone):
+    xi <- clip((xi + h eta phi ||s||) / (1 + h leakage), 0, xi_max); inside it, and while the
+    box acts (with anti-windup), they are frozen."""
     n = b0.shape[0]
     tau_u, lo, hi = w[TAU_U], w[LO], w[HI]
     rate = ip[RATE]
@@ -282,12 +283,11 @@ def finish(M0, b0, acc, tau, ip, limits, tau_prev, w, saturated, adaptive, eta, 
         for i in range(n):
             ns += s[i] * s[i]
         ns = math.sqrt(ns)
-        grow = short and ns > ip[DEAD_ZONE]
-        leak = 1.0 + h * ip[LEAK]
-        for j in range(3):
-            phi = 1.0 if j == 0 else (nq if j == 1 else ndq2)
-            x = xi[j] + (h * eta[j] * phi * ns if grow else 0.0)
-            xi[j] = min(max(x / leak, 0.0), ip[XI_MAX + j])
+        if short and ns > ip[DEAD_ZONE]:  # outside the dead zone: adapt, with leakage (backward Euler)
+            leak = 1.0 + h * ip[LEAK]
+            for j in range(3):
+                phi = 1.0 if j == 0 else (nq if j == 1 else ndq2)
+                xi[j] = min(max((xi[j] + h * eta[j] * phi * ns) / leak, 0.0), ip[XI_MAX + j])
 
 
 @kernel(inline=True)

@@ -10,7 +10,10 @@ resumes like any study), draws its figure, and writes ``out/report.md`` with the
   and the switching function (sign, sat, tanh);
 * ``step_map``    converged / ringing / diverged over (h, sigma3), against the step-size
   heuristic of :mod:`fosmc.controllers.integral_surface`;
-* ``robustness``  Monte Carlo of +-30 % mass/inertia and payloads, AFoIFxTSM vs AFTFOSMC.
+* ``robustness``  Monte Carlo of +-30 % mass/inertia and payloads, AFoIFxTSM vs AFTFOSMC;
+* ``hardware``    the real loop (control period, torque box, model error, large initial errors,
+  sign switching, a Monte Carlo on the ``hardware`` config): the published law, the
+  semi-implicit one and AFTFOSMC in both forms (:mod:`fosmc.experiments.hardware`).
 
 Each study is a built-in study file (``fosmc sweep NAME`` runs the same table without the analysis).
 Verdicts are computed from the tables, whichever way they come out; nothing is hard-coded: the
@@ -33,6 +36,7 @@ from matplotlib.figure import Figure
 
 from ..controllers.integral_surface import RINGING_RATIO, feedthrough_ratio, sliding_bounds
 from ..sweep import StudySpec, load_study, plan, sweep
+from . import hardware
 
 SETTLE = 1e-4  # rad: the band of the fixed-time study (10x tighter than Table 3's 1e-3)
 RINGING_PEAK_FACTOR = 2.0  # "ringing": steady-state peak torque above this factor times the same sigma3's finest-step run
@@ -40,11 +44,15 @@ RINGING_PEAK_FACTOR = 2.0  # "ringing": steady-state peak torque above this fact
 
 @dataclass(frozen=True)
 class Claim:
+    """One claim: its study (or several, by name: each runs into ``<out>/<claim>/<name>/`` and the
+    analysis gets the tables and specs as dicts) and the analysis that draws its figures and
+    writes the verdict."""
+
     name: str
     title: str
     paper: str
-    study: Callable[[bool], StudySpec]
-    analyse: Callable[[Any, Path, StudySpec], tuple[str, dict[str, Any]]]
+    study: Callable[[bool], StudySpec | dict[str, StudySpec]]
+    analyse: Callable[[Any, Path, Any], tuple[str, dict[str, Any]]]
 
 
 def row_configs(spec: StudySpec, df) -> list:
@@ -353,6 +361,9 @@ CLAIMS = {
         Claim("robustness", "Robustness to ±30 % mass/inertia and payloads",
               "robust to parametric uncertainty and disturbances, better than AFTFOSMC", _robustness_study,
               _robustness_analyse),
+        Claim("hardware", "The real loop: period, torque box, model error, large errors, switching",
+              "(not in the paper, which assumes an ideal loop: the published law against a semi-implicit one and "
+              "the AFTFOSMC baseline in both forms)", hardware.studies, hardware.analyse),
     )
 }
 
@@ -373,17 +384,27 @@ def run_claims(out: str | Path, names: list[str] | None = None, *, quick: bool =
     sections, facts, t0 = [], {}, time.perf_counter()
     for name in chosen:
         claim = CLAIMS[name]
-        spec = claim.study(quick)
+        specs = claim.study(quick)
+        several = isinstance(specs, dict)
         where = out / name
-        info = sweep(spec, where, workers=workers, scheduler=scheduler,
-                     progress=(lambda d, t, _n=name: progress(_n, d, t)) if progress else None)
-        df = pd.read_parquet(info["path"])
-        verdict, data = claim.analyse(df, where, spec)
-        facts[name] = {"verdict": verdict, **data, "runs": int(len(df)), "status": info["status"]}
+        dfs, status = {}, {}
+        for part, spec in (specs.items() if several else [(None, specs)]):
+            label = name if part is None else f"{name}/{part}"
+            info = sweep(spec, where if part is None else where / part, workers=workers, scheduler=scheduler,
+                         progress=(lambda d, t, _n=label: progress(_n, d, t)) if progress else None)
+            dfs[part] = pd.read_parquet(info["path"])
+            for k, v in info["status"].items():
+                status[k] = status.get(k, 0) + v
+        verdict, data = claim.analyse(dfs if several else dfs[None], where, specs)
+        runs = sum(len(df) for df in dfs.values())
+        facts[name] = {"verdict": verdict, **data, "runs": int(runs), "status": status}
+        tables = (", ".join(f"`{name}/{p}/results.parquet`" for p in dfs) if several
+                  else f"`{name}/results.parquet`")
+        figure = "" if several else f"![{name}]({name}/{name}.png)\n\n"
         sections.append(
             f"## {claim.title}\n\nPaper: {claim.paper}.\n\nRan `fosmc claims {name}{' --quick' if quick else ''}`: "
-            f"{len(df)} runs ({', '.join(f'{v} {k}' for k, v in info['status'].items())}), table "
-            f"`{name}/results.parquet`.\n\n![{name}]({name}/{name}.png)\n\n**Verdict.** {verdict}\n"
+            f"{runs} runs ({', '.join(f'{v} {k}' for k, v in status.items())}), tables {tables}.\n\n"
+            f"{figure}**Verdict.** {verdict}\n"
         )
     wall = time.perf_counter() - t0
     header = (f"# The paper's claims, tested\n\n{'Quick mode (short horizons, few points): indicative only. ' if quick else ''}"

@@ -98,6 +98,30 @@ class MujocoModel:
         hi = np.where(limited, m.jnt_range[:, 1], np.inf)
         return lo.astype(float), hi.astype(float)
 
+    def torque_limits(self) -> np.ndarray:
+        """Per-joint symmetric torque limits the MJCF sets (inf where it sets none): the joint's
+        actuatorfrcrange and, for each actuator on the joint, its forcerange and its ctrlrange
+        times gear and gain, each range [lo, hi] read as |tau| <= min(-lo, hi)."""
+        m = self._model
+        out = np.full(self.n, np.inf)
+
+        def tighten(dof: int, lo: float, hi: float) -> None:
+            out[dof] = min(out[dof], -lo, hi)
+
+        for j in range(m.njnt):
+            if m.jnt_actfrclimited[j]:
+                tighten(int(m.jnt_dofadr[j]), *m.jnt_actfrcrange[j])
+        for a in range(m.nu):
+            if int(m.actuator_trntype[a]) != int(self._mj.mjtTrn.mjTRN_JOINT):
+                continue
+            dof = int(m.jnt_dofadr[int(m.actuator_trnid[a, 0])])
+            if m.actuator_forcelimited[a]:
+                tighten(dof, *m.actuator_forcerange[a])
+            if m.actuator_ctrllimited[a]:
+                scale = abs(m.actuator_gear[a, 0] * m.actuator_gainprm[a, 0])
+                tighten(dof, *(scale * m.actuator_ctrlrange[a]))
+        return out
+
     # --- uncertainty -------------------------------------------------------------------
     def _link_bodies(self) -> list[int]:
         bodies = [int(b) for b in self._model.jnt_bodyid]

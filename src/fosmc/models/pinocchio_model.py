@@ -94,6 +94,11 @@ class PinocchioModel:
         """(lower, upper) joint position limits from the URDF (infinite where it gives none)."""
         return np.array(self._model.lowerPositionLimit, float), np.array(self._model.upperPositionLimit, float)
 
+    def torque_limits(self) -> np.ndarray:
+        """Per-joint torque limits from the URDF's <limit effort> (inf where it gives none or 0)."""
+        e = np.array(self._model.effortLimit, float)
+        return np.where((e > 0) & np.isfinite(e) & (e < 1e300), e, np.inf)
+
     # --- uncertainty -------------------------------------------------------------------
     def links(self) -> list[Inertial]:
         """Link i = the body that joint i moves (with its fixed children merged), in joint i's frame."""

@@ -3,8 +3,9 @@
 Each step writes (q, dq) and the torque into a private ``MjData`` and calls ``mj_step`` once with
 ``integrator = RK4`` and ``timestep = dt`` (both forced, whatever the MJCF says). The torque
 enters through the model's motor actuators, which must be one per joint with gear 1, unit gain,
-no bias, no activation dynamics and no control or force limits (fosmc logs the commanded torque
-and expects the plant to apply it); a model without actuators gets the torque as
+no bias and no activation dynamics; their ctrlrange/forcerange (and the joints' actuatorfrcrange)
+must contain the run's torque box (``actuator.torque_limit = "model"`` reads them), so that
+MuJoCo never clamps a torque fosmc logged as applied; a model without actuators gets the torque as
 ``qfrc_applied``. The disturbance is applied as ``qfrc_applied`` too and, unlike the closed-form
 plants, is held over the step (MuJoCo evaluates no user forces at RK4 stages): runs on this plant
 use ``disturbance_hold = "step"``. Damping, armature, springs and friction loss act as the MJCF
@@ -58,8 +59,6 @@ class MujocoPlant:
                  "must be a motor (fixed unit gain)"),
                 (int(m.actuator_biastype[a]) == int(mj.mjtBias.mjBIAS_NONE), "must have no bias (a motor)"),
                 (int(m.actuator_dyntype[a]) == int(mj.mjtDyn.mjDYN_NONE), "must have no activation dynamics"),
-                (not m.actuator_ctrllimited[a] and not m.actuator_forcelimited[a],
-                 "must not be control- or force-limited (remove ctrlrange/forcerange)"),
             )
             for ok, why in checks:
                 if not ok:
@@ -69,6 +68,18 @@ class MujocoPlant:
                 raise ConfigError(f"{where} {name!r}: a second motor on the same joint")
             perm[int(m.jnt_dofadr[j])] = a
         return perm
+
+    def check_torque_box(self, limits: np.ndarray) -> None:
+        """MuJoCo clamps a torque outside the MJCF's ranges itself, which would make the logged
+        tau differ from the applied one: the run's box (``actuator.torque_limit``) must lie
+        inside them (``"model"`` does)."""
+        own = self.model.torque_limits()
+        over = [i for i in range(self.n) if limits[i] > own[i] * (1 + 1e-12)]
+        if over:
+            names = [self.model.joint_names[i] if i < len(self.model.joint_names) else str(i) for i in over]
+            raise ConfigError(f"{self.model.source or 'the MJCF'} limits the torque of joint(s) {names} to "
+                              f"{[float(own[i]) for i in over]} N m (ctrlrange/forcerange/actuatorfrcrange) and MuJoCo "
+                              "would clamp it unlogged: set actuator.torque_limit = 'model' or a box inside those limits")
 
     def step(self, q, dq, tau, td, h, q_out, dq_out) -> None:
         """One MuJoCo RK4 step of length h (= dt) from (q, dq) with tau and td[0] held."""
