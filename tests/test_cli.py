@@ -54,7 +54,7 @@ def test_config_show_and_list():
     res = runner.invoke(main, ["config", "show", "paper", "--set", "controller.beta=0.9"])
     assert res.exit_code == 0 and "beta = 0.9" in res.output and "[controller]" in res.output
     res = runner.invoke(main, ["config", "list"])
-    assert res.exit_code == 0 and res.output.startswith("paper")
+    assert res.exit_code == 0 and [line.split()[0] for line in res.output.splitlines()] == ["hardware", "paper"]
     res = runner.invoke(main, ["config", "show", "nope"])
     assert res.exit_code == 2 and "neither a file nor a built-in config" in res.output
 

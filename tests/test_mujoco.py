@@ -97,8 +97,6 @@ def mjcf_with(actuator_xml: str) -> str:
 
 @pytest.mark.parametrize(("actuators", "match"), [
     ('<actuator><motor joint="joint1" gear="2"/><motor joint="joint2"/></actuator>', "needs gear = 1"),
-    ('<actuator><motor joint="joint1" ctrlrange="-1 1" ctrllimited="true"/><motor joint="joint2"/></actuator>',
-     "must not be control- or force-limited"),
     ('<actuator><position joint="joint1"/><motor joint="joint2"/></actuator>', "must have no bias"),
     ('<actuator><motor joint="joint1"/></actuator>', "need one motor per joint"),
     ('<actuator><motor joint="joint1"/><motor joint="joint1"/></actuator>', "a second motor on the same joint"),
@@ -108,6 +106,18 @@ def test_actuators_that_would_not_apply_the_torque_are_rejected(tmp_path, actuat
     path.write_text(mjcf_with(actuators))
     with pytest.raises(ConfigError, match=match):
         MujocoPlant(MujocoModel.from_mjcf(path), 1e-4)
+
+
+def test_limited_actuators_need_a_box_inside_their_ranges(tmp_path):
+    """MuJoCo would clamp a torque outside ctrlrange itself, unlogged (tests/test_model_limits.py
+    runs such models with actuator.torque_limit = "model")."""
+    path = tmp_path / "arm.xml"
+    path.write_text(mjcf_with('<actuator><motor joint="joint1" ctrlrange="-1 1" ctrllimited="true"/>'
+                              '<motor joint="joint2"/></actuator>'))
+    plant = MujocoPlant(MujocoModel.from_mjcf(path), 1e-4)
+    with pytest.raises(ConfigError, match="actuator.torque_limit = 'model'"):
+        plant.check_torque_box(np.full(2, np.inf))
+    plant.check_torque_box(np.array([1.0, 50.0]))
 
 
 def test_model_without_actuators_takes_torque_as_applied_force(tmp_path):

@@ -24,6 +24,9 @@ def _closed_loop(rt, sc, cfg, steps):
 
 
 @pytest.mark.parametrize("overrides", [{}, {"controller.kind": "aftfosmc"}, {"controller.caputo": True},
+                                       {"controller.discretization": "implicit", "actuator.torque_limit": 40.0,
+                                        "controller.governor_acceleration": 2.0, "controller.startup": "ramp"},
+                                       {"controller.kind": "aftfosmc", "controller.discretization": "implicit"},
                                        {"reference.kind": "quintic", "reference.start": [0.5, 2.0],
                                         "reference.goal": [1.0, 1.0], "reference.duration": 0.1}])
 def test_realtime_loop_equals_simulate(overrides):

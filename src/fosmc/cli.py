@@ -82,7 +82,7 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
         sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
 
 
-@main.command(epilog="\b\nExamples:\n  fosmc run paper --out runs/paper\n  fosmc run paper --set controller.kind=aftfosmc --set 'plant.masses=[0.9, 2.7]' --out runs/b\n  fosmc run my.toml --out runs/mine --no-plots\n  fosmc run paper --set sim.t_final=100 --log-every 10 --out runs/long\n\n" + EXIT_CODES)
+@main.command(epilog="\b\nExamples:\n  fosmc run paper --out runs/paper\n  fosmc run paper --set controller.kind=aftfosmc --set 'plant.masses=[0.9, 2.7]' --out runs/b\n  fosmc run my.toml --out runs/mine --no-plots\n  fosmc run paper --set sim.t_final=100 --log-every 10 --out runs/long\n  fosmc run hardware --out runs/hardware\n  fosmc run paper --set controller.discretization=implicit --set sim.control_dt=1e-3 --out runs/1khz\n\n" + EXIT_CODES)
 @click.argument("config")
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="Override a config key; VALUE is a TOML value.")
 @click.option("--out", "out", required=True, type=click.Path(file_okay=False), help="Output directory.")

@@ -16,8 +16,9 @@ studies, each a resumable :mod:`fosmc.sweep` study in ``<out>/hardware/<name>/``
                   estimates over 100 s, with and without a 5 N m disturbance step at 50 s;
 * ``montecarlo``  +-30 % mass/inertia and a 0-0.5 kg payload on the ``hardware`` config.
 
-The implicit laws run with ``startup = "ramp"`` and ``adapt_dead_zone = 0.01`` (above the
-steady ||s|| of the exact-sensor loop); where a torque box acts, with the reference governor
+The implicit laws run with ``startup = "ramp"`` and ``adapt_dead_zone = 0.05`` (``hardware``'s:
+above the steady ||s|| of these loops, so the estimates adapt only to errors the gain cannot
+hold); where a torque box acts, with the reference governor
 (``governor_acceleration = 2``). On ``hardware`` they use that config's settings. Verdicts are
 computed from the tables against the targets of the issue that asked for this study, whichever
 way they come out.
@@ -39,9 +40,9 @@ from ..sweep import StudySpec
 LAW_KEY = "controller.kind,controller.discretization,controller.startup,controller.adapt_dead_zone"
 LAWS = {  # label -> the linked values of LAW_KEY
     "AFoIFxTSM explicit": ["afoifxtsm", "explicit", "kick", 0.0],
-    "AFoIFxTSM implicit": ["afoifxtsm", "implicit", "ramp", 0.01],
+    "AFoIFxTSM implicit": ["afoifxtsm", "implicit", "ramp", 0.05],
     "AFTFOSMC explicit": ["aftfosmc", "explicit", "kick", 0.0],
-    "AFTFOSMC implicit": ["aftfosmc", "implicit", "ramp", 0.01],
+    "AFTFOSMC implicit": ["aftfosmc", "implicit", "ramp", 0.05],
 }
 COLORS = dict(zip(LAWS, ("tab:blue", "tab:green", "tab:red", "tab:orange")))
 BOX_KEY = "actuator.torque_limit,controller.governor_acceleration"
@@ -379,6 +380,8 @@ def analyse(dfs: dict[str, Any], out: Path, specs: dict[str, StudySpec]) -> tupl
         parts.append(f"### {TITLES[name]}\n\n![{name}](hardware/{name}/{name}.png)\n\n{table}\n\n"
                      + "".join(f"- {c}\n" for c in checks))
     met = sum("✓" in c for c in checks_all)
-    verdict = (f"{met} of {len(checks_all)} targets of the implicit AFoIFxTSM met (the rest are listed with the "
-               "measurement that misses them).\n\n" + "\n".join(parts))
+    missed = len(checks_all) - met
+    verdict = (f"{met} of {len(checks_all)} targets of the implicit AFoIFxTSM met"
+               + (f"; {missed} missed, each listed with the measurement that misses it" if missed else "")
+               + ".\n\n" + "\n".join(parts))
     return verdict, facts
