@@ -74,6 +74,19 @@ def io(X, n):
 
 
 @kernel(inline=True)
+def surface_errors(q, dq, qd, dqd, mu1, mu2, mu11, mu22, e1, de1, e2, dterm):
+    """e1 = q - q_d, e1', e2 = e1' + mu1 e1^[mu11] + mu2 e1^[mu22] (9) and dterm, the mu-terms
+    of e2': mu1 mu11 |e1|^(mu11-1) e1' + mu2 mu22 |e1|^(mu22-1) e1' = (...)/|e1|, 0 at e1 = 0
+    (the paper's rule)."""
+    for i in range(q.shape[0]):
+        e1[i] = q[i] - qd[i]
+        de1[i] = dq[i] - dqd[i]
+        p11, p22 = sig_pair(e1[i], mu11, mu22)
+        e2[i] = de1[i] + mu1 * p11 + mu2 * p22
+        dterm[i] = 0.0 if e1[i] == 0.0 else (mu1 * mu11 * p11 + mu2 * mu22 * p22) / e1[i] * de1[i]
+
+
+@kernel(inline=True)
 def robust_gain(xi, q, dq):
     """rho = xi1 + xi2 ||q|| + xi3 ||dq||^2, with ||q|| and ||dq||^2."""
     nq = 0.0

@@ -151,12 +151,7 @@ def implicit_surface_step(P, L, S, X):
     qr, dqr, ddqr = iw[KI.QR], iw[KI.DQR], iw[KI.DDQR]
     KI.governed_reference(ip[KI.GOV_A], ip[KI.GOV_V], h, k == 0.0, gov, q, dq, qd, dqd, ddqd, qr, dqr, ddqr)
     e1, de1, e2, dterm = work[K.E1], work[K.DE1], work[K.E2], work[K.SHIFT2]
-    for i in range(n):
-        e1[i] = q[i] - qr[i]
-        de1[i] = dq[i] - dqr[i]
-        p11, p22 = K.sig_pair(e1[i], mu11, mu22)
-        e2[i] = de1[i] + mu1 * p11 + mu2 * p22
-        dterm[i] = 0.0 if e1[i] == 0.0 else (mu1 * mu11 * p11 + mu2 * mu22 * p22) / e1[i] * de1[i]
+    K.surface_errors(q, dq, qr, dqr, mu1, mu2, mu11, mu22, e1, de1, e2, dterm)
     K.frac_step(code, fp, fstate, e2, work[K.FI], work[K.FD])
     ihat = iw[KI.IHAT]
     KI.next_integral(code, fp, fstate, probe, e2, ihat, work[K.TMP])

@@ -160,13 +160,7 @@ def integral_surface_step(P, L, S, X):
     sigma4, sigma5, gamma1, gamma2 = g[10], g[11], g[12], g[13]
     e1, de1, e2 = work[K.E1], work[K.DE1], work[K.E2]
     dterm = work[K.SHIFT2]
-    for i in range(n):
-        e1[i] = q[i] - qd[i]
-        de1[i] = dq[i] - dqd[i]
-        p11, p22 = K.sig_pair(e1[i], mu11, mu22)
-        e2[i] = de1[i] + mu1 * p11 + mu2 * p22
-        # mu1 mu11 |e1|^(mu11-1) e1' + mu2 mu22 |e1|^(mu22-1) e1' = (...)/|e1|; 0 at e1 = 0 (paper's rule)
-        dterm[i] = 0.0 if e1[i] == 0.0 else (mu1 * mu11 * p11 + mu2 * mu22 * p22) / e1[i] * de1[i]
+    K.surface_errors(q, dq, qd, dqd, mu1, mu2, mu11, mu22, e1, de1, e2, dterm)
     K.fractional_pair(code, fp, fstate, fstate_c, caputo, x0, counter, work, K.E2)
     frac_i, frac_d, w = work[K.FI], work[K.FD], work[K.W]
     rho, nq, ndq2 = K.robust_gain(xi, q, dq)
