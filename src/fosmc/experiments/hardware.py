@@ -304,15 +304,20 @@ def _switching(d, out: Path) -> tuple[str, dict, list[str]]:
             rows.append([law, f"{eta:g}", _fmt(f["chattering"], ".3g"), _fmt(f["xi_change"], ".2%"),
                          _fmt(max(f["resettle"], 0.0) if f["resettle"] is not None else None, ".3g"), str(f["diverged"])])
             x = i + (0.2 if eta > 1 else -0.2)
+            if f["diverged"]:
+                for ax in (a1, a2):
+                    ax.annotate("diverged", (x, 1.0), xycoords=("data", "axes fraction"), rotation=90, ha="center",
+                                va="top", fontsize=7, color=COLORS[law])
             if f["chattering"]:
                 a1.bar(x, f["chattering"], width=0.35, color=COLORS[law], alpha=1.0 if eta > 1 else 0.5)
             if f["xi_change"] is not None:
                 a2.bar(x, max(f["xi_change"], 1e-6), width=0.35, color=COLORS[law], alpha=1.0 if eta > 1 else 0.5)
-    for ax, label in ((a1, "chattering index (N m/s)"), (a2, "|Δξ̂| / |ξ̂| over the last half")):
+    for ax, label in ((a1, "chattering index (N m/s)"), (a2, "|Δξ̂| / |ξ̂| over the last half (1e-6: none)")):
         ax.set_yscale("log")
         ax.set_xticks(range(len(LAWS)), [law.replace(" ", "\n") for law in LAWS], fontsize=7)
-        ax.set_ylabel(label + "; pale: η̄ = 0.1")
+        ax.set_ylabel(label)
         ax.grid(alpha=0.3, axis="y")
+    fig.suptitle("sign switching, 100 s: pale bars η̄ = 0.1, solid η̄ = 20", fontsize=9)
     fig.savefig(out / "switching.png", dpi=130)
     checks = []
     for eta in sorted(set(d["eta"])):
