@@ -66,13 +66,13 @@ def build_models(cfg: Config) -> tuple[Any, Any, Any]:
     return true_model, RK4Plant(true_model), nominal
 
 
-def build_controller(cfg: Config, nominal, true_model=None) -> Any:
+def build_controller(cfg: Config, nominal, spec: RunSpec | None = None) -> Any:
     """The controller of ``cfg.controller.kind`` on ``nominal``, from the keys its law reads
-    (``true_model``: where ``actuator.torque_limit = "model"`` reads its limits)."""
+    (``spec``: the run's settings, default ``run_spec(cfg)``; its period and torque box)."""
     law = registry.get(cfg.controller.kind)
     table = {k: v for k, v in cfg.controller.model_dump().items() if k not in ("kind", "nominal_masses")}
     kwargs = law.from_config(ControllerKeys(table))
-    spec = run_spec(cfg, true_model)
+    spec = run_spec(cfg) if spec is None else spec
     if getattr(law, "reads_actuator", False):  # a law that projects onto the actuator's box itself
         kwargs.update(torque_limit=spec.torque_limit, rate_limit=cfg.actuator.rate_limit)
     return law(nominal, **kwargs, dt=spec.period, horizon=cfg.sim.t_final)  # the law's own period
@@ -120,12 +120,12 @@ def build_scenario(cfg: Config) -> Scenario:
     """Plant, controller, reference, disturbance and run settings of ``cfg``, checked before the
     first step (:func:`check_physics`)."""
     true_model, plant, nominal = build_models(cfg)
-    check_physics(cfg, true_model, nominal)
-    controller = build_controller(cfg, nominal, true_model)
+    spec = run_spec(cfg, true_model)
+    check_physics(cfg, true_model, nominal, spec)
+    controller = build_controller(cfg, nominal, spec)
     n = nominal.n
     d = cfg.disturbance
     disturbance = make_disturbance(d.kind, n, **d.model_dump(exclude={"kind", "hold"}))
-    spec = run_spec(cfg, true_model)
     if hasattr(plant, "check_torque_box"):  # a plant that would clamp the torque itself (MuJoCo)
         plant.check_torque_box(spec.limits(n))
     return Scenario(plant, controller, reference_of(cfg, n), disturbance, spec, cfg)
@@ -142,7 +142,7 @@ def check_config(cfg: Config) -> Scenario:
     return sc
 
 
-def check_physics(cfg: Config, true_model, nominal) -> None:
+def check_physics(cfg: Config, true_model, nominal, spec: RunSpec) -> None:
     """The initial state has one value per joint and lies inside the bounds; the true and the
     nominal M(q0) are positive definite (else the links without mass or inertia are named); a
     q0 outside the model file's joint limits is a warning."""
@@ -154,7 +154,7 @@ def check_physics(cfg: Config, true_model, nominal) -> None:
         if big:
             raise ConfigError(f"{key}[{big[0]}] = {v[big[0]]!r} exceeds sim.max_abs_state = {cfg.sim.max_abs_state:g} "
                               "(the run would stop as diverged at its first sample)")
-    run_spec(cfg, true_model).limits(n)  # one torque limit, or one per joint
+    spec.limits(n)  # one torque limit, or one per joint
     q0, dq0 = np.array(cfg.initial.q0, float), np.array(cfg.initial.dq0, float)
     for role, model, key in (("plant", true_model, "plant.model"), ("nominal", nominal, "plant.nominal_model")):
         M, b = np.empty((n, n)), np.empty(n)

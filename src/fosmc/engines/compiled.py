@@ -23,8 +23,8 @@ from .._jit import kernel, view1, view2
 from ..models.base import TWO_LINK
 from ..models.two_link import two_link_mass_bias_terms, two_link_rk4_terms, two_link_terms
 from ..plants.kernels import plant_step
-from .step import (LOOP_RATE, LOOP_REAL_SENSOR, check_control, check_state, control, copy_row, nominal, plant_inputs,
-                   reference, saturate, sense, sense_real)
+from .step import (LOOP_RATE, LOOP_REAL_SENSOR, check_control, check_state, control, copy_row, measure, nominal,
+                   plant_inputs, reference, saturate)
 
 # codes: [plant code, nominal code, disturbance hold, reference kind, 1 when a torque box or a
 # rate limit acts (tau_cmd is then its own array; without one it is tau itself)]; handles: [law,
@@ -48,10 +48,7 @@ def closed_loop(
     o = 5 * n + n * n
     c2 = s2 = c1 = c12 = 0.0
     for k in range(k_start, k_end):
-        if exact:
-            sense(k, q, dq, noise_q, noise_dq, X)
-        else:
-            sense_real(k + k0, k, h, q, dq, noise_q, noise_dq, X, lp, ls)
+        measure(k + k0, k, h, q, dq, noise_q, noise_dq, X, lp, ls)
         reference(ref_kind, rp, (k + k0) * h, k, q, qd, dqd, ddqd, e1, X)
         if shared:
             c2, s2, c1, c12 = two_link_terms(q[k, 0], q[k, 1])
