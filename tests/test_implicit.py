@@ -61,25 +61,54 @@ def _reaching_reference(r, hk, hs4, hs5, g1, g2):
 
 
 def test_reaching_solves_the_backward_euler_inclusion():
+    """Runs of samples with one law's gains each (the tangent of the gamma1 = 1/2 path is kept
+    across a run, as in the law): slowly drifting samples, jumps, sign changes, both regimes."""
     rng = np.random.default_rng(3)
-    n_proj = 0
-    for _ in range(3000):
-        r = rng.choice([-1, 1]) * 10 ** rng.uniform(-9, 3)
-        hk = rng.choice([0.0, 10 ** rng.uniform(-8, 1)])
+    n_proj = n_calls = n_moves = n_half = 0
+    for _ in range(60):
         h = 10 ** rng.uniform(-5, -2)
         s4, s5 = 10 ** rng.uniform(-1, 2), rng.choice([0.0, 10 ** rng.uniform(-1, 3)])
-        # the paper's gamma1 = 1/2 and R-B's linear term have their own code paths
-        g1, g2 = rng.choice([0.5, rng.uniform(0.2, 0.95)]), rng.choice([1.0, 1.1, rng.uniform(1.0, 2.0)])
-        s_next, zeta = KI.reaching(r, hk, h * s4, h * s5, g1, g2)
-        ref_s, ref_zeta = _reaching_reference(r, hk, h * s4, h * s5, g1, g2)
-        assert s_next == pytest.approx(ref_s, rel=1e-7, abs=1e-300)  # the documented tolerance 1e-8
-        assert zeta == pytest.approx(ref_zeta, rel=1e-12)
-        # the inclusion itself: s* = r - h (sigma4 s*^[g1] + sigma5 s*^[g2]) - hK zeta, |zeta| <= 1
-        lhs = s_next + h * s4 * np.sign(s_next) * abs(s_next) ** g1 + h * s5 * np.sign(s_next) * abs(s_next) ** g2
-        assert lhs + hk * zeta == pytest.approx(r, rel=1e-7, abs=1e-14 * abs(r))
-        assert abs(zeta) <= 1.0
-        n_proj += s_next == 0.0
-    assert 100 < n_proj < 2900  # both regimes were exercised
+        # the paper's gamma1 = 1/2 (with R-B's linear term) has its own code path
+        g1 = rng.choice([0.5, 0.5, rng.uniform(0.2, 0.95)])
+        g2 = rng.choice([1.0, 1.1, rng.uniform(1.0, 2.0), rng.uniform(2.0, 3.5)])
+        tangent = np.zeros((3, 1))
+        r = 10 ** rng.uniform(-9, 3)
+        for _ in range(60):
+            r = r * (1.0 + rng.choice([1e-4, 1e-2, 0.3]) * rng.standard_normal())  # drifts and jumps
+            if rng.uniform() < 0.05:
+                r = rng.choice([-1, 1]) * 10 ** rng.uniform(-9, 3)
+            hk = rng.choice([0.0, 0.0, 10 ** rng.uniform(-8, 1)])
+            before = tangent[0, 0]
+            s_next, zeta = KI.reaching(r, hk, h * s4, h * s5, g1, g2, tangent, 0)
+            ref_s, ref_zeta = _reaching_reference(r, hk, h * s4, h * s5, g1, g2)
+            assert s_next == pytest.approx(ref_s, rel=1.05e-8, abs=1e-300)  # the documented tolerance 1e-8
+            assert zeta == pytest.approx(ref_zeta, rel=1e-12)
+            # the inclusion itself: s* = r - h (sigma4 s*^[g1] + sigma5 s*^[g2]) - hK zeta, |zeta| <= 1
+            lhs = s_next + h * s4 * np.sign(s_next) * abs(s_next) ** g1 + h * s5 * np.sign(s_next) * abs(s_next) ** g2
+            assert lhs + hk * zeta == pytest.approx(r, rel=2e-8, abs=1e-14 * abs(r))
+            assert abs(zeta) <= 1.0
+            n_calls += 1
+            n_proj += s_next == 0.0
+            if g1 == 0.5 and g2 <= 3.0 and s_next != 0.0 and s5 > 0.0 and g2 != 1.0:
+                n_half += 1
+                n_moves += tangent[0, 0] != before
+    assert 100 < n_proj < n_calls - 100  # both regimes were exercised
+    assert 0.05 * n_half < n_moves < 0.8 * n_half  # the kept tangent served many samples, and moved
+
+
+def test_reaching_keeps_the_tangent_of_the_last_power():
+    """gamma1 = 1/2: the kept row is (x_t, x_t^(g2-1), x_t^(g2-2)) of a point reaching evaluated,
+    and a slowly drifting sample needs no new power for a while."""
+    h, s4, s5, g2 = 1e-3, 10.0, 100.0, 1.1
+    tangent = np.zeros((3, 1))
+    points = set()
+    for r in 2e-3 * (1.0 + 1e-3 * np.arange(200)):
+        s_next, _ = KI.reaching(r, 0.0, h * s4, h * s5, 0.5, g2, tangent, 0)
+        xt, vt, wt = tangent[:, 0]
+        assert vt == pytest.approx(xt ** (g2 - 1.0), rel=1e-14)
+        assert wt == pytest.approx(xt ** (g2 - 2.0), rel=1e-14)
+        points.add(xt)
+    assert 2 <= len(points) < 40  # it moved with the root (22 % over the run), not at every sample
 
 
 def _box_qp_reference(M0, tau_u, lo, hi):
@@ -321,7 +350,11 @@ def test_law_step_matches_numpy(case):
         np.testing.assert_allclose(out.s, s, rtol=1e-7, atol=1e-9, err_msg=f"s at step {k}")
         np.testing.assert_allclose(out.e2, e2, rtol=1e-9, atol=1e-12)  # NaN for R-B on both sides
         np.testing.assert_allclose(out.xi, xi, rtol=1e-9, atol=1e-12)
-        np.testing.assert_allclose(out.tau, tau, rtol=1e-6, atol=1e-6, err_msg=f"tau at step {k}")
+        # the reaching root's tolerance 1e-8 |s*| moves the acceleration by up to 1e-8 |s| / h
+        M0, b0 = np.zeros((2, 2)), np.zeros(2)
+        ctrl.nominal.mass_and_bias(q[k], dq[k], M0, b0)
+        tol = 1e-6 + 2e-8 * np.abs(s).max() / h * np.abs(M0).sum(axis=1).max()
+        np.testing.assert_allclose(out.tau, tau, rtol=1e-9, atol=tol, err_msg=f"tau at step {k}")
         saturated += bool(ref.sat.any())
     if "torque_limit" in str(CASES[case]):
         assert saturated > 0  # the box acted

@@ -104,12 +104,13 @@ def implicit_aftfosmc_step(P, L, S, X):
     frac_i, acc = work[K.FI], work[K.W]
     rho, nq, ndq2 = K.robust_gain(xi, q, dq)
     hk = h * rho
+    tangent = iw[KI.TANGENT : KI.TANGENT + 3]
     short = False
     for i in range(n):
         si = de1[i] + lk * frac_i[i]
         s_out[i] = si
         e2_out[i] = math.nan
-        s_next, _zeta = KI.reaching(si, hk, h * k2, h * k1, rho_e, 1.0)
+        s_next, _zeta = KI.reaching(si, hk, h * k2, h * k1, rho_e, 1.0, tangent, i)
         if abs(si) > hk:
             short = True
         acc[i] = ddqr[i] - ((si - s_next) + lkn * ihat[i] - lk * frac_i[i]) / h

@@ -48,7 +48,7 @@ class State(enum.IntEnum):
     SATURATED = 9  # (n,) 1 where the last torque was on a bound of the box
     TAU_PREV = 10  # (n,) the last torque (rate limit)
     PROBE = 11  # (n, state_size) a copy of the operator history (methods other than soe)
-    IWORK = 12  # (implicit_blocks.MATRICES + 3 n, n) scratch
+    IWORK = 12  # (implicit_blocks.MATRICES + 3 n, n): scratch, and the reaching tangent
 
 
 class FractionalSMC(Controller):

@@ -70,7 +70,7 @@ KI = lazy_module("fosmc.controllers.implicit_blocks")
 DISCRETIZATIONS = ("explicit", "implicit")
 STARTUPS = ("kick", "ramp")
 PROJECTIONS = ("acceleration", "clip")  # codes of implicit_blocks.ACCELERATION, CLIP
-MATRICES = 12  # scratch rows of State.IWORK before its three n x n matrices (implicit_blocks)
+MATRICES = 15  # rows of State.IWORK before its three n x n matrices (implicit_blocks)
 
 
 @dataclass(frozen=True)
@@ -159,6 +159,7 @@ def implicit_surface_step(P, L, S, X):
     frac_i, acc = work[K.FI], work[K.W]
     rho, nq, ndq2 = K.robust_gain(xi, q, dq)
     hk = h * rho
+    tangent = iw[KI.TANGENT : KI.TANGENT + 3]
     b = 1.0 + s3n * ip[KI.C_I]
     short = False  # some |s_i| > h K: the gain cannot hold s at 0 this step
     for i in range(n):
@@ -171,7 +172,7 @@ def implicit_surface_step(P, L, S, X):
         si = e2[i] + sigma1 * z[0, i] + sigma2 * z[1, i] + s3 * frac_i[i]
         s_out[i] = si
         e2_out[i] = e2[i]
-        s_next, _zeta = KI.reaching(si, hk, h * sigma4, h * sigma5, gamma1, gamma2)
+        s_next, _zeta = KI.reaching(si, hk, h * sigma4, h * sigma5, gamma1, gamma2, tangent, i)
         if abs(si) > hk:
             short = True
         delta = -((si - s_next) + h * (sigma1 * g1 + sigma2 * g2) + s3n * ihat[i] - s3 * frac_i[i]) / b

@@ -14,7 +14,8 @@ from .fractional_smc import Params, State
 from .implicit import MATRICES
 
 # rows of the scratch block State.IWORK; then three n-row matrices (A, M0^-1, H) from MATRICES on
-QR, DQR, DDQR, IHAT, TAU_U, LO, HI, D, DNEW, ACTIVE, GRAD, RHS = range(MATRICES)
+# (all scratch of one step but TANGENT, three rows kept from step to step by reaching)
+QR, DQR, DDQR, IHAT, TAU_U, LO, HI, D, DNEW, ACTIVE, GRAD, RHS, TANGENT = range(13)
 
 # Params.IMPLICIT
 C_I, LEAK, DEAD_ZONE, XI_MAX, RAMP, GOV_A, GOV_V, PROJECTION, ANTI_WINDUP, RATE = 0, 1, 2, 3, 6, 7, 8, 9, 10, 11
@@ -55,32 +56,107 @@ def _root_from_the_right(rho, hs4, hs5, g1, g2):
 
 
 @kernel(inline=True)
-def reaching(r, hk, hs4, hs5, g1, g2):
+def _root_of_quadratic(r, a, c):
+    """y >= 0 with c y^2 + a y = r (r > 0, c > 0), in the form without cancellation."""
+    return 2.0 * r / (a + math.sqrt(a * a + 4.0 * c * r))
+
+
+@kernel(inline=True)
+def _root_half_power(rho, a, b, g2, tangent, i):
+    """x > 0 with x + a sqrt(x) + b x^g2 = rho (> 0, g2 >= 1), to 1e-8 x with a bound, not an
+    estimate, on the error. The part x + a sqrt(x) is solved exactly (a quadratic in sqrt(x))
+    with B(x) = b x^g2 replaced by its Taylor polynomial at a point x_t (p = B(x_t), p1, p2 its
+    derivatives), in three stages of cost:
+
+    1. the tangent: (1 + p1) x + a sqrt(x) = rho - p + p1 x_t. B is convex, so the tangent lies
+       below it and x lies right of the root, by at most f(x) (f' >= 1)
+       = B''(xi) d^2 / 2 <= g2 (g2 - 1) p d^2 / (2 m^2), d = x - x_t, m = min(x, x_t) (for
+       g2 > 2 only when x <= x_t: B'' grows there);
+    2. (1 < g2 <= 3) the same with p2 d^2 / 2 moved to the right side, by one Newton step in
+       sqrt(x) from stage 1 (which leaves the residual c dy^2, c = 1 + p1): |f(x2)| <=
+       |B'''| |d2|^3 / 6 + p2 |d2^2 - d^2| / 2 + c dy^2, |B'''| <= g2 (g2 - 1) |g2 - 2| p / m2^3;
+    3. otherwise x_t moves to the tangent's x (one power) and the stages repeat, converging
+       quadratically from the right.
+
+    x_t, x_t^(g2 - 1) and x_t^(g2 - 2) are kept per joint in ``tangent`` (x_t = 0: none yet),
+    so while the root moves little between samples no power is evaluated at all (stage 1
+    takes roots within about 0.5 % of x_t in the paper's run at h = 1e-4, stage 2 within
+    about 2 % at 1e-3; about 1 % resp. 10 % of the calls evaluate a power there). A linear B (g2 = 1)
+    is its own tangent: exact in one step."""
+    tol = 1e-8
+    linear = g2 == 1.0
+    half_curvature = 0.5 * g2 * (g2 - 1.0)
+    sixth_third = g2 * (g2 - 1.0) * abs(g2 - 2.0) / 6.0
+    xt, vt, wt = tangent[0, i], tangent[1, i], tangent[2, i]
+    x = 0.0
+    for _ in range(60):
+        if xt > 0.0:
+            p, p1 = b * xt * vt, g2 * b * vt
+        else:
+            p, p1 = 0.0, (b if linear else 0.0)
+        r = rho - p + p1 * xt
+        c = 1.0 + p1
+        y = _root_of_quadratic(r, a, c)
+        x = y * y
+        if not x > 0.0:  # the root underflows
+            return 0.0
+        if linear:
+            break
+        if xt > 0.0:
+            d = x - xt
+            m = min(x, xt)
+            if (x <= xt or g2 <= 2.0) and half_curvature * p * d * d <= tol * x * m * m:
+                break
+            p2 = 2.0 * half_curvature * b * wt
+            dy = -0.5 * p2 * d * d / (2.0 * c * y + a)  # one Newton step on the shifted quadratic
+            y2 = y + dy
+            if g2 <= 3.0 and y2 > 0.0:
+                x2 = y2 * y2
+                d2 = x2 - xt
+                m2 = min(x2, xt)
+                cube = m2 * m2 * m2
+                bound = sixth_third * p * abs(d2 * d2 * d2) + (0.5 * p2 * abs(d2 * d2 - d * d) + c * dy * dy) * cube
+                if bound <= tol * x2 * cube:
+                    x = x2
+                    break
+        xt = x
+        vt = math.exp((g2 - 1.0) * math.log(x))
+        wt = vt / x
+    tangent[0, i], tangent[1, i], tangent[2, i] = xt, vt, wt
+    return x
+
+
+@kernel(inline=True)
+def reaching(r, hk, hs4, hs5, g1, g2, tangent, i):
     """(s*, zeta): the solution of s* = r - h [sigma4 s*^[g1] + sigma5 s*^[g2] + K zeta] with
     zeta in Sgn(s*) (hk = h K, hs4 = h sigma4, hs5 = h sigma5). |r| <= hK: s* = 0 and
     zeta = r / (hK), the projection onto [-1, 1]. Otherwise zeta = sign(r) and x = |s*| solves
     x + hs4 x^g1 + hs5 x^g2 = |r| - hK, strictly increasing in x.
 
-    The root is found by Halley's method on x from x = rho (f = x + hs4 x^g1 + hs5 x^g2 - rho,
-    whose three derivatives come from the same two powers), stopped when the predicted error of
-    the iterate, |f3 / (6 f1) - (f2 / (2 f1))^2| |dx|^3 (fj the j-th derivative), is below
-    1e-8 x: one iteration where the step is small against the reaching time. That is below the
-    scheme's own local error (backward Euler: O(h^2) of s's scale), and an error of 1e-8 |s*|
-    moves the commanded acceleration by 1e-8 |s*| / h (5e-7 rad/s^2 in the paper's run at
-    h = 1e-4), far below any sensor's resolution. Where an iterate leaves (0, rho] (near s = 0,
-    where x^g1 is steep), the monotone Newton of _root_from_the_right takes over, to machine
-    precision."""
+    g1 = 1/2 (the paper's and R-B's value) with g2 >= 1: _root_half_power, exact for a linear
+    term, otherwise from the Taylor polynomial of x^g2 at a point kept per joint (column i of
+    ``tangent``, which the other path leaves alone), with a bound on the error. Any other g1:
+    Halley's method on x from x = rho (f = x + hs4 x^g1 + hs5 x^g2 - rho, whose three
+    derivatives come from the same two powers), stopped when the predicted error of the iterate,
+    |f3 / (6 f1) - (f2 / (2 f1))^2| |dx|^3 (fj the j-th derivative), is below 1e-8 x. Either
+    tolerance is below the scheme's own local error (backward Euler: O(h^2) of s's scale): an
+    error of 1e-8 |s*| moves the commanded acceleration by 1e-8 |s*| / h (5e-7 rad/s^2 in the
+    paper's run at h = 1e-4), far below any sensor's resolution. Where a Halley iterate leaves
+    (0, rho] (near s = 0, where x^g1 is steep), the monotone Newton of _root_from_the_right
+    takes over, to machine precision."""
     rho = abs(r) - hk
     if rho <= 0.0:
         return 0.0, (r / hk if hk > 0.0 else 0.0)
     sgn = 1.0 if r > 0.0 else -1.0
+    if g1 == 0.5 and g2 >= 1.0:
+        return sgn * _root_half_power(rho, hs4, hs5, g2, tangent, i), sgn
     c2a, c2b = g1 * (g1 - 1.0), g2 * (g2 - 1.0)
     c3a, c3b = c2a * (g1 - 2.0), c2b * (g2 - 2.0)
     x = rho
-    root_power, linear = g1 == 0.5, g2 == 1.0  # the paper's gamma1 and R-B's linear term: no log needed
+    linear = g2 == 1.0  # R-B's linear term: one power less
     for _ in range(8):
-        lx = math.log(x) if not (root_power and linear) else 0.0
-        p1 = hs4 * (math.sqrt(x) if root_power else math.exp(g1 * lx))
+        lx = math.log(x)
+        p1 = hs4 * math.exp(g1 * lx)
         p2 = hs5 * (x if linear else math.exp(g2 * lx))
         f = x + p1 + p2 - rho
         ix = 1.0 / x
