@@ -9,6 +9,7 @@ nav:
   - Home: index.md
   - How a run flows: architecture.md
   - Controllers: controllers.md
+  - Classic baselines: baselines.md
   - Fractional operators: fractional.md
   - Reproducing the paper: reproduction.md
   - Your own robot: own-robot.md

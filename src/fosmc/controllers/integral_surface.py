@@ -295,3 +295,55 @@ class AblationController(_IntegralSurface):
         return None if self.gains.sigma5 == 0 else super().step_size_check(dt)
 
 
+
+
+@dataclass(frozen=True)
+class FixedTimeGains:
+    """The surface (9) and reaching law of AFoIFxTSM without the fractional term sigma3 I^{1-beta} e2
+    (the same keys as SurfaceGains, less sigma3 and beta)."""
+
+    sigma1: float = 5.0
+    sigma2: float = 25.0
+    alpha1: float = 0.9
+    alpha2: float = 1.1
+    mu1: float = 10.0
+    mu2: float = 10.0
+    mu11: float = 0.9
+    mu22: float = 1.01
+    sigma4: float = 10.0
+    sigma5: float = 100.0
+    gamma1: float = 0.5
+    gamma2: float = 1.1
+    beta = 0.5  # the order of the (unused, zero-weighted) operator the shared kernel steps
+
+    def __post_init__(self) -> None:
+        SurfaceGains(**{k: v for k, v in vars(self).items()})  # the same ranges
+
+    def packed(self) -> np.ndarray:
+        """In the SurfaceGains layout, with sigma3 = 0."""
+        return SurfaceGains(**vars(self), sigma3=1.0, beta=self.beta).packed() * _NO_SIGMA3
+
+
+_NO_SIGMA3 = np.array([1.0, 1.0, 0.0, *np.ones(11)])
+
+
+class FxTSM(AFoIFxTSM):
+    """The adaptive fixed-time integral sliding mode of AFoIFxTSM without its fractional term:
+    the ablation that isolates what sigma3 I^{1-beta} e2 adds (R-A removes the integer-order
+    fixed-time terms instead and keeps the fractional one)."""
+
+    kind = "fxtsm"
+    label = "FxTSM (no fractional term)"
+
+    def __init__(self, nominal, gains: FixedTimeGains = FixedTimeGains(), adaptation: Adaptation = Adaptation(),
+                 options: ControllerOptions | None = None, *, dt: float, horizon: float,
+                 discretization: Discretization | None = None, torque_limit=None, rate_limit: float | None = None):
+        super().__init__(nominal, gains, adaptation, options, dt=dt, horizon=horizon, discretization=discretization,
+                         torque_limit=torque_limit, rate_limit=rate_limit)
+
+    @classmethod
+    def from_config(cls, keys):
+        """controller.sigma1, sigma2, alpha1, alpha2, mu1, mu2, mu11, mu22, sigma4, sigma5, gamma1,
+        gamma2 (FixedTimeGains), eta1..eta3, xi0, the options."""
+        return {"gains": keys.build(FixedTimeGains), "adaptation": keys.build(Adaptation),
+                "options": keys.build(ControllerOptions), "discretization": keys.build(Discretization)}

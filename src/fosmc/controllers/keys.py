@@ -92,10 +92,10 @@ class ControllerKeys:
             verb = "satisfy" if isinstance(e, GainError) else "be"
             raise ConfigError(f"{self._prefix}.{key} = {e.value!r} is out of range: must {verb} {e.allowed}") from None
 
-    def build(self, cls: type, *, old_names: Mapping[str, str] | None = None) -> Any:
+    def build(self, cls: type, *, old_names: Mapping[str, str] | None = None, key_prefix: str = "") -> Any:
         """An instance of the dataclass ``cls`` from the table: each field from the key of the
-        same name; ``old_names`` maps a field to an older key read when the field's own key is
-        not given."""
+        same name (after ``key_prefix``: field ``kp`` from key ``ctc_kp``); ``old_names`` maps a
+        field to an older key read when the field's own key is not given."""
         old_names = dict(old_names or {})
         hints = _hints(cls)
         values: dict[str, Any] = {}
@@ -104,11 +104,12 @@ class ControllerKeys:
             if not f.init:
                 continue
             default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
+            own = key_prefix + f.name
             old = old_names.get(f.name)
             if old is not None:
                 self.known.setdefault(old, KeyInfo(old, default, alias_of=f.name))
-            self.known.setdefault(f.name, KeyInfo(f.name, default))
-            key = old if old is not None and f.name not in self._table and old in self._table else f.name
+            self.known.setdefault(own, KeyInfo(own, default))
+            key = old if old is not None and own not in self._table and old in self._table else own
             if key in self._table:
                 values[f.name] = coerce(f"{self._prefix}.{key}", self._table[key], hints[f.name])
                 source[f.name] = key

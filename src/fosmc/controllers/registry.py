@@ -24,6 +24,11 @@ BUILTIN = {
     "foifxtsm": "fosmc.controllers.integral_surface:FoIFxTSM",
     "aftfosmc": "fosmc.controllers.aftfosmc:AFTFOSMC",
     "ablation": "fosmc.controllers.integral_surface:AblationController",
+    "fxtsm": "fosmc.controllers.integral_surface:FxTSM",
+    "ctc": "fosmc.controllers.ctc:ComputedTorque",
+    "smc": "fosmc.controllers.smc:SlidingMode",
+    "sta": "fosmc.controllers.sta:SuperTwisting",
+    "ntsm": "fosmc.controllers.ntsm:TerminalSlidingMode",
 }
 _REGISTERED: dict[str, type] = {}
 

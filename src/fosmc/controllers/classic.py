@@ -1,0 +1,62 @@
+"""What the classic (integer-order) baselines share: scalar gains read from prefixed keys
+(``controller.ctc_kp``, ``controller.sta_k1``, ...; the prefix keeps one flat ``[controller]``
+table unambiguous across laws), the nominal inverse-dynamics form tau = M0 a + b0 of the
+commanded acceleration a, and one kernel layout (``Params``, ``State``), unpacked by
+``C.classic_blocks`` (:mod:`fosmc.controllers.classic_blocks`).
+
+Laws without adaptive estimates log xi = 0; laws without the paper's e2 log NaN there.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import astuple
+from typing import ClassVar
+
+import numpy as np
+
+from .implicit import actuator_limits
+from .law import Controller
+
+
+class Params(enum.IntEnum):
+    GAINS = 0  # the gains dataclass's packed() vector, or its fields in order
+    STEP = 1  # [h]
+    LIMITS = 2  # (n,) torque limits, inf where none (read by laws with reads_actuator)
+
+
+class State(enum.IntEnum):
+    V = 0  # (n,) the law's integrator (super-twisting's v), zeros for the others
+    SATURATED = 1  # (n,) 1 where the last torque was clipped (anti-windup)
+    TANGENT = 2  # (3, n) kept by implicit_blocks.reaching
+    WORK = 3  # (2, n) scratch
+    COUNTER = 4  # (1,) steps taken
+
+
+class ClassicLaw(Controller):
+    """A classic baseline: ``gains_class`` (a frozen dataclass with range checks and
+    ``packed()``) read under ``key_prefix``."""
+
+    gains_class: ClassVar[type]
+    key_prefix: ClassVar[str] = ""
+    reads_actuator: ClassVar[bool] = False
+    adaptive = False
+
+    def __init__(self, nominal, gains=None, *, dt: float, horizon: float, torque_limit=None,
+                 rate_limit: float | None = None):
+        super().__init__(nominal, dt=dt, horizon=horizon)
+        self.gains = self.gains_class() if gains is None else gains
+        self.torque_limit, self.rate_limit = actuator_limits(torque_limit, rate_limit, self.n)
+
+    @classmethod
+    def from_config(cls, keys):
+        return {"gains": keys.build(cls.gains_class, key_prefix=cls.key_prefix)}
+
+    def parameters(self):
+        return {Params.GAINS: np.array(getattr(self.gains, "packed", lambda: astuple(self.gains))(), dtype=float), Params.STEP: np.array([self.dt]),
+                Params.LIMITS: self.torque_limit}
+
+    def initial_state(self):
+        n = self.n
+        return {State.V: np.zeros(n), State.SATURATED: np.zeros(n), State.TANGENT: np.zeros((3, n)),
+                State.WORK: np.zeros((2, n)), State.COUNTER: np.zeros(1)}
