@@ -66,6 +66,13 @@ def test_tune_and_sweep_from_the_command_line(tmp_path):
     assert "2 trials in the study" in res.output and (tmp_path / "t" / "best.toml").is_file()
     bad = CliRunner().invoke(main, ["tune", "paper", "--out", str(tmp_path / "b"), "--range", "sigma5=50"])
     assert bad.exit_code == 2 and "expected GAIN=LO,HI" in bad.output
+    res = CliRunner().invoke(main, ["tune", "paper", "--set", "controller.kind=sta", "--set", "sim.t_final=0.2",
+                                    "--set", "uncertainty.mass=0.3", "--draws", "2", "--objective", "worst",
+                                    "--trials", "2", "--workers", "2", "--out", str(tmp_path / "r")])
+    assert res.exit_code == 0, res.output
+    assert "sta_k1" in res.output and (tmp_path / "r" / "tune.json").is_file()
+    bad = CliRunner().invoke(main, ["tune", "paper", "--draws", "2", "--out", str(tmp_path / "b2")])
+    assert bad.exit_code == 2 and "--draws needs an uncertainty" in bad.output
     res = CliRunner().invoke(main, ["sweep", "beta", "--set", 'study.set={"sim.t_final"=0.1}', "--set",
                                     "study.grid={\"controller.beta\"=[0.9]}", "--workers", "1", "--out", str(tmp_path / "s")])
     assert res.exit_code == 0, res.output

@@ -290,28 +290,40 @@ def claims(names: tuple[str, ...], out: str, quick: bool, workers: int | None, s
     click.echo(f"wrote {res['report']} in {res['wall_time']:.1f} s")
 
 
-@main.command(epilog="\b\nExamples:\n  fosmc tune paper --out tuning/paper --trials 50\n  fosmc tune paper --out tuning/p --trials 30 --param sigma3 --param sigma5 --range sigma3=0.1,1 --effort 1e-3\n  fosmc run tuning/paper/best.toml --out runs/tuned")
+@main.command(epilog="\b\nExamples:\n  fosmc tune paper --out tuning/paper --trials 50\n  fosmc tune paper --out tuning/p --trials 30 --param sigma3 --param sigma5 --range sigma3=0.1,1 --effort 1e-3\n  fosmc tune hardware --set controller.kind=sta --set uncertainty.mass=0.3 --draws 8 --objective cvar --out tuning/sta\n  fosmc run tuning/paper/best.toml --out runs/tuned")
 @click.argument("config")
 @click.option("--out", "out", required=True, type=click.Path(file_okay=False), help="Output directory (tune.db, best.toml).")
 @click.option("--trials", type=click.IntRange(min=1), default=50, show_default=True, help="Trials to add to the study.")
 @click.option("--param", "params", multiple=True, metavar="GAIN",
-              help="Gain to tune (repeat; default sigma3 sigma4 sigma5 mu1 mu2).")
+              help="Gain to tune (repeat; default: the law's usual ones, e.g. sigma3 sigma4 sigma5 mu1 mu2).")
 @click.option("--range", "ranges", multiple=True, metavar="GAIN=LO,HI", help="Search range of a gain (admissible values only).")
 @click.option("--effort", type=float, default=0.0, show_default=True, help="Weight of the mean RMS torque (N m).")
 @click.option("--chattering", type=float, default=0.0, show_default=True, help="Weight of the mean chattering index.")
+@click.option("--draws", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Score each trial over this many seeded [uncertainty] draws (0: the config as it is).")
+@click.option("--objective", "aggregate", type=click.Choice(["mean", "worst", "cvar"]), default="mean",
+              show_default=True, help="How the draws' objectives combine.")
+@click.option("--cvar-alpha", type=float, default=0.2, show_default=True, help="Share of worst draws CVaR averages.")
+@click.option("--max-diverged", type=float, default=0.0, show_default=True,
+              help="Reject gains whose diverged share of the draws exceeds this.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Sampler seed.")
-@click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True, help="Trials run at once (threads).")
+@click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Threads: trials at once, or with --draws the draws of a trial at once.")
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="Override a key of CONFIG first.")
 def tune(config: str, out: str, trials: int, params: tuple[str, ...], ranges: tuple[str, ...], effort: float,
-         chattering: float, seed: int, workers: int, sets: tuple[str, ...]) -> None:
+         chattering: float, draws: int, aggregate: str, cvar_alpha: float, max_diverged: float, seed: int,
+         workers: int, sets: tuple[str, ...]) -> None:
     """Tune the controller gains of CONFIG with Optuna (TPE) for
-    sum RMS error + EFFORT * mean RMS torque + CHATTERING * mean chattering index.
+    sum RMS error + EFFORT * mean RMS torque + CHATTERING * mean chattering index,
+    on the config itself or, with --draws N, over N seeded uncertainty draws (mean, worst or
+    CVaR of the draws; gains diverging in more than --max-diverged of them are rejected).
 
     The study lives in OUT/tune.db (SQLite): the same command again adds trials to it. Diverging
-    trials are pruned. Writes OUT/best.toml (run it with fosmc run) and OUT/trials.csv.
+    trials are pruned. Writes OUT/best.toml (run it with fosmc run), OUT/tune.json and
+    OUT/trials.csv.
     """
     from .config import load_config
-    from .tune import Objective
+    from .tune import Objective, Robustness
     from .tune import tune as do_tune
 
     cfg = load_config(config, _overrides(sets))
@@ -322,6 +334,7 @@ def tune(config: str, out: str, trials: int, params: tuple[str, ...], ranges: tu
         if len(lo_hi) != 2:
             _fail(f"--range {item!r}: expected GAIN=LO,HI, e.g. sigma3=0.1,1")
         parsed[name.strip()] = (lo_hi[0], lo_hi[1])
+    robust = Robustness(draws=draws, aggregate=aggregate, cvar_alpha=cvar_alpha, max_diverged=max_diverged)
     with click.progressbar(length=trials, label=f"tuning {cfg.name}", file=sys.stderr, show_eta=True) as bar:
         seen = [0]
 
@@ -330,7 +343,8 @@ def tune(config: str, out: str, trials: int, params: tuple[str, ...], ranges: tu
             seen[0] = done
 
         res = do_tune(cfg, out, trials=trials, params=list(params) or None, ranges=parsed,
-                      objective=Objective(effort, chattering), seed=seed, workers=workers, progress=progress)
+                      objective=Objective(effort, chattering), robust=robust, seed=seed, workers=workers,
+                      progress=progress)
     click.echo(f"{res['trials']} trials in the study ({res['complete']} converged, {res['pruned']} pruned); "
                f"best objective {res['best_value']:.6g}")
     click.echo(json.dumps(res["best_params"]))
