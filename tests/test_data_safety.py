@@ -38,23 +38,18 @@ def _study_file(path, name="safety", runs=30, t_final=0.2, extra=""):
     return path
 
 
+def _interactive() -> None:
+    """In the child: Ctrl-C as a terminal user has it. A test suite started as a background
+    job of a non-interactive shell (as CI may) ignores SIGINT, and a child inherits that, so
+    the CLI would never see the signal this test sends."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _wait_for(path, proc, timeout=120.0):
     deadline = time.monotonic() + timeout
     while not path.exists() and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.02)
     assert path.exists(), "the study never wrote its table"
-
-
-def _saved_runs(out) -> int:
-    d = out / "signals"
-    return len(list(d.iterdir())) if d.is_dir() else 0
-
-
-def _skip_if_it_finished_first(proc, done_before, runs):
-    """A study whose every run was saved before the signal was sent cannot show how a signal
-    is handled (seen on a loaded machine); one that was not yet done must exit 130."""
-    if proc.returncode == 0 and done_before >= runs:
-        pytest.skip(f"the study finished all {runs} runs before the signal was sent")
 
 
 def test_a_second_study_on_the_same_directory_is_refused_and_the_first_completes(tmp_path):
@@ -111,35 +106,32 @@ def test_sigint_to_the_cli_flushes_the_table(tmp_path):
     """A real Ctrl-C: the process group gets SIGINT; workers ignore it, the CLI writes every run
     it received, stops the workers and exits 130. A run is in the table or it was in flight
     (its signals may already be saved, at most one per worker)."""
-    study = _study_file(tmp_path / "s.toml", runs=400, t_final=20.0)  # far more than the signal lets finish
+    study = _study_file(tmp_path / "s.toml", runs=120, t_final=20.0)
     out = tmp_path / "out"
     proc = subprocess.Popen([*CLI, "sweep", str(study), "--out", str(out), "--workers", "2", "--signals"],
-                            start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_interactive)
     _wait_for(out / "results.parquet", proc)
     time.sleep(0.7)  # between two periodic flushes
-    done_before = _saved_runs(out)
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=120)
-    _skip_if_it_finished_first(proc, done_before, 400)
     assert proc.returncode == 130, err
     assert "Traceback" not in err
     df = pd.read_parquet(out / "results.parquet")
     saved = {p.name for p in (out / "signals").iterdir()}
     assert set(df["run_id"]) <= saved and len(saved - set(df["run_id"])) <= 2
-    assert 0 < len(df) < 400
+    assert 0 < len(df) < 120
 
 
 def test_sigterm_flushes_the_table_too(tmp_path):
-    study = _study_file(tmp_path / "s.toml", runs=400, t_final=20.0)  # far more than the signal lets finish
+    study = _study_file(tmp_path / "s.toml", runs=120, t_final=20.0)
     out = tmp_path / "out"
     proc = subprocess.Popen([*CLI, "sweep", str(study), "--out", str(out), "--workers", "2", "--signals"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     _wait_for(out / "results.parquet", proc)
     time.sleep(0.7)
-    done_before = _saved_runs(out)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
-    _skip_if_it_finished_first(proc, done_before, 400)
     assert proc.returncode == 130, err
     df = pd.read_parquet(out / "results.parquet")
     saved = {p.name for p in (out / "signals").iterdir()}
