@@ -154,10 +154,12 @@ def _run_and_write(cfg, out: Path, plots: bool, worker) -> None:
 @main.command(epilog="\b\nExamples:\n  fosmc reproduce --out results/paper\n  fosmc reproduce --out /tmp/quick --t-final 1\n  fosmc reproduce --studies --out results/paper")
 @click.option("--out", "out", default="results/paper", show_default=True, type=click.Path(file_okay=False))
 @click.option("--t-final", type=float, default=None, help="Shorten every run (quick look only; Table 3 needs 10 s).")
-@click.option("--studies", is_flag=True, help="Also test the paper's claims (fosmc claims) into OUT/claims/.")
+@click.option("--studies", is_flag=True, help="Also test the paper's claims (fosmc claims) into OUT/claims/ and rank "
+              "the laws (fosmc compare --quick) into OUT/compare/.")
 def reproduce(out: str, t_final: float | None, studies: bool) -> None:
     """Reproduce Section 5: Table 3, Figures 3-8, sensitivity runs and report.md; with --studies
-    also the claim studies (OUT/claims/report.md, a few minutes on 2 cores)."""
+    also the claim studies (OUT/claims/report.md) and the quick leaderboard of every law
+    (OUT/compare/leaderboard.md), a few minutes each on 2 cores."""
     from .experiments.paper import reproduce as do_reproduce
     from .outdir import check_target
 
@@ -184,6 +186,10 @@ def reproduce(out: str, t_final: float | None, studies: bool) -> None:
 
         claims_res = run_claims(Path(out) / "claims", progress=claim_progress)
         click.echo(f"wrote {claims_res['report']} in {claims_res['wall_time']:.1f} s")
+        from .experiments.compare import compare as do_compare
+
+        board = do_compare(Path(out) / "compare", quick=True)  # the quick leaderboard: a few minutes
+        click.echo(f"wrote {board['leaderboard']} in {board['wall_time']:.1f} s")
 
 
 @main.group(epilog="\b\nExamples:\n  fosmc config list\n  fosmc config show paper\n  fosmc config show paper --set controller.beta=0.9 > my.toml")
@@ -288,6 +294,37 @@ def claims(names: tuple[str, ...], out: str, quick: bool, workers: int | None, s
     for name, c in res["claims"].items():
         click.echo(f"{name}: {c['verdict']}\n")
     click.echo(f"wrote {res['report']} in {res['wall_time']:.1f} s")
+
+
+@main.command(epilog="\b\nExamples:\n  fosmc compare --quick --out results/compare-quick\n  fosmc compare --out results/compare --workers 2\n  fosmc run results/compare/gains/super-twisting-implicit.toml --out runs/sta")
+@click.option("--out", "out", required=True, type=click.Path(file_okay=False), help="Output directory (resumable).")
+@click.option("--quick", is_flag=True, help="A small budget (3 trials x 2 draws, 4 evaluation draws): minutes, not hours.")
+@click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True, help="Runs at once.")
+@click.option("--scheduler", default=None, help="Run on Dask: 'local-cluster' or a scheduler address.")
+def compare(out: str, quick: bool, workers: int, scheduler: str | None) -> None:
+    """Tune every law with the same budget (trials, draws, objective, seeds, torque limit) and
+    rank them on one scenario matrix: the paper's ideal loop, hardware, a +-30 % mass/inertia +
+    payload Monte Carlo on both, initial errors up to +-3 rad, 500 Hz control, measurement noise.
+
+    Writes OUT/leaderboard.{md,csv,parquet,png}, OUT/pairs.csv (paired significance tests),
+    OUT/gains/<entry>.toml (the tuned gains, runnable) and OUT/runs.parquet. Running the same
+    command again resumes: no trial and no run is repeated.
+    """
+    from .experiments.compare import compare as do_compare
+
+    t0 = time.perf_counter()
+    shown = [0.0]
+
+    def progress(stage: str, done: int, total: int) -> None:
+        now = time.perf_counter() - t0
+        if stage == "tuning" or done == total or now - shown[0] >= 5.0:  # a line per entry, runs every 5 s
+            shown[0] = now
+            click.echo(f"[{stage}] {done}/{total}  {now:6.1f} s", err=True)
+
+    res = do_compare(out, quick=quick, workers=workers, backend="dask" if scheduler else "threads",
+                     scheduler=scheduler, progress=progress)
+    click.echo(f"{res['entries']} entries, {res['runs']} runs ({res['new_runs']} new) in {res['wall_time']:.0f} s")
+    click.echo(f"wrote {res['leaderboard']}")
 
 
 @main.command(epilog="\b\nExamples:\n  fosmc tune paper --out tuning/paper --trials 50\n  fosmc tune paper --out tuning/p --trials 30 --param sigma3 --param sigma5 --range sigma3=0.1,1 --effort 1e-3\n  fosmc tune hardware --set controller.kind=sta --set uncertainty.mass=0.3 --draws 8 --objective cvar --out tuning/sta\n  fosmc run tuning/paper/best.toml --out runs/tuned")

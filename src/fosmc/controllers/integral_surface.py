@@ -317,14 +317,13 @@ class FixedTimeGains:
     beta = 0.5  # the order of the (unused, zero-weighted) operator the shared kernel steps
 
     def __post_init__(self) -> None:
-        SurfaceGains(**{k: v for k, v in vars(self).items()})  # the same ranges
+        SurfaceGains(**vars(self))  # the same ranges
 
     def packed(self) -> np.ndarray:
         """In the SurfaceGains layout, with sigma3 = 0."""
-        return SurfaceGains(**vars(self), sigma3=1.0, beta=self.beta).packed() * _NO_SIGMA3
-
-
-_NO_SIGMA3 = np.array([1.0, 1.0, 0.0, *np.ones(11)])
+        p = SurfaceGains(**vars(self), beta=self.beta).packed()
+        p[2] = 0.0  # sigma3
+        return p
 
 
 class FxTSM(AFoIFxTSM):

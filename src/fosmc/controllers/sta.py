@@ -34,6 +34,7 @@ from ..errors import OptionError
 from .classic import ClassicLaw
 from .gains import check_range
 from .implicit import DISCRETIZATIONS
+from .law import _kernel_of
 
 K = lazy_module("fosmc.controllers.blocks")
 C = lazy_module("fosmc.controllers.classic_blocks")
@@ -130,6 +131,4 @@ class SuperTwisting(ClassicLaw):
         return self.sampling.discretization == "implicit"
 
     def kernel_function(self):
-        from .law import _kernel_of
-
         return _kernel_of(type(self), "implicit_kernel" if self.implicit else "kernel")

@@ -1,0 +1,399 @@
+"""``fosmc compare``: every law tuned with the same budget, then evaluated on one scenario matrix.
+
+Fairness, as built here:
+
+* **Same tuning budget.** Each entry (a law in one discretisation) is tuned by ``fosmc tune``
+  with the same trial count, objective (Σ RMS), robustness (``draws`` seeded uncertainty draws,
+  no divergence allowed) and sampler seed, over its law's default gains (``fosmc.tune.SPACES``),
+  on the paper's arm with ±30 % mass and inertia and the same limit on control activity
+  (``TUNING_TORQUE_LIMIT`` N·m; laws that read the actuator project onto it, the others are
+  clipped by the loop).
+* **Disjoint seeds.** Tuning draws use uncertainty seeds from ``fosmc.tune.TUNING_SEED_BASE`` up;
+  evaluation draws use seeds 0, 1, ... (and their own initial errors and noise seeds), so no law
+  is judged on the draws it was tuned on.
+* **One scenario matrix** (``SCENARIOS``): the paper's ideal loop, the ``hardware`` loop, a
+  ±30 % mass/inertia + payload Monte Carlo on both, initial errors up to ±3 rad, 500 Hz control,
+  measurement noise. Every entry runs every scenario with the same draws.
+
+Resumable: tuning lives in ``OUT/tuning/<entry>/tune.db`` (only the missing trials are added)
+and evaluated runs in ``OUT/runs.parquet`` (a run already there is not run again); the
+leaderboard files are rewritten from them at the end.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from ..errors import ConfigError, ConfigWarning, OutputError, StepSizeWarning
+
+TUNING_TORQUE_LIMIT = 200.0
+ENTRIES: dict[str, dict[str, Any]] = {
+    "AFoIFxTSM explicit": {"controller.kind": "afoifxtsm", "controller.discretization": "explicit"},
+    "AFoIFxTSM implicit": {"controller.kind": "afoifxtsm", "controller.discretization": "implicit"},
+    "FxTSM explicit": {"controller.kind": "fxtsm", "controller.discretization": "explicit"},
+    "FxTSM implicit": {"controller.kind": "fxtsm", "controller.discretization": "implicit"},
+    "AFTFOSMC explicit": {"controller.kind": "aftfosmc", "controller.discretization": "explicit"},
+    "AFTFOSMC implicit": {"controller.kind": "aftfosmc", "controller.discretization": "implicit"},
+    "computed torque": {"controller.kind": "ctc"},
+    "sliding mode": {"controller.kind": "smc"},
+    "super-twisting explicit": {"controller.kind": "sta", "controller.discretization": "explicit"},
+    "super-twisting implicit": {"controller.kind": "sta", "controller.discretization": "implicit"},
+    "terminal sliding mode": {"controller.kind": "ntsm"},
+}
+_MC = {"uncertainty.mass": 0.3, "uncertainty.inertia": 0.3, "uncertainty.payload_com": [1.0, 0.0, 0.0]}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One column of the matrix: a built-in config, fixed overrides, and how draw i differs."""
+
+    name: str
+    base: str
+    overrides: dict
+    draws: bool  # False: one deterministic run
+
+    def draw(self, i: int) -> dict[str, Any]:
+        """The overrides of evaluation draw i (seeds below the tuning seeds)."""
+        if not self.draws:
+            return {}
+        rng = np.random.default_rng([20261218, i])
+        if self.name.endswith("-mc"):
+            return {"uncertainty.seed": i, "uncertainty.payload_mass": float(rng.uniform(0.0, 0.5))}
+        if self.name == "initial":
+            return {"initial.q0": [float(v) for v in np.array([0.5, 2.0]) + rng.uniform(-3.0, 3.0, 2)]}
+        if self.name == "noise":
+            return {"sim.noise_seed": i}
+        raise ValueError(self.name)
+
+
+SCENARIOS = (
+    Scenario("paper", "paper", {}, False),
+    Scenario("hardware", "hardware", {}, False),
+    Scenario("paper-mc", "paper", _MC, True),
+    Scenario("hardware-mc", "hardware", _MC, True),
+    Scenario("initial", "paper", {}, True),
+    Scenario("500hz", "paper", {"sim.control_dt": 2e-3}, False),
+    Scenario("noise", "paper", {"sensor.noise_q": 1e-4, "sensor.noise_dq": 1e-3}, True),
+)
+
+
+@dataclass(frozen=True)
+class Budget:
+    trials: int
+    draws: int  # tuning draws per trial
+    eval_draws: int  # evaluation draws per scenario with draws
+    t_tune: float
+    t_eval: float
+
+
+QUICK = Budget(trials=3, draws=2, eval_draws=4, t_tune=2.0, t_eval=5.0)
+FULL = Budget(trials=30, draws=8, eval_draws=40, t_tune=5.0, t_eval=10.0)
+
+
+def _entry_slug(name: str) -> str:
+    return "".join(c if c.isalnum() else "-" for c in name.lower()).strip("-").replace("--", "-")
+
+
+def tune_entry(name: str, out: Path, budget: Budget, workers: int) -> dict[str, Any]:
+    """The entry's tuned gains (controller overrides), tuning only the trials not yet in its study."""
+    import optuna
+
+    from ..config import load_config
+    from ..tune import Robustness, tune
+
+    base = load_config("paper", {**ENTRIES[name], **_MC, "sim.t_final": budget.t_tune,
+                                 "actuator.torque_limit": TUNING_TORQUE_LIMIT, "name": f"compare-{_entry_slug(name)}"})
+    target = out / "tuning" / _entry_slug(name)
+    done = 0
+    if (target / "tune.db").is_file():
+        optuna.logging.set_verbosity(optuna.logging.WARNING)
+        study = optuna.load_study(study_name=f"fosmc-{base.name}", storage=f"sqlite:///{target / 'tune.db'}")
+        done = len(study.trials)
+    robust = Robustness(draws=budget.draws)
+    if done < budget.trials:
+        best = tune(base, target, trials=budget.trials - done, robust=robust, seed=0, workers=workers)["best_params"]
+    elif (target / "tune.json").is_file():
+        import json
+
+        best = json.loads((target / "tune.json").read_text())["best_params"]
+    else:  # every trial ran but none converged (or the files were not written): as tune says it
+        complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+        if not complete:
+            raise ConfigError(f"tune: none of the {done} trials converged; narrow the ranges")
+        best = study.best_trial.params
+    return {f"controller.{k}": v for k, v in best.items()}
+
+
+def _run_id(entry: str, scenario: str, i: int) -> str:
+    return f"{_entry_slug(entry)}/{scenario}/{i}"
+
+
+def jobs_for(entries: dict[str, dict], budget: Budget) -> list:
+    """Every evaluation run: (run_id, entry, scenario, draw, Job)."""
+    from ..config import load_config
+    from ..many import Job
+
+    out = []
+    for entry, gains in entries.items():
+        for sc in SCENARIOS:
+            for i in range(budget.eval_draws if sc.draws else 1):
+                over = {**ENTRIES[entry], **gains, **sc.overrides, **sc.draw(i), "sim.t_final": budget.t_eval}
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", ConfigWarning)  # hardware's implicit keys, on explicit laws
+                    cfg = load_config(sc.base, over)
+                out.append((_run_id(entry, sc.name, i), entry, sc.name, i, Job(config=cfg, key=_run_id(entry, sc.name, i))))
+    return out
+
+
+def _row(run_id, entry, scenario, i, rec) -> dict[str, Any]:
+    s = rec.summary or {}
+
+    def mean_of(key):
+        v = [x for x in s.get(key) or [] if x is not None]
+        return float(np.mean(v)) if v else math.nan
+
+    settle = [x for x in s.get("settling_time") or []]
+    return {"run_id": run_id, "entry": entry, "scenario": scenario, "draw": i, "status": rec.status,
+            "message": rec.message or "", "sum_rms": float(s.get("sum_rms", math.nan)) if rec.status == "ok" else math.nan,
+            "settling_time": (max(settle) if settle and all(x is not None for x in settle) else math.nan),
+            "tau_peak": float(max(s.get("tau_peak") or [math.nan])), "tau_rms": mean_of("tau_rms"),
+            "chattering": mean_of("chattering"), "saturation_fraction": mean_of("saturation_fraction")}
+
+
+def compare(out: str | Path, *, quick: bool = False, workers: int = 2, backend: str = "threads",
+            scheduler: str | None = None, progress: Callable[[str, int, int], None] | None = None,
+            budget: Budget | None = None, entries: list[str] | None = None) -> dict[str, Any]:
+    """Tune every entry (or those named in ``entries``), run the matrix, write the leaderboard
+    (module docstring). ``budget`` replaces QUICK / FULL."""
+    import pandas as pd
+
+    from ..many import iter_runs
+    from ..outdir import check_target
+
+    t0 = time.perf_counter()
+    budget = budget or (QUICK if quick else FULL)
+    names = list(entries or ENTRIES)
+    unknown = [e for e in names if e not in ENTRIES]
+    if unknown:
+        raise ConfigError(f"compare: unknown entries {unknown}; known: {list(ENTRIES)}")
+    out = check_target(out)
+    marker = out / "compare.json"
+    import json
+
+    settings = {"budget": budget.__dict__, "entries": {e: ENTRIES[e] for e in names},
+                "scenarios": [s.name for s in SCENARIOS],
+                "tuning_torque_limit": TUNING_TORQUE_LIMIT}
+    if marker.is_file():
+        if json.loads(marker.read_text()) != json.loads(json.dumps(settings)):
+            raise OutputError(f"{out} holds a comparison with other settings ({marker}); use another --out")
+    elif out.exists() and any(out.iterdir()):
+        raise OutputError(f"--out = {str(out)!r} holds other files and no compare.json; choose an empty or new directory")
+    out.mkdir(parents=True, exist_ok=True)
+    marker.write_text(json.dumps(settings, indent=2))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", StepSizeWarning)
+        warnings.simplefilter("ignore", ConfigWarning)
+        gains = {}
+        for k, name in enumerate(names):
+            if progress is not None:
+                progress("tuning", k, len(names))
+            try:
+                gains[name] = tune_entry(name, out, budget, workers)
+            except ConfigError as e:  # no trial converged: the law runs with its defaults, and says so
+                gains[name] = {}
+                (out / "tuning" / _entry_slug(name)).mkdir(parents=True, exist_ok=True)
+                (out / "tuning" / _entry_slug(name) / "FAILED.txt").write_text(str(e) + "\n")
+        if progress is not None:
+            progress("tuning", len(names), len(names))
+        _write_gains(out, gains, budget)
+        table_path = out / "runs.parquet"
+        rows = pd.read_parquet(table_path).to_dict("records") if table_path.is_file() else []
+        have = {r["run_id"] for r in rows}
+        todo = [j for j in jobs_for(gains, budget) if j[0] not in have]
+        meta = {j[0]: j[:4] for j in todo}
+        total, done, last = len(todo), 0, time.monotonic()
+        for rec in iter_runs([j[4] for j in todo], backend=backend, workers=workers, scheduler=scheduler):
+            rows.append(_row(*meta[rec.key], rec))
+            done += 1
+            if progress is not None:
+                progress("runs", done, total)
+            if time.monotonic() - last > 5.0:  # a killed comparison keeps what finished
+                _write_table(rows, table_path)
+                last = time.monotonic()
+        _write_table(rows, table_path)
+    runs = pd.read_parquet(table_path)
+    board = leaderboard(runs)
+    board.to_csv(out / "leaderboard.csv", index=False)
+    board.to_parquet(out / "leaderboard.parquet", index=False)
+    pairs = pair_tests(runs)
+    pairs.to_csv(out / "pairs.csv", index=False)
+    figure(board, out / "leaderboard.png")
+    wall = time.perf_counter() - t0
+    (out / "leaderboard.md").write_text(report(board, pairs, budget, wall, quick))
+    return {"leaderboard": str(out / "leaderboard.md"), "runs": len(runs), "new_runs": total, "wall_time": wall,
+            "entries": len(names)}
+
+
+def _write_table(rows, path: Path) -> None:
+    from ..sweep import _write  # a study's atomic table write
+
+    _write(rows, None, path)
+
+
+def _write_gains(out: Path, gains: dict[str, dict], budget: Budget) -> None:
+    """gains/<entry>.toml: the paper config with the entry's law and tuned gains (run it with fosmc run)."""
+    from ..config import load_config
+    from ..tune import _atomic_write
+
+    d = out / "gains"
+    d.mkdir(exist_ok=True)
+    for name, g in gains.items():
+        cfg = load_config("paper", {**ENTRIES[name], **g, "name": f"compare-{_entry_slug(name)}",
+                                    "description": f"{name}, tuned by fosmc compare ({budget.trials} trials, "
+                                                   f"{budget.draws} draws)"})
+        _atomic_write(d / f"{_entry_slug(name)}.toml", cfg.to_toml())
+
+
+def leaderboard(runs) -> Any:
+    """One row per entry and scenario: median and worst Σ RMS, median settling time, peak and
+    RMS torque, chattering and saturation (medians over the draws that converged), divergences."""
+    import pandas as pd
+
+    out = []
+    for (entry, scenario), g in runs.groupby(["entry", "scenario"], sort=False):
+        ok = g[g["status"] == "ok"]
+        out.append({"entry": entry, "scenario": scenario, "runs": len(g), "diverged": int((g["status"] != "ok").sum()),
+                    "median_sum_rms": ok["sum_rms"].median(), "worst_sum_rms": ok["sum_rms"].max(),
+                    "median_settling_time": ok["settling_time"].median(), "tau_peak": ok["tau_peak"].median(),
+                    "tau_rms": ok["tau_rms"].median(), "chattering": ok["chattering"].median(),
+                    "saturation_fraction": ok["saturation_fraction"].median()})
+    return pd.DataFrame(out)
+
+
+def pair_tests(runs) -> Any:
+    """For every pair of entries and every scenario with draws: Wilcoxon's signed-rank test on
+    Σ RMS paired by draw (draws where both converged) and Fisher's exact test on the
+    divergence counts."""
+    import pandas as pd
+    from scipy.stats import fisher_exact, wilcoxon
+
+    rows = []
+    entries = list(dict.fromkeys(runs["entry"]))
+    for scenario, g in runs.groupby("scenario", sort=False):
+        if g["draw"].max() == 0:
+            continue
+        wide = g.pivot(index="draw", columns="entry", values="sum_rms")
+        div = g.assign(bad=g["status"] != "ok").groupby("entry")["bad"].agg(["sum", "count"])
+        for a_i, a in enumerate(entries):
+            for b in entries[a_i + 1:]:
+                both = wide[[a, b]].dropna()
+                d = (both[a] - both[b]).to_numpy()
+                p_w = math.nan
+                if len(d) >= 2 and np.any(d != 0):
+                    p_w = float(wilcoxon(both[a], both[b]).pvalue)
+                table = [[int(div.loc[a, "sum"]), int(div.loc[a, "count"] - div.loc[a, "sum"])],
+                         [int(div.loc[b, "sum"]), int(div.loc[b, "count"] - div.loc[b, "sum"])]]
+                rows.append({"scenario": scenario, "a": a, "b": b, "paired_draws": len(d),
+                             "median_diff_sum_rms": float(np.median(d)) if len(d) else math.nan,
+                             "wilcoxon_p": p_w, "diverged_a": table[0][0], "diverged_b": table[1][0],
+                             "fisher_p": float(fisher_exact(table).pvalue)})
+    return pd.DataFrame(rows)
+
+
+def figure(board, path: Path) -> None:
+    """Heat map of median Σ RMS, entries x scenarios; divergences written in the cells."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    entries = list(dict.fromkeys(board["entry"]))
+    scenarios = list(dict.fromkeys(board["scenario"]))
+    val = np.full((len(entries), len(scenarios)), np.nan)
+    div = np.zeros_like(val, dtype=int)
+    runs = np.zeros_like(val, dtype=int)
+    for r in board.itertuples():
+        i, j = entries.index(r.entry), scenarios.index(r.scenario)
+        val[i, j], div[i, j], runs[i, j] = r.median_sum_rms, r.diverged, r.runs
+    fig, ax = plt.subplots(figsize=(1.3 * len(scenarios) + 3, 0.45 * len(entries) + 1.5))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        im = ax.imshow(np.log10(val), cmap="viridis_r", aspect="auto")
+    for i in range(len(entries)):
+        for j in range(len(scenarios)):
+            text = "—" if np.isnan(val[i, j]) else f"{val[i, j]:.3g}"
+            if div[i, j]:
+                text += f"\n×{div[i, j]}/{runs[i, j]}"
+            ax.text(j, i, text, ha="center", va="center", fontsize=7, color="red" if div[i, j] else "white")
+    ax.set_xticks(range(len(scenarios)), scenarios, rotation=30, ha="right")
+    ax.set_yticks(range(len(entries)), entries)
+    fig.colorbar(im, ax=ax, label="log10 median Σ RMS (rad)")
+    ax.set_title("fosmc compare: median Σ RMS (×: diverged runs)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _fmt(x, digits=4) -> str:
+    return "—" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}g}"
+
+
+def verdict(board) -> str:
+    """A paragraph from the numbers: per scenario the best entry that never diverged, and where
+    the two AFoIFxTSM entries rank."""
+    lines = []
+    for scenario, g in board.groupby("scenario", sort=False):
+        clean = g[g["diverged"] == 0].sort_values("median_sum_rms")
+        if clean.empty:
+            lines.append(f"{scenario}: every entry diverged at least once.")
+            continue
+        best = clean.iloc[0]
+        ranks = {e: k + 1 for k, e in enumerate(clean["entry"])}
+        ours = []
+        for e in ("AFoIFxTSM explicit", "AFoIFxTSM implicit"):
+            row = g[g["entry"] == e]
+            if row.empty:
+                continue
+            if e in ranks:
+                ours.append(f"{e} ranks {ranks[e]} of {len(clean)} ({_fmt(row.iloc[0]['median_sum_rms'])})")
+            else:
+                ours.append(f"{e} diverged in {int(row.iloc[0]['diverged'])} of {int(row.iloc[0]['runs'])} runs")
+        lines.append(f"{scenario}: {best['entry']} tracks best among the entries that never diverged (median Σ RMS "
+                     f"{_fmt(best['median_sum_rms'])} rad); " + "; ".join(ours) + ".")
+    return "\n".join(f"- {x}" for x in lines)
+
+
+def report(board, pairs, budget: Budget, wall: float, quick: bool) -> str:
+    head = (f"# fosmc compare{' --quick' if quick else ''}\n\n"
+            f"{len(set(board['entry']))} entries, {len(set(board['scenario']))} scenarios; each entry tuned with "
+            f"{budget.trials} trials × {budget.draws} uncertainty draws ({budget.t_tune:g} s runs, |τ| ≤ "
+            f"{TUNING_TORQUE_LIMIT:g} N·m, Σ RMS, no divergence allowed; tuning seeds disjoint from the "
+            f"evaluation seeds), evaluated over {budget.eval_draws} draws where a scenario has draws "
+            f"({budget.t_eval:g} s runs). Wall time {wall:.0f} s.\n\n![leaderboard](leaderboard.png)\n\n"
+            "## Verdict\n\n" + verdict(board) + "\n")
+    parts = [head]
+    cols = ["median_sum_rms", "worst_sum_rms", "median_settling_time", "tau_peak", "tau_rms", "chattering",
+            "saturation_fraction"]
+    for scenario, g in board.groupby("scenario", sort=False):
+        parts.append(f"\n## {scenario}\n\n| entry | diverged | median Σ RMS | worst Σ RMS | settling (s) | peak τ | "
+                     "RMS τ | chattering | saturated |\n|---|---|---|---|---|---|---|---|---|\n")
+        for r in g.sort_values("median_sum_rms").itertuples():
+            parts.append(f"| {r.entry} | {r.diverged}/{r.runs} | " + " | ".join(_fmt(getattr(r, c)) for c in cols) + " |\n")
+    if len(pairs):
+        sig = pairs[(pairs["wilcoxon_p"] < 0.05) | (pairs["fisher_p"] < 0.05)]
+        parts.append("\n## Paired tests\n\nWilcoxon signed-rank on Σ RMS paired by draw, Fisher's exact test on the "
+                     f"divergence counts, every pair of entries in every scenario with draws ({len(pairs)} pairs, all in "
+                     "`pairs.csv`). Pairs involving AFoIFxTSM with p < 0.05:\n\n| scenario | a | b | median a − b | "
+                     "Wilcoxon p | diverged a / b | Fisher p |\n|---|---|---|---|---|---|---|\n")
+        for r in sig[sig["a"].str.startswith("AFoIFxTSM") | sig["b"].str.startswith("AFoIFxTSM")].itertuples():
+            parts.append(f"| {r.scenario} | {r.a} | {r.b} | {_fmt(r.median_diff_sum_rms, 3)} | {_fmt(r.wilcoxon_p, 2)} | "
+                         f"{r.diverged_a} / {r.diverged_b} | {_fmt(r.fisher_p, 2)} |\n")
+    parts.append("\nThe tuned gains of every entry are in `gains/<entry>.toml` (run one with `fosmc run`); every run "
+                 "is in `runs.parquet`.\n")
+    return "".join(parts)

@@ -1,0 +1,121 @@
+"""fosmc compare on a tiny budget: every output file, the fairness rules (same budget, disjoint
+seeds), resuming without repeating work, and tuned gains that re-run with fosmc run."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from extras import require
+
+require("optuna")
+
+from fosmc.build import run  # noqa: E402
+from fosmc.config import load_config  # noqa: E402
+from fosmc.errors import ConfigError, OutputError  # noqa: E402
+from fosmc.experiments import compare as C  # noqa: E402
+from fosmc.tune import TUNING_SEED_BASE  # noqa: E402
+
+TINY = C.Budget(trials=2, draws=2, eval_draws=2, t_tune=0.3, t_eval=0.5)
+SIX = ["AFoIFxTSM implicit", "FxTSM implicit", "AFTFOSMC explicit", "computed torque",
+       "super-twisting implicit", "terminal sliding mode"]
+
+
+@pytest.fixture(scope="module")
+def done(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cmp") / "c"
+    return out, C.compare(out, budget=TINY, entries=SIX, workers=2)
+
+
+def test_compare_writes_the_leaderboard_files(done):
+    out, res = done
+    for name in ("leaderboard.csv", "leaderboard.parquet", "leaderboard.md", "leaderboard.png", "pairs.csv",
+                 "runs.parquet", "compare.json"):
+        assert (out / name).is_file(), name
+    board = pd.read_parquet(out / "leaderboard.parquet")
+    assert set(board["entry"]) == set(SIX) and len(SIX) >= 6
+    assert set(board["scenario"]) == {s.name for s in C.SCENARIOS}
+    per_entry = 3 + 4 * TINY.eval_draws  # three one-run scenarios, four with draws
+    assert res["runs"] == len(SIX) * per_entry == len(pd.read_parquet(out / "runs.parquet"))
+    for col in ("median_sum_rms", "worst_sum_rms", "median_settling_time", "tau_peak", "tau_rms", "chattering",
+                "saturation_fraction", "diverged"):
+        assert col in board.columns
+    md = (out / "leaderboard.md").read_text()
+    assert "## Verdict" in md and "tracks best" in md and "## hardware-mc" in md
+    pairs = pd.read_csv(out / "pairs.csv")
+    assert len(pairs) == 4 * len(SIX) * (len(SIX) - 1) // 2  # every pair in every scenario with draws
+    assert pairs["fisher_p"].between(0, 1).all()
+
+
+def test_every_entry_got_the_same_tuning_budget_on_seeds_it_is_not_judged_on(done):
+    out, _ = done
+    for name in SIX:
+        saved = json.loads((out / "tuning" / C._entry_slug(name) / "tune.json").read_text())
+        assert saved["robustness"]["draws"] == TINY.draws and saved["objective"] == {"effort": 0.0, "chattering": 0.0}
+        assert min(saved["tuning_seeds"]) >= TUNING_SEED_BASE
+        assert len(pd.read_csv(out / "tuning" / C._entry_slug(name) / "trials.csv")) == TINY.trials
+    seeds = [C.SCENARIOS[2].draw(i)["uncertainty.seed"] for i in range(TINY.eval_draws)]
+    assert max(seeds) < TUNING_SEED_BASE
+
+
+def test_tuned_gains_rerun_with_fosmc_run(done):
+    out, _ = done
+    runs = pd.read_parquet(out / "runs.parquet").set_index("run_id")
+    for name in ("computed torque", "AFoIFxTSM implicit"):
+        cfg = load_config(out / "gains" / f"{C._entry_slug(name)}.toml", {"sim.t_final": TINY.t_eval})
+        from fosmc.outputs import run_summary
+
+        assert run_summary(run(cfg), cfg)["sum_rms"] == pytest.approx(
+            runs.loc[f"{C._entry_slug(name)}/paper/0", "sum_rms"], rel=1e-12)
+
+
+def test_a_rerun_resumes_without_repeating_work(done):
+    out, _ = done
+    table = pd.read_parquet(out / "runs.parquet")
+    table.iloc[:-5].to_parquet(out / "runs.parquet", index=False)  # as if killed before the last five
+    again = C.compare(out, budget=TINY, entries=SIX, workers=2)
+    assert again["new_runs"] == 5 and again["runs"] == len(table)
+    for name in SIX:
+        assert len(pd.read_csv(out / "tuning" / C._entry_slug(name) / "trials.csv")) == TINY.trials
+    assert C.compare(out, budget=TINY, entries=SIX, workers=2)["new_runs"] == 0
+    with pytest.raises(OutputError, match="other settings"):
+        C.compare(out, budget=C.Budget(3, 2, 2, 0.3, 0.5), entries=SIX)
+
+
+def test_bad_compare_input(tmp_path):
+    with pytest.raises(ConfigError, match="unknown entries"):
+        C.compare(tmp_path / "x", budget=TINY, entries=["PID"])
+    (tmp_path / "busy").mkdir()
+    (tmp_path / "busy" / "notes.txt").write_text("mine")
+    with pytest.raises(OutputError, match="holds other files"):
+        C.compare(tmp_path / "busy", budget=TINY, entries=SIX[:1])
+
+
+def test_pair_tests_against_scipy_on_a_known_table():
+    rows = []
+    rng = np.random.default_rng(0)
+    for i in range(12):
+        for e, shift in (("A", 0.0), ("B", 0.01)):
+            rows.append({"entry": e, "scenario": "mc", "draw": i, "status": "ok", "sum_rms": 0.02 + shift + 1e-3 * rng.standard_normal()})
+    rows[1]["status"], rows[1]["sum_rms"] = "diverged", np.nan
+    p = C.pair_tests(pd.DataFrame(rows))
+    from scipy.stats import fisher_exact, wilcoxon
+
+    a = np.array([r["sum_rms"] for r in rows if r["entry"] == "A"])
+    b = np.array([r["sum_rms"] for r in rows if r["entry"] == "B"])
+    keep = ~np.isnan(a) & ~np.isnan(b)
+    assert p.loc[0, "wilcoxon_p"] == pytest.approx(wilcoxon(a[keep], b[keep]).pvalue)
+    assert p.loc[0, "fisher_p"] == pytest.approx(fisher_exact([[0, 12], [1, 11]]).pvalue)
+    assert p.loc[0, "paired_draws"] == 11 and p.loc[0, "diverged_b"] == 1
+
+
+def test_the_command_line_refuses_a_directory_of_other_files(tmp_path):
+    from click.testing import CliRunner
+
+    from fosmc.cli import main
+
+    (tmp_path / "notes.txt").write_text("mine")
+    res = CliRunner().invoke(main, ["compare", "--quick", "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "holds other files and no compare.json" in res.output
+    assert "fosmc compare --quick --out" in CliRunner().invoke(main, ["compare", "--help"]).output
