@@ -173,3 +173,25 @@ def test_fxtsm_reads_the_paper_keys_but_sigma3_and_beta():
     with pytest.warns(ConfigWarning, match=r"does not read controller.sigma3 = 2.0"):
         load_config("paper", {"controller.kind": "fxtsm", "controller.sigma3": 2.0})
     assert math.isfinite(sc.controller.t1_bound())
+
+
+@pytest.mark.parametrize("case", ["ctc", "sta-implicit", "ntsm"])
+def test_the_laws_drive_a_urdf_arm_in_mujoco(case):
+    """The Python-driven path: arm3 as a MuJoCo plant with a Pinocchio nominal model; the law's
+    torques equal the numpy equation at the logged states."""
+    from extras import EXAMPLES, require
+
+    require("pinocchio")
+    require("mujoco")
+    over = {k: v for k, v in CASES[case].items() if k != "actuator.torque_limit"}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConfigWarning)  # the example's AFoIFxTSM gains
+        cfg = load_config(EXAMPLES / "arm3" / "config.toml", {"sim.t_final": 0.3, **over})
+    sc = build_scenario(cfg)
+    r = run(cfg)
+    assert r.info.engine == "python" and np.all(np.isfinite(r.tau))
+    _, _, ddqd = sc.reference.evaluate(r.t)
+    law = NumpyLaw(sc.controller)
+    k_every = max(1, round(sc.controller.dt / cfg.sim.dt))
+    tau = np.array([law.step(r.q[k], r.dq[k], r.qd[k], r.dqd[k], ddqd[k]) for k in range(0, r.t.size, k_every)])
+    np.testing.assert_allclose(r.tau_cmd[::k_every], tau, rtol=1e-10, atol=1e-10 * np.abs(tau).max())
