@@ -159,7 +159,7 @@ def _row(run_id, entry, scenario, i, rec) -> dict[str, Any]:
         v = [x for x in s.get(key) or [] if x is not None]
         return float(np.mean(v)) if v else math.nan
 
-    settle = [x for x in s.get("settling_time") or []]
+    settle = s.get("settling_time") or []
     return {"run_id": run_id, "entry": entry, "scenario": scenario, "draw": i, "status": rec.status,
             "message": rec.message or "", "sum_rms": float(s.get("sum_rms", math.nan)) if rec.status == "ok" else math.nan,
             "settling_time": (max(settle) if settle and all(x is not None for x in settle) else math.nan),
