@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import math
+
 from .._jit import kernel
 from .blocks import param, state, state2
 from .classic import Params, State
@@ -17,10 +19,12 @@ def classic_blocks(P, L, S):
 
 
 @kernel(inline=True)
-def inverse_dynamics(M0, b0, a, tau, xi_out):
-    """tau = M0 a + b0 (the nominal model's inverse dynamics); xi logged as 0 (no estimates)."""
+def inverse_dynamics(M0, b0, a, tau, e2_out, xi_out):
+    """tau = M0 a + b0 (the nominal model's inverse dynamics); e2 logged as NaN and xi as 0
+    (the classic laws have neither)."""
     n = b0.shape[0]
     for i in range(n):
+        e2_out[i] = math.nan
         t = b0[i]
         for j in range(n):
             t += M0[i, j] * a[j]

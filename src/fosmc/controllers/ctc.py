@@ -13,7 +13,6 @@ composite error e' + (kp / kd) e; e2 is NaN and xi 0 (the law has neither).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from .._lazy import lazy_module
@@ -49,8 +48,7 @@ def ctc_step(P, L, S, X):
         e, de = q[i] - qd[i], dq[i] - dqd[i]
         a[i] = ddqd[i] - kd * de - kp * e
         s_out[i] = de + (kp / kd) * e
-        e2_out[i] = math.nan
-    C.inverse_dynamics(M0, b0, a, tau, xi_out)
+    C.inverse_dynamics(M0, b0, a, tau, e2_out, xi_out)
     counter[0] += 1.0
 
 

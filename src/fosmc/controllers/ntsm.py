@@ -15,7 +15,6 @@ and ``ntsm_phi`` (>= 0). e2 is NaN and xi 0.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from .._lazy import lazy_module
@@ -61,8 +60,7 @@ def ntsm_step(P, L, S, X):
         si = e + K.sig(de, r) / beta
         a[i] = ddqd[i] - (beta / r) * K.sig(de, 2.0 - r) - k * C.saturation(si, phi)
         s_out[i] = si
-        e2_out[i] = math.nan
-    C.inverse_dynamics(M0, b0, a, tau, xi_out)
+    C.inverse_dynamics(M0, b0, a, tau, e2_out, xi_out)
     counter[0] += 1.0
 
 

@@ -13,7 +13,6 @@ Config keys ``controller.smc_lam`` (1/s), ``smc_k`` (rad/s^2) and ``smc_phi`` (r
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from .._lazy import lazy_module
@@ -50,8 +49,7 @@ def smc_step(P, L, S, X):
         si = de + lam * e
         a[i] = ddqd[i] - lam * de - k * C.saturation(si, phi)
         s_out[i] = si
-        e2_out[i] = math.nan
-    C.inverse_dynamics(M0, b0, a, tau, xi_out)
+    C.inverse_dynamics(M0, b0, a, tau, e2_out, xi_out)
     counter[0] += 1.0
 
 

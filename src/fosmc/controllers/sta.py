@@ -77,8 +77,7 @@ def sta_step(P, L, S, X):
         a[i] = ddqd[i] - lam * de - k1 * math.sqrt(abs(si)) * sgn + v[i]
         v[i] -= h * k2 * sgn
         s_out[i] = si
-        e2_out[i] = math.nan
-    C.inverse_dynamics(M0, b0, a, tau, xi_out)
+    C.inverse_dynamics(M0, b0, a, tau, e2_out, xi_out)
     counter[0] += 1.0
 
 
@@ -96,9 +95,8 @@ def implicit_sta_step(P, L, S, X):
         s_next, zeta = KI.reaching(si + h * v[i], h * h * k2, h * k1, 0.0, 0.5, 1.0, tangent, i)
         a[i] = ddqd[i] - lam * de + (s_next - si) / h
         s_out[i] = si
-        e2_out[i] = math.nan
         zeta_of[i] = zeta  # v advances once the box is known
-    C.inverse_dynamics(M0, b0, a, tau, xi_out)
+    C.inverse_dynamics(M0, b0, a, tau, e2_out, xi_out)
     for i in range(n):
         clipped = min(max(tau[i], -limits[i]), limits[i])
         saturated[i] = 1.0 if clipped != tau[i] else 0.0

@@ -22,6 +22,7 @@ leaderboard files are rewritten from them at the end.
 
 from __future__ import annotations
 
+import json
 import math
 import time
 import warnings
@@ -120,8 +121,6 @@ def tune_entry(name: str, out: Path, budget: Budget, workers: int) -> dict[str, 
     if done < budget.trials:
         best = tune(base, target, trials=budget.trials - done, robust=robust, seed=0, workers=workers)["best_params"]
     elif (target / "tune.json").is_file():
-        import json
-
         best = json.loads((target / "tune.json").read_text())["best_params"]
     else:  # every trial ran but none converged (or the files were not written): as tune says it
         complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
@@ -185,8 +184,6 @@ def compare(out: str | Path, *, quick: bool = False, workers: int = 2, backend: 
         raise ConfigError(f"compare: unknown entries {unknown}; known: {list(ENTRIES)}")
     out = check_target(out)
     marker = out / "compare.json"
-    import json
-
     settings = {"budget": budget.__dict__, "entries": {e: ENTRIES[e] for e in names},
                 "scenarios": [s.name for s in SCENARIOS],
                 "tuning_torque_limit": TUNING_TORQUE_LIMIT}
