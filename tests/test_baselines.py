@@ -1,5 +1,5 @@
-"""The classic baselines (ctc, smc, sta explicit and implicit, ntsm) and the fixed-time law
-without its fractional term (fxtsm): each against an independent numpy implementation of its
+"""The classic baselines (ctc, smc, sta explicit and implicit, ntsm, the adaptive asmc and asta)
+and the fixed-time law without its fractional term (fxtsm): each against an independent numpy implementation of its
 equation over a whole closed-loop run, compiled = Python = real-time, gain errors, and the
 documented defaults converging on the paper's arm and on the hardware config."""
 
@@ -24,7 +24,12 @@ CASES = {
     "sta-implicit": IMPLICIT_STA,
     "ntsm": {"controller.kind": "ntsm", "controller.ntsm_p": 7.0, "controller.ntsm_q": 5.0},
     "fxtsm": {"controller.kind": "fxtsm"},
+    "asmc": {"controller.kind": "asmc", "actuator.torque_limit": 40.0},
+    "asmc-sign": {"controller.kind": "asmc", "controller.asmc_phi": 0.0},
+    "asta": {"controller.kind": "asta"},
+    "asta-implicit": {"controller.kind": "asta", "controller.discretization": "implicit", "actuator.torque_limit": 40.0},
 }
+BOXED = ("sta-implicit", "asmc", "asta-implicit")  # where the law's own clipping must have acted
 
 
 def _sig(x, a):
@@ -35,6 +40,14 @@ def _sat(s, phi):
     return np.clip(s / phi, -1.0, 1.0) if phi > 0 else np.sign(s)
 
 
+def _implicit_twisting(r, c1, c2):
+    """(s+, zeta) solving s+ + c1 |s+|^(1/2) sign(s+) + c2 zeta = r, zeta in Sgn(s+)."""
+    inside = np.abs(r) <= c2
+    zeta = np.where(inside, r / c2, np.sign(r))
+    y = (-c1 + np.sqrt(c1**2 + 4 * np.maximum(np.abs(r) - c2, 0.0))) / 2  # |s+|^(1/2)
+    return np.where(inside, 0.0, np.sign(r) * y * y), zeta
+
+
 class NumpyLaw:
     """The laws' equations as their module docstrings state them, one sample at a time."""
 
@@ -42,6 +55,19 @@ class NumpyLaw:
         self.c, self.g, self.h = ctrl, ctrl.gains, ctrl.dt
         self.v = np.zeros(ctrl.n)
         self.limit = np.asarray(ctrl.torque_limit, dtype=float)
+        self.k = ctrl.initial_gain().copy()  # the adaptive laws' gain (asmc k, asta alpha)
+
+    def _box_and_adapt(self, tau_u, s, threshold, rate, zeta=None, beta=None):
+        """The adaptive laws' tail: clip; where not clipped, v -= h beta zeta and the gain
+        moves by rate (kept >= its floor); a clipped joint's gain may still fall."""
+        tau = np.clip(tau_u, -self.limit, self.limit)
+        free = tau == tau_u
+        if zeta is not None:
+            self.v = np.where(free, self.v - self.h * beta * zeta, self.v)
+        step = self.h * rate * np.where(np.abs(s) > threshold, 1.0, -1.0)
+        floor = self.g.k_min if self.c.kind == "asmc" else self.g.alpha_min
+        self.k = np.where(free | (step <= 0), np.maximum(floor, self.k + step), self.k)
+        return tau
 
     def step(self, q, dq, qd, dqd, ddqd):
         c, g, h = self.c, self.g, self.h
@@ -58,18 +84,27 @@ class NumpyLaw:
             r = g.p / g.q
             s = e + _sig(de, r) / g.beta
             a = ddqd - g.beta * (g.q / g.p) * _sig(de, 2 - r) - g.k * _sat(s, g.phi)
+        elif c.kind == "asmc":
+            s = de + g.lam * e
+            a = ddqd - g.lam * de - self.k * _sat(s, g.phi)
+            return self._box_and_adapt(M0 @ a + b0, s, g.eps, g.gamma * np.abs(s))
+        elif c.kind == "asta":
+            s = de + g.lam * e
+            beta = 2 * g.eps * self.k
+            if c.implicit:
+                s_next, zeta = _implicit_twisting(s + h * self.v, h * self.k, h * h * beta)
+                a = ddqd - g.lam * de + (s_next - s) / h
+            else:
+                zeta = np.sign(s)
+                a = ddqd - g.lam * de - self.k * _sig(s, 0.5) + self.v
+            return self._box_and_adapt(M0 @ a + b0, s, g.mu, g.omega, zeta, beta)
         elif c.kind == "sta" and not c.implicit:
             s = de + g.lam * e
             a = ddqd - g.lam * de - g.k1 * _sig(s, 0.5) + self.v
             self.v = self.v - h * g.k2 * np.sign(s)
         else:  # implicit super-twisting: s+ + h k1 s+^[1/2] + h^2 k2 zeta = s + h v, zeta in Sgn(s+)
             s = de + g.lam * e
-            r = s + h * self.v
-            c2 = h * h * g.k2
-            inside = np.abs(r) <= c2
-            zeta = np.where(inside, r / c2, np.sign(r))
-            y = (-h * g.k1 + np.sqrt((h * g.k1) ** 2 + 4 * np.maximum(np.abs(r) - c2, 0.0))) / 2  # |s+|^(1/2)
-            s_next = np.where(inside, 0.0, np.sign(r) * y * y)
+            s_next, zeta = _implicit_twisting(s + h * self.v, h * g.k1, h * h * g.k2)
             a = ddqd - g.lam * de + (s_next - s) / h
             tau_u = M0 @ a + b0
             tau = np.clip(tau_u, -self.limit, self.limit)
@@ -88,9 +123,13 @@ def test_law_matches_numpy_over_a_run(case):
     tau = np.array([law.step(r.q[k], r.dq[k], r.qd[k], r.dqd[k], ddqd[k]) for k in range(r.t.size)])
     scale = np.abs(tau).max()
     np.testing.assert_allclose(r.tau_cmd, tau, rtol=1e-10, atol=1e-10 * scale)
-    if case == "sta-implicit":
+    if case in BOXED:
         assert np.any(np.abs(r.tau_cmd) >= 40.0 - 1e-12) and np.abs(r.tau_cmd).max() <= 40.0  # the box acted
+    if "sta" in case:
         assert np.any(law.v != 0.0)
+    if case.startswith("as"):  # the gain adapted, and xi logs it for both joints
+        np.testing.assert_allclose(r.xi[-1, :2], law.k, rtol=1e-10)
+        assert np.ptp(r.xi[:, 0]) > 1.0 and np.all(r.xi[:, 2] == 0.0)
 
 
 def test_fxtsm_is_the_surface_without_its_fractional_term():
@@ -143,6 +182,10 @@ def test_compiled_python_and_realtime_agree(case):
     ({"controller.kind": "sta", "controller.discretization": "trapezoid"}, r"controller.discretization = 'trapezoid' is out of range: must be one of \['explicit', 'implicit'\]"),
     ({"controller.kind": "ntsm", "controller.ntsm_p": 7.0}, r"controller.ntsm_p = 7.0 is out of range: must satisfy 1 < p/q < 2 \(q = 3.0\)"),
     ({"controller.kind": "ntsm", "controller.ntsm_k": -2.0}, r"controller.ntsm_k = -2.0 is out of range"),
+    ({"controller.kind": "asmc", "controller.asmc_k0": 0.1}, r"controller.asmc_k0 = 0.1 is out of range: must satisfy k0 >= k_min \(k_min = 0.5\)"),
+    ({"controller.kind": "asmc", "controller.asmc_eps": 0.0}, r"controller.asmc_eps = 0.0 is out of range"),
+    ({"controller.kind": "asta", "controller.asta_omega": -1.0}, r"controller.asta_omega = -1.0 is out of range: must satisfy 0.0 < omega"),
+    ({"controller.kind": "asta", "controller.asta_alpha0": 0.2}, r"controller.asta_alpha0 = 0.2 is out of range: must satisfy alpha0 >= alpha_min"),
     ({"controller.kind": "fxtsm", "controller.gamma2": 0.9}, r"controller.gamma2 = 0.9 is out of range: must satisfy 1.0 < gamma2"),
 ])
 def test_gain_errors_name_the_key(overrides, match):
@@ -150,7 +193,7 @@ def test_gain_errors_name_the_key(overrides, match):
         build_scenario(load_config("paper", overrides))
 
 
-@pytest.mark.parametrize("kind", ["ctc", "smc", "sta", "ntsm", "fxtsm"])
+@pytest.mark.parametrize("kind", ["ctc", "smc", "sta", "ntsm", "fxtsm", "asmc", "asta"])
 @pytest.mark.parametrize(("name", "bound"), [("paper", 1e-3), ("hardware", 2e-3)])
 def test_documented_defaults_converge(kind, name, bound):
     with warnings.catch_warnings():
@@ -161,7 +204,7 @@ def test_documented_defaults_converge(kind, name, bound):
     assert np.abs(r.e1[late]).max() <= bound
     if name == "hardware":
         assert np.abs(r.tau).max() <= 40.0
-        if kind == "sta":
+        if kind in ("sta", "asta"):
             assert build_scenario(cfg).controller.implicit  # hardware's discretization applies to sta
 
 
@@ -175,7 +218,7 @@ def test_fxtsm_reads_the_paper_keys_but_sigma3_and_beta():
     assert math.isfinite(sc.controller.t1_bound())
 
 
-@pytest.mark.parametrize("case", ["ctc", "sta-implicit", "ntsm"])
+@pytest.mark.parametrize("case", ["ctc", "sta-implicit", "ntsm", "asta-implicit"])
 def test_the_laws_drive_a_urdf_arm_in_mujoco(case):
     """The Python-driven path: arm3 as a MuJoCo plant with a Pinocchio nominal model; the law's
     torques equal the numpy equation at the logged states."""

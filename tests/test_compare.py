@@ -1,7 +1,13 @@
 """fosmc compare on a tiny budget: every output file, the fairness rules (same budget, disjoint
-seeds), resuming without repeating work, and tuned gains that re-run with fosmc run."""
+seeds, gains tuned on the loop a scenario is built on), resuming without repeating work (after
+a truncated table and after a real Ctrl-C), and tuned gains that re-run with fosmc run."""
 
 import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
 
 import numpy as np
 import pandas as pd
@@ -19,7 +25,7 @@ from fosmc.tune import TUNING_SEED_BASE  # noqa: E402
 
 TINY = C.Budget(trials=2, draws=2, eval_draws=2, t_tune=0.3, t_eval=0.5)
 SIX = ["AFoIFxTSM implicit", "FxTSM implicit", "AFTFOSMC explicit", "computed torque",
-       "super-twisting implicit", "terminal sliding mode"]
+       "super-twisting implicit", "adaptive sliding mode"]
 
 
 @pytest.fixture(scope="module")
@@ -48,26 +54,45 @@ def test_compare_writes_the_leaderboard_files(done):
     assert pairs["fisher_p"].between(0, 1).all()
 
 
+def _trials(out, name, tuning):
+    return pd.read_csv(C._tuning_dir(out, name, tuning) / "trials.csv")
+
+
 def test_every_entry_got_the_same_tuning_budget_on_seeds_it_is_not_judged_on(done):
     out, _ = done
     for name in SIX:
-        saved = json.loads((out / "tuning" / C._entry_slug(name) / "tune.json").read_text())
-        assert saved["robustness"]["draws"] == TINY.draws and saved["objective"] == {"effort": 0.0, "chattering": 0.0}
-        assert min(saved["tuning_seeds"]) >= TUNING_SEED_BASE
-        assert len(pd.read_csv(out / "tuning" / C._entry_slug(name) / "trials.csv")) == TINY.trials
+        for tuning in C.TUNING:
+            saved = json.loads((C._tuning_dir(out, name, tuning) / "tune.json").read_text())
+            assert saved["robustness"]["draws"] == TINY.draws and saved["objective"] == {"effort": 0.0, "chattering": 0.0}
+            assert min(saved["tuning_seeds"]) >= TUNING_SEED_BASE
+            assert len(_trials(out, name, tuning)) == TINY.trials
     seeds = [C.SCENARIOS[2].draw(i)["uncertainty.seed"] for i in range(TINY.eval_draws)]
     assert max(seeds) < TUNING_SEED_BASE
 
 
-def test_tuned_gains_rerun_with_fosmc_run(done):
+def test_hardware_scenarios_run_gains_tuned_on_hardware_with_the_governor(done):
+    out, _ = done
+    hw = load_config(C.gains_file(out, "AFoIFxTSM implicit", "hardware"))
+    assert hw.actuator.torque_limit == 40.0 and hw.sim.control_dt == 1e-3
+    assert "params_governor_acceleration" in _trials(out, "AFoIFxTSM implicit", "hardware").columns
+    assert "params_governor_acceleration" not in _trials(out, "AFoIFxTSM implicit", "ideal").columns
+    assert "params_governor_acceleration" not in _trials(out, "computed torque", "hardware").columns
+    ideal = load_config(C.gains_file(out, "AFoIFxTSM implicit", "ideal"))
+    assert ideal.controller.governor_acceleration == 0.0  # the paper config's (none)
+    assert hw.controller.governor_acceleration != 2.0  # tuned, not the hardware config's
+    assert {s.name for s in C.SCENARIOS if s.tuned_on == "hardware"} == {"hardware", "hardware-mc"}
+
+
+@pytest.mark.parametrize(("tuning", "scenario"), [("ideal", "paper"), ("hardware", "hardware")])
+def test_tuned_gains_rerun_with_fosmc_run(done, tuning, scenario):
+    from fosmc.outputs import run_summary
+
     out, _ = done
     runs = pd.read_parquet(out / "runs.parquet").set_index("run_id")
     for name in ("computed torque", "AFoIFxTSM implicit"):
-        cfg = load_config(out / "gains" / f"{C._entry_slug(name)}.toml", {"sim.t_final": TINY.t_eval})
-        from fosmc.outputs import run_summary
-
+        cfg = load_config(C.gains_file(out, name, tuning), {"sim.t_final": TINY.t_eval})
         assert run_summary(run(cfg), cfg)["sum_rms"] == pytest.approx(
-            runs.loc[f"{C._entry_slug(name)}/paper/0", "sum_rms"], rel=1e-12)
+            runs.loc[f"{C._entry_slug(name)}/{scenario}/0", "sum_rms"], rel=1e-12)
 
 
 def test_a_rerun_resumes_without_repeating_work(done):
@@ -77,10 +102,53 @@ def test_a_rerun_resumes_without_repeating_work(done):
     again = C.compare(out, budget=TINY, entries=SIX, workers=2)
     assert again["new_runs"] == 5 and again["runs"] == len(table)
     for name in SIX:
-        assert len(pd.read_csv(out / "tuning" / C._entry_slug(name) / "trials.csv")) == TINY.trials
+        assert all(len(_trials(out, name, tuning)) == TINY.trials for tuning in C.TUNING)
     assert C.compare(out, budget=TINY, entries=SIX, workers=2)["new_runs"] == 0
     with pytest.raises(OutputError, match="other settings"):
         C.compare(out, budget=C.Budget(3, 2, 2, 0.3, 0.5), entries=SIX)
+
+
+_CHILD = """
+import sys
+from fosmc.experiments import compare as C
+def progress(stage, k, n):
+    print(stage, k, n, flush=True)
+a = sys.argv
+budget = C.Budget(int(a[2]), int(a[3]), int(a[4]), float(a[5]), float(a[6]))
+C.compare(a[1], budget=budget, entries=a[7:], workers=1, progress=progress)
+"""
+
+
+def _interactive() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)  # as a terminal has it (see test_data_safety)
+
+
+def test_a_compare_stopped_with_ctrl_c_keeps_its_runs_and_resumes(done, tmp_path):
+    """A real SIGINT in the middle of the runs: every finished run is in runs.parquet, and the
+    rerun runs only the others and no new trial."""
+    src, _ = done
+    out = tmp_path / "c"
+    out.mkdir()
+    for part in ("tuning", "gains", "compare.json"):  # the tuning is done: the child goes straight to the runs
+        (shutil.copytree if (src / part).is_dir() else shutil.copy)(src / part, out / part)
+    budget = [TINY.trials, TINY.draws, TINY.eval_draws, TINY.t_tune, TINY.t_eval]
+    proc = subprocess.Popen([sys.executable, "-c", _CHILD, str(out), *map(str, budget), *SIX], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=_interactive)
+    total = None
+    for line in proc.stdout:
+        stage, k, n = line.split()
+        if stage == "runs" and int(k) >= 8:
+            total = int(n)
+            os.killpg(proc.pid, signal.SIGINT)
+            break
+    _, err = proc.communicate(timeout=120)
+    assert total is not None and proc.returncode != 0 and "KeyboardInterrupt" in err, err
+    kept = pd.read_parquet(out / "runs.parquet")
+    assert 8 <= len(kept) < total and kept["run_id"].is_unique
+    again = C.compare(out, budget=TINY, entries=SIX, workers=2)
+    assert again["new_runs"] == total - len(kept) and again["runs"] == total
+    for name in SIX:
+        assert all(len(_trials(out, name, tuning)) == TINY.trials for tuning in C.TUNING)
 
 
 def test_bad_compare_input(tmp_path):

@@ -35,7 +35,7 @@ def test_overrides_parse_toml_values():
     ({"controller.beta": 1.5}, r"controller.beta = 1.5 is out of range: must satisfy 0.0 < beta < 1.0"),
     ({"controller.gamma2": 0.9}, r"controller.gamma2 = 0.9 is out of range: must satisfy 1.0 < gamma2"),
     ({"controller.kind": "aftfosmc", "controller.mu11": 1.5}, r"controller.mu11 = 1.5 is out of range"),
-    ({"controller.kind": "pid"}, r"controller.kind = 'pid': Input should be 'afoifxtsm', 'foifxtsm', 'aftfosmc', 'ablation', 'fxtsm', 'ctc', 'smc', 'sta' or 'ntsm'"),
+    ({"controller.kind": "pid"}, r"controller.kind = 'pid': Input should be 'afoifxtsm', 'foifxtsm', 'aftfosmc', 'ablation', 'fxtsm', 'ctc', 'smc', 'sta', 'ntsm', 'asmc' or 'asta'"),
     ({"sim.dt": 0}, r"sim.dt = 0: Input should be greater than 0"),
     ({"sim.dt": "fast"}, r"sim.dt = 'fast': Input should be a valid number"),
     ({"plant.masses": [1.0]}, r"plant.masses"),

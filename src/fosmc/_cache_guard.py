@@ -30,6 +30,8 @@ _KERNEL_FILES = (
     "controllers/ctc.py",
     "controllers/smc.py",
     "controllers/sta.py",
+    "controllers/asmc.py",
+    "controllers/asta.py",
     "controllers/ntsm.py",
     "models/base.py",
     "models/two_link.py",

@@ -160,9 +160,11 @@ class ControllerConfig(BaseModel):
         return resolve_controller(self.model_dump())[1]
 
 
-def resolve_controller(table: dict[str, Any]) -> tuple[dict[str, Any], str | None]:
+def resolve_controller(table: dict[str, Any], *, warn: bool = True) -> tuple[dict[str, Any], Any]:
     """The ``[controller]`` table as the chosen law reads it: (every key the law reads, with
-    defaults, then the other given keys; the ignored-keys warning or None)."""
+    defaults, then the other given keys; the ignored-keys warning or None). ``warn=False``:
+    the list of given keys the law does not read, set to other than their defaults, instead of
+    the warning."""
     table = dict(table)
     kind = table.get("kind", "afoifxtsm")
     if not isinstance(kind, str):
@@ -182,6 +184,8 @@ def resolve_controller(table: dict[str, Any]) -> tuple[dict[str, Any], str | Non
     unread = {k: v for k, v in law_table.items() if k not in reader.read}
     resolved.update(unread)
     changed = [k for k, v in unread.items() if not _same(v, known[k])]
+    if not warn:
+        return resolved, changed
     message = None
     if changed:
         listed = ", ".join(f"controller.{k} = {unread[k]!r}" for k in changed)

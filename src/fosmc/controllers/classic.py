@@ -4,7 +4,8 @@ table unambiguous across laws), the nominal inverse-dynamics form tau = M0 a + b
 commanded acceleration a, and one kernel layout (``Params``, ``State``), unpacked by
 ``C.classic_blocks`` (:mod:`fosmc.controllers.classic_blocks`).
 
-Laws without adaptive estimates log xi = 0; laws without the paper's e2 log NaN there.
+Laws without adaptive estimates log xi = 0; the adaptive ones (asmc, asta) log the adapted gain
+of joints 1-3 there. Laws without the paper's e2 log NaN there.
 """
 
 from __future__ import annotations
@@ -29,8 +30,9 @@ class State(enum.IntEnum):
     V = 0  # (n,) the law's integrator (super-twisting's v), zeros for the others
     SATURATED = 1  # (n,) 1 where the last torque was clipped (anti-windup)
     TANGENT = 2  # (3, n) kept by implicit_blocks.reaching
-    WORK = 3  # (2, n) scratch
+    WORK = 3  # (3, n) scratch
     COUNTER = 4  # (1,) steps taken
+    GAIN = 5  # (n,) the adapted gain of the adaptive laws (asmc, asta), zeros for the others
 
 
 class ClassicLaw(Controller):
@@ -59,4 +61,8 @@ class ClassicLaw(Controller):
     def initial_state(self):
         n = self.n
         return {State.V: np.zeros(n), State.SATURATED: np.zeros(n), State.TANGENT: np.zeros((3, n)),
-                State.WORK: np.zeros((2, n)), State.COUNTER: np.zeros(1)}
+                State.WORK: np.zeros((3, n)), State.COUNTER: np.zeros(1), State.GAIN: self.initial_gain()}
+
+    def initial_gain(self) -> np.ndarray:
+        """The adapted gain at t = 0 (the adaptive laws' k0; zeros for the others)."""
+        return np.zeros(self.n)

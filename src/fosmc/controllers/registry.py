@@ -29,6 +29,8 @@ BUILTIN = {
     "smc": "fosmc.controllers.smc:SlidingMode",
     "sta": "fosmc.controllers.sta:SuperTwisting",
     "ntsm": "fosmc.controllers.ntsm:TerminalSlidingMode",
+    "asmc": "fosmc.controllers.asmc:AdaptiveSlidingMode",
+    "asta": "fosmc.controllers.asta:AdaptiveSuperTwisting",
 }
 _REGISTERED: dict[str, type] = {}
 

@@ -97,10 +97,8 @@ def implicit_sta_step(P, L, S, X):
         s_out[i] = si
         zeta_of[i] = zeta  # v advances once the box is known
     C.inverse_dynamics(M0, b0, a, tau, e2_out, xi_out)
+    C.clip_to_box(tau, limits, saturated)
     for i in range(n):
-        clipped = min(max(tau[i], -limits[i]), limits[i])
-        saturated[i] = 1.0 if clipped != tau[i] else 0.0
-        tau[i] = clipped
         if saturated[i] == 0.0:
             v[i] -= h * k2 * zeta_of[i]
     counter[0] += 1.0

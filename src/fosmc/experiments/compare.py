@@ -5,9 +5,15 @@ Fairness, as built here:
 * **Same tuning budget.** Each entry (a law in one discretisation) is tuned by ``fosmc tune``
   with the same trial count, objective (Σ RMS), robustness (``draws`` seeded uncertainty draws,
   no divergence allowed) and sampler seed, over its law's default gains (``fosmc.tune.SPACES``),
-  on the paper's arm with ±30 % mass and inertia and the same limit on control activity
-  (``TUNING_TORQUE_LIMIT`` N·m; laws that read the actuator project onto it, the others are
-  clipped by the loop).
+  with ±30 % mass and inertia, twice (``TUNING``): on the paper's ideal loop with one limit on
+  control activity for all (``TUNING_TORQUE_LIMIT`` N·m; laws that read the actuator project
+  onto it, the others are clipped by the loop), and on the ``hardware`` loop under its own
+  40 N·m. A scenario is run with the gains tuned on the loop it is built on
+  (``Scenario.tuned_on``). On ``hardware`` the laws that have a reference governor (the
+  implicit fractional laws) also tune its authority ``governor_acceleration``
+  (``fosmc.tune.GOVERNOR_RANGE``): the governor is
+  part of what such a law brings to a torque-limited arm, and the hardware config's value was
+  chosen for Table 1's gains, not for tuned ones.
 * **Disjoint seeds.** Tuning draws use uncertainty seeds from ``fosmc.tune.TUNING_SEED_BASE`` up;
   evaluation draws use seeds 0, 1, ... (and their own initial errors and noise seeds), so no law
   is judged on the draws it was tuned on.
@@ -47,18 +53,36 @@ ENTRIES: dict[str, dict[str, Any]] = {
     "super-twisting explicit": {"controller.kind": "sta", "controller.discretization": "explicit"},
     "super-twisting implicit": {"controller.kind": "sta", "controller.discretization": "implicit"},
     "terminal sliding mode": {"controller.kind": "ntsm"},
+    "adaptive sliding mode": {"controller.kind": "asmc"},
+    "adaptive super-twisting implicit": {"controller.kind": "asta", "controller.discretization": "implicit"},
 }
 _MC = {"uncertainty.mass": 0.3, "uncertainty.inertia": 0.3, "uncertainty.payload_com": [1.0, 0.0, 0.0]}
 
 
 @dataclass(frozen=True)
+class TuningBase:
+    """Where an entry is tuned: a built-in config and what changes for tuning."""
+
+    config: str
+    overrides: dict
+
+
+TUNING = {
+    "ideal": TuningBase("paper", {"actuator.torque_limit": TUNING_TORQUE_LIMIT}),
+    "hardware": TuningBase("hardware", {}),
+}
+
+
+@dataclass(frozen=True)
 class Scenario:
-    """One column of the matrix: a built-in config, fixed overrides, and how draw i differs."""
+    """One column of the matrix: a built-in config, fixed overrides, how draw i differs, and
+    which tuning's gains it runs with."""
 
     name: str
     base: str
     overrides: dict
     draws: bool  # False: one deterministic run
+    tuned_on: str = "ideal"
 
     def draw(self, i: int) -> dict[str, Any]:
         """The overrides of evaluation draw i (seeds below the tuning seeds)."""
@@ -76,9 +100,9 @@ class Scenario:
 
 SCENARIOS = (
     Scenario("paper", "paper", {}, False),
-    Scenario("hardware", "hardware", {}, False),
+    Scenario("hardware", "hardware", {}, False, "hardware"),
     Scenario("paper-mc", "paper", _MC, True),
-    Scenario("hardware-mc", "hardware", _MC, True),
+    Scenario("hardware-mc", "hardware", _MC, True, "hardware"),
     Scenario("initial", "paper", {}, True),
     Scenario("500hz", "paper", {"sim.control_dt": 2e-3}, False),
     Scenario("noise", "paper", {"sensor.noise_q": 1e-4, "sensor.noise_dq": 1e-3}, True),
@@ -102,16 +126,34 @@ def _entry_slug(name: str) -> str:
     return "".join(c if c.isalnum() else "-" for c in name.lower()).strip("-").replace("--", "-")
 
 
-def tune_entry(name: str, out: Path, budget: Budget, workers: int) -> dict[str, Any]:
-    """The entry's tuned gains (controller overrides), tuning only the trials not yet in its study."""
+def _tuning_dir(out: Path, name: str, tuning: str) -> Path:
+    return out / "tuning" / tuning / _entry_slug(name)
+
+
+def _governed(name: str, tuning: str) -> bool:
+    """Whether the entry's law has a reference governor that this tuning searches."""
+    from ..controllers import registry
+
+    over = ENTRIES[name]
+    return (tuning == "hardware" and over.get("controller.discretization") == "implicit"
+            and "governor_acceleration" in registry.law_keys(over["controller.kind"]).keys)
+
+
+def tune_entry(name: str, tuning: str, out: Path, budget: Budget, workers: int) -> dict[str, Any]:
+    """The entry's gains (controller overrides) tuned on ``TUNING[tuning]``, running only the
+    trials not yet in its study."""
     import optuna
 
     from ..config import load_config
-    from ..tune import Robustness, tune
+    from ..tune import Robustness, law_space, tune
 
-    base = load_config("paper", {**ENTRIES[name], **_MC, "sim.t_final": budget.t_tune,
-                                 "actuator.torque_limit": TUNING_TORQUE_LIMIT, "name": f"compare-{_entry_slug(name)}"})
-    target = out / "tuning" / _entry_slug(name)
+    where = TUNING[tuning]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConfigWarning)  # hardware's implicit keys, on explicit laws
+        base = load_config(where.config, {**ENTRIES[name], **_MC, **where.overrides, "sim.t_final": budget.t_tune,
+                                          "name": f"compare-{_entry_slug(name)}-{tuning}"})
+    params = list(law_space(base.controller.kind)[1]) + (["governor_acceleration"] if _governed(name, tuning) else [])
+    target = _tuning_dir(out, name, tuning)
     done = 0
     if (target / "tune.db").is_file():
         optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -119,7 +161,8 @@ def tune_entry(name: str, out: Path, budget: Budget, workers: int) -> dict[str, 
         done = len(study.trials)
     robust = Robustness(draws=budget.draws)
     if done < budget.trials:
-        best = tune(base, target, trials=budget.trials - done, robust=robust, seed=0, workers=workers)["best_params"]
+        best = tune(base, target, trials=budget.trials - done, params=params, robust=robust, seed=0,
+                    workers=workers)["best_params"]
     elif (target / "tune.json").is_file():
         best = json.loads((target / "tune.json").read_text())["best_params"]
     else:  # every trial ran but none converged (or the files were not written): as tune says it
@@ -134,16 +177,17 @@ def _run_id(entry: str, scenario: str, i: int) -> str:
     return f"{_entry_slug(entry)}/{scenario}/{i}"
 
 
-def jobs_for(entries: dict[str, dict], budget: Budget) -> list:
-    """Every evaluation run: (run_id, entry, scenario, draw, Job)."""
+def jobs_for(entries: dict[str, dict[str, dict]], budget: Budget) -> list:
+    """Every evaluation run: (run_id, entry, scenario, draw, Job); ``entries`` maps an entry to
+    its gains per tuning."""
     from ..config import load_config
     from ..many import Job
 
     out = []
-    for entry, gains in entries.items():
+    for entry, tuned in entries.items():
         for sc in SCENARIOS:
             for i in range(budget.eval_draws if sc.draws else 1):
-                over = {**ENTRIES[entry], **gains, **sc.overrides, **sc.draw(i), "sim.t_final": budget.t_eval}
+                over = {**ENTRIES[entry], **tuned[sc.tuned_on], **sc.overrides, **sc.draw(i), "sim.t_final": budget.t_eval}
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", ConfigWarning)  # hardware's implicit keys, on explicit laws
                     cfg = load_config(sc.base, over)
@@ -173,8 +217,9 @@ def compare(out: str | Path, *, quick: bool = False, workers: int = 2, backend: 
     (module docstring). ``budget`` replaces QUICK / FULL."""
     import pandas as pd
 
-    from ..many import iter_runs
+    from ..many import drain_after_interrupt, iter_runs
     from ..outdir import check_target
+    from ..sweep import _terminate_as_interrupt
 
     t0 = time.perf_counter()
     budget = budget or (QUICK if quick else FULL)
@@ -185,8 +230,8 @@ def compare(out: str | Path, *, quick: bool = False, workers: int = 2, backend: 
     out = check_target(out)
     marker = out / "compare.json"
     settings = {"budget": budget.__dict__, "entries": {e: ENTRIES[e] for e in names},
-                "scenarios": [s.name for s in SCENARIOS],
-                "tuning_torque_limit": TUNING_TORQUE_LIMIT}
+                "scenarios": {s.name: s.tuned_on for s in SCENARIOS},
+                "tuning": {k: v.__dict__ for k, v in TUNING.items()}}
     if marker.is_file():
         if json.loads(marker.read_text()) != json.loads(json.dumps(settings)):
             raise OutputError(f"{out} holds a comparison with other settings ({marker}); use another --out")
@@ -197,34 +242,42 @@ def compare(out: str | Path, *, quick: bool = False, workers: int = 2, backend: 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", StepSizeWarning)
         warnings.simplefilter("ignore", ConfigWarning)
-        gains = {}
-        for k, name in enumerate(names):
+        gains: dict[str, dict[str, dict]] = {name: {} for name in names}
+        tasks = [(name, tuning) for tuning in TUNING for name in names]
+        for k, (name, tuning) in enumerate(tasks):
             if progress is not None:
-                progress("tuning", k, len(names))
+                progress("tuning", k, len(tasks))
             try:
-                gains[name] = tune_entry(name, out, budget, workers)
+                gains[name][tuning] = tune_entry(name, tuning, out, budget, workers)
             except ConfigError as e:  # no trial converged: the law runs with its defaults, and says so
-                gains[name] = {}
-                (out / "tuning" / _entry_slug(name)).mkdir(parents=True, exist_ok=True)
-                (out / "tuning" / _entry_slug(name) / "FAILED.txt").write_text(str(e) + "\n")
+                gains[name][tuning] = {}
+                _tuning_dir(out, name, tuning).mkdir(parents=True, exist_ok=True)
+                (_tuning_dir(out, name, tuning) / "FAILED.txt").write_text(str(e) + "\n")
         if progress is not None:
-            progress("tuning", len(names), len(names))
+            progress("tuning", len(tasks), len(tasks))
         _write_gains(out, gains, budget)
         table_path = out / "runs.parquet"
         rows = pd.read_parquet(table_path).to_dict("records") if table_path.is_file() else []
         have = {r["run_id"] for r in rows}
         todo = [j for j in jobs_for(gains, budget) if j[0] not in have]
         meta = {j[0]: j[:4] for j in todo}
-        total, done, last = len(todo), 0, time.monotonic()
-        for rec in iter_runs([j[4] for j in todo], backend=backend, workers=workers, scheduler=scheduler):
-            rows.append(_row(*meta[rec.key], rec))
-            done += 1
-            if progress is not None:
-                progress("runs", done, total)
-            if time.monotonic() - last > 5.0:  # a killed comparison keeps what finished
-                _write_table(rows, table_path)
-                last = time.monotonic()
-        _write_table(rows, table_path)
+        total, last = len(todo), time.monotonic()
+        runs = iter_runs([j[4] for j in todo], backend=backend, workers=workers, scheduler=scheduler)
+        try:
+            with _terminate_as_interrupt():
+                try:
+                    for rec in runs:
+                        rows.append(_row(*meta[rec.key], rec))
+                        if progress is not None:
+                            progress("runs", len(rows) - len(have), total)
+                        if time.monotonic() - last > 5.0:  # what a kill -9 would keep
+                            _write_table(rows, table_path)
+                            last = time.monotonic()
+                except KeyboardInterrupt:  # Ctrl-C or SIGTERM while a record was handled: collect what finished
+                    rows.extend(_row(*meta[rec.key], rec) for rec in drain_after_interrupt(runs))
+                    raise
+        finally:  # an interrupt or an error: every finished run is kept
+            _write_table(rows, table_path)
     runs = pd.read_parquet(table_path)
     board = leaderboard(runs)
     board.to_csv(out / "leaderboard.csv", index=False)
@@ -244,18 +297,31 @@ def _write_table(rows, path: Path) -> None:
     _write(rows, None, path)
 
 
-def _write_gains(out: Path, gains: dict[str, dict], budget: Budget) -> None:
-    """gains/<entry>.toml: the paper config with the entry's law and tuned gains (run it with fosmc run)."""
-    from ..config import load_config
+def gains_file(out: Path, name: str, tuning: str) -> Path:
+    """gains/<entry>.toml (tuned on the ideal loop, a paper config) or gains/<entry>-hardware.toml."""
+    return out / "gains" / (_entry_slug(name) + ("" if tuning == "ideal" else f"-{tuning}") + ".toml")
+
+
+def _write_gains(out: Path, gains: dict[str, dict[str, dict]], budget: Budget) -> None:
+    """The config each entry's scenarios run, per tuning (run one with fosmc run)."""
+    from ..config import load_config, resolve_controller
+    from ..controllers.registry import all_keys
     from ..tune import _atomic_write
 
-    d = out / "gains"
-    d.mkdir(exist_ok=True)
-    for name, g in gains.items():
-        cfg = load_config("paper", {**ENTRIES[name], **g, "name": f"compare-{_entry_slug(name)}",
-                                    "description": f"{name}, tuned by fosmc compare ({budget.trials} trials, "
-                                                   f"{budget.draws} draws)"})
-        _atomic_write(d / f"{_entry_slug(name)}.toml", cfg.to_toml())
+    (out / "gains").mkdir(exist_ok=True)
+    for name, tuned in gains.items():
+        for tuning, g in tuned.items():
+            over = {**ENTRIES[name], **g, "name": f"compare-{_entry_slug(name)}-{tuning}",
+                    "description": f"{name}, tuned by fosmc compare on the {tuning} loop ({budget.trials} trials, "
+                                   f"{budget.draws} draws)"}
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", ConfigWarning)
+                cfg = load_config(TUNING[tuning].config, over)
+            # the base's keys of another law (hardware's implicit AFoIFxTSM keys) back to their
+            # defaults, so that the file runs without a warning
+            _, unread = resolve_controller(cfg.controller.model_dump(), warn=False)
+            cfg = load_config(TUNING[tuning].config, {**over, **{f"controller.{k}": all_keys()[k] for k in unread}})
+            _atomic_write(gains_file(out, name, tuning), cfg.to_toml())
 
 
 def leaderboard(runs) -> Any:
@@ -369,9 +435,11 @@ def verdict(board) -> str:
 def report(board, pairs, budget: Budget, wall: float, quick: bool) -> str:
     head = (f"# fosmc compare{' --quick' if quick else ''}\n\n"
             f"{len(set(board['entry']))} entries, {len(set(board['scenario']))} scenarios; each entry tuned with "
-            f"{budget.trials} trials × {budget.draws} uncertainty draws ({budget.t_tune:g} s runs, |τ| ≤ "
-            f"{TUNING_TORQUE_LIMIT:g} N·m, Σ RMS, no divergence allowed; tuning seeds disjoint from the "
-            f"evaluation seeds), evaluated over {budget.eval_draws} draws where a scenario has draws "
+            f"{budget.trials} trials × {budget.draws} uncertainty draws ({budget.t_tune:g} s runs, Σ RMS, no "
+            f"divergence allowed; tuning seeds disjoint from the evaluation seeds) twice: on the ideal loop with "
+            f"|τ| ≤ {TUNING_TORQUE_LIMIT:g} N·m (gains for the scenarios built on `paper`) and on `hardware` "
+            f"(its 40 N·m; gains for `hardware` and `hardware-mc`; the governed laws also tune "
+            f"`governor_acceleration`), evaluated over {budget.eval_draws} draws where a scenario has draws "
             f"({budget.t_eval:g} s runs). Wall time {wall:.0f} s.\n\n![leaderboard](leaderboard.png)\n\n"
             "## Verdict\n\n" + verdict(board) + "\n")
     parts = [head]
@@ -391,6 +459,6 @@ def report(board, pairs, budget: Budget, wall: float, quick: bool) -> str:
         for r in sig[sig["a"].str.startswith("AFoIFxTSM") | sig["b"].str.startswith("AFoIFxTSM")].itertuples():
             parts.append(f"| {r.scenario} | {r.a} | {r.b} | {_fmt(r.median_diff_sum_rms, 3)} | {_fmt(r.wilcoxon_p, 2)} | "
                          f"{r.diverged_a} / {r.diverged_b} | {_fmt(r.fisher_p, 2)} |\n")
-    parts.append("\nThe tuned gains of every entry are in `gains/<entry>.toml` (run one with `fosmc run`); every run "
-                 "is in `runs.parquet`.\n")
+    parts.append("\nThe tuned gains of every entry are in `gains/<entry>.toml` (ideal loop) and "
+                 "`gains/<entry>-hardware.toml` (run one with `fosmc run`); every run is in `runs.parquet`.\n")
     return "".join(parts)

@@ -1,0 +1,143 @@
+"""Adaptive-gain super-twisting (Shtessel, Taleb & Plestan, "A novel adaptive-gain supertwisting
+sliding mode controller: methodology and application", Automatica 48(5), 2012): the law of
+:mod:`fosmc.controllers.sta` with gains that adapt instead of being sized from a known bound on
+the uncertainty's derivative:
+
+    u = -alpha_i |s_i|^(1/2) sign(s_i) + v_i,   v_i' = -beta_i sign(s_i),   beta_i = 2 eps alpha_i,
+    alpha_i' = omega sign(|s_i| - mu),   alpha_i >= alpha_min,   alpha_i(0) = alpha0,
+
+on s = e' + lam e and tau = M0 (q''_d - lam e' + u) + b0. The paper writes the rate as
+omega1 sqrt(gamma1 / 2); ``omega`` is that product. alpha grows while |s| is above mu and
+shrinks below it, so it settles near the smallest gain that keeps the real sliding mode
+|s| <= mu.
+
+Both discretisations of the known-bound law (``controller.discretization``), with the gains of
+step k frozen over the step and then advanced, alpha_{k+1} = max(alpha_min, alpha_k +
+h omega sign(|s_k| - mu)):
+
+* ``explicit``: u_k = -alpha_k |s_k|^(1/2) sign(s_k) + v_k, v_{k+1} = v_k - h beta_k sign(s_k);
+* ``implicit``: the implicit super-twisting step of :mod:`fosmc.controllers.sta` with
+  k1 = alpha_k, k2 = beta_k.
+
+Both read the torque box: the torque is clipped to it, and a clipped joint neither integrates v
+nor raises alpha (anti-windup; an adaptive gain under a box it cannot beat would grow without
+end).
+
+Config keys ``controller.asta_lam`` (1/s), ``asta_omega`` (rad^(1/2)/s^(5/2)), ``asta_mu``
+(rad/s), ``asta_eps`` (1/s), ``asta_alpha0`` and ``asta_alpha_min`` (rad^(1/2)/s^(3/2),
+0 < alpha_min <= alpha0), and ``controller.discretization``. e2 is NaN; xi logs alpha of joints
+1-3.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._lazy import lazy_module
+from ..errors import GainError
+from .classic import ClassicLaw
+from .gains import check_range
+from .law import _kernel_of
+from .sta import STASampling
+
+K = lazy_module("fosmc.controllers.blocks")
+C = lazy_module("fosmc.controllers.classic_blocks")
+KI = lazy_module("fosmc.controllers.implicit_blocks")
+
+
+@dataclass(frozen=True)
+class AdaptiveSTAGains:
+    """The defaults hold the paper's arm within 1e-3 rad (docs/baselines.md)."""
+
+    lam: float = 20.0
+    omega: float = 50.0
+    mu: float = 0.01
+    eps: float = 3.0
+    alpha0: float = 5.0
+    alpha_min: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name in ("lam", "omega", "mu", "eps", "alpha_min"):
+            check_range(name, getattr(self, name), 0.0)
+        if not self.alpha0 >= self.alpha_min:
+            raise GainError("alpha0", self.alpha0, f"alpha0 >= alpha_min (alpha_min = {self.alpha_min})")
+
+    def packed(self):
+        return (self.lam, self.omega, self.mu, self.eps, self.alpha_min)
+
+
+def asta_step(P, L, S, X):
+    """One explicit adaptive super-twisting step (module docstring); gains
+    [lam, omega, mu, eps, alpha_min]."""
+    n = L[0]
+    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out, e2_out, xi_out = K.io(X, n)
+    g, h, limits, v, saturated, _tangent, work, counter = C.classic_blocks(P, L, S)
+    alpha = C.adapted_gain(S, L)
+    a, rate, zeta_of = work[0], work[1], work[2]
+    lam, omega, mu, eps, alpha_min = g[0], g[1], g[2], g[3], g[4]
+    for i in range(n):
+        e, de = q[i] - qd[i], dq[i] - dqd[i]
+        si = de + lam * e
+        sgn = 1.0 if si > 0.0 else (-1.0 if si < 0.0 else 0.0)
+        a[i] = ddqd[i] - lam * de - alpha[i] * math.sqrt(abs(si)) * sgn + v[i]
+        zeta_of[i] = sgn
+        rate[i] = h * omega * (1.0 if abs(si) > mu else -1.0)
+        s_out[i] = si
+    C.adaptive_twisting_torque(M0, b0, a, tau, e2_out, xi_out, limits, saturated, v, alpha, zeta_of, rate, h * 2.0 * eps,
+                               alpha_min)
+    counter[0] += 1.0
+
+
+def implicit_asta_step(P, L, S, X):
+    """One implicit adaptive super-twisting step (module docstring)."""
+    n = L[0]
+    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out, e2_out, xi_out = K.io(X, n)
+    g, h, limits, v, saturated, tangent, work, counter = C.classic_blocks(P, L, S)
+    alpha = C.adapted_gain(S, L)
+    a, rate, zeta_of = work[0], work[1], work[2]
+    lam, omega, mu, eps, alpha_min = g[0], g[1], g[2], g[3], g[4]
+    for i in range(n):
+        e, de = q[i] - qd[i], dq[i] - dqd[i]
+        si = de + lam * e
+        k1, k2 = alpha[i], 2.0 * eps * alpha[i]
+        s_next, zeta = KI.reaching(si + h * v[i], h * h * k2, h * k1, 0.0, 0.5, 1.0, tangent, i)
+        a[i] = ddqd[i] - lam * de + (s_next - si) / h
+        zeta_of[i] = zeta
+        rate[i] = h * omega * (1.0 if abs(si) > mu else -1.0)
+        s_out[i] = si
+    C.adaptive_twisting_torque(M0, b0, a, tau, e2_out, xi_out, limits, saturated, v, alpha, zeta_of, rate, h * 2.0 * eps,
+                               alpha_min)
+    counter[0] += 1.0
+
+
+class AdaptiveSuperTwisting(ClassicLaw):
+    kind = "asta"
+    label = "adaptive super-twisting"
+    gains_class = AdaptiveSTAGains
+    key_prefix = "asta_"
+    kernel = staticmethod(asta_step)
+    implicit_kernel = staticmethod(implicit_asta_step)
+    reads_actuator = True
+    adaptive = True
+
+    def __init__(self, nominal, gains=None, sampling: STASampling = STASampling(), *, dt: float, horizon: float,
+                 torque_limit=None, rate_limit: float | None = None):
+        super().__init__(nominal, gains, dt=dt, horizon=horizon, torque_limit=torque_limit, rate_limit=rate_limit)
+        self.sampling = sampling
+
+    @classmethod
+    def from_config(cls, keys):
+        return {**super().from_config(keys), "sampling": keys.build(STASampling)}
+
+    @property
+    def implicit(self) -> bool:
+        return self.sampling.discretization == "implicit"
+
+    def kernel_function(self):
+        return _kernel_of(type(self), "implicit_kernel" if self.implicit else "kernel")
+
+    def initial_gain(self) -> np.ndarray:
+        return np.full(self.n, self.gains.alpha0)
