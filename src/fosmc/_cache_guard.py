@@ -35,6 +35,8 @@ _KERNEL_FILES = (
     "controllers/ntsm.py",
     "models/base.py",
     "models/two_link.py",
+    "models/tree.py",
+    "models/tree_kernels.py",
     "plants/kernels.py",
     "engines/step.py",
     "engines/compiled.py",

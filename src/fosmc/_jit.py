@@ -139,6 +139,9 @@ if JIT_DISABLED:
     def view2(vec, start, rows, cols):
         return vec[start : start + rows * cols].reshape((rows, cols))
 
+    def stack_vector(size):
+        return np.empty(size)
+
 else:
     from numba.core import cgutils
     from numba.extending import intrinsic
@@ -222,3 +225,25 @@ else:
                          [n_cols, context.get_constant(types.intp, 1)], out_type)
 
         return out_type(vec, start, rows, cols), codegen
+
+    @intrinsic
+    def stack_vector(typingctx, size):
+        """A float64 scratch vector of ``size`` elements (a compile-time constant) on the stack
+        of the calling function: working memory for a kernel that may not allocate (the
+        loops run without numba's runtime). Uninitialised; it lives until that function
+        returns."""
+        if not isinstance(size, types.IntegerLiteral):
+            return None
+        n = size.literal_value
+        out_type = types.Array(types.float64, 1, "C")
+
+        def codegen(context, builder, signature, args):
+            length = context.get_constant(types.intp, n)
+            data = cgutils.alloca_once(builder, context.get_data_type(types.float64), size=length)
+            out = context.make_array(out_type)(context, builder)
+            itemsize = context.get_constant(types.intp, 8)
+            populate_array(out, data=data, shape=cgutils.pack_array(builder, [length]),
+                           strides=cgutils.pack_array(builder, [itemsize]), itemsize=itemsize, meminfo=None)
+            return out._getvalue()
+
+        return out_type(size), codegen

@@ -15,7 +15,7 @@ from .disturbances import make_disturbance
 from .errors import ConfigError, ConfigWarning
 from .models import TwoLinkArm
 from .models.uncertainty import Uncertainty
-from .plants import RK4Plant, make_plant
+from .plants import make_plant
 from .references import make_reference
 from .result import Result
 from .scenario import RunSpec, Scenario
@@ -35,15 +35,16 @@ def model_backend(path: str) -> str:
     return "pinocchio" if str(path).lower().endswith(".urdf") else "mujoco"
 
 
-def load_model(path: str, kind: str | None = None, *, gravity=None, contacts: bool = False):
-    """A URDF (Pinocchio) or MJCF (MuJoCo) model; ``kind`` 'pinocchio'/'mujoco', or by extension."""
+def load_model(path: str, kind: str | None = None, *, gravity=None, contacts: bool = False, dynamics: str = "compiled"):
+    """A URDF (Pinocchio) or MJCF (MuJoCo) model; ``kind`` 'pinocchio'/'mujoco', or by extension;
+    ``dynamics``: "compiled" (fosmc's compiled tree) or "engine" (the library from Python)."""
     if (kind or model_backend(path)) == "pinocchio":
         from .models.pinocchio_model import PinocchioModel
 
-        return PinocchioModel.from_urdf(path, gravity=gravity)
+        return PinocchioModel.from_urdf(path, gravity=gravity, dynamics=dynamics)
     from .models.mujoco_model import MujocoModel
 
-    return MujocoModel.from_mjcf(path, gravity=gravity, contacts=contacts)
+    return MujocoModel.from_mjcf(path, gravity=gravity, contacts=contacts, dynamics=dynamics)
 
 
 def build_models(cfg: Config) -> tuple[Any, Any, Any]:
@@ -54,7 +55,7 @@ def build_models(cfg: Config) -> tuple[Any, Any, Any]:
         base = TwoLinkArm(tuple(p.masses), p.l1, p.r1, p.r2, p.J1, p.J2, p.g, p.m11)
         true_model = base.perturbed(u)
         return true_model, make_plant(true_model), base.with_masses(tuple(cfg.controller.nominal_masses))
-    load = functools.partial(load_model, gravity=p.gravity, contacts=p.contacts)
+    load = functools.partial(load_model, gravity=p.gravity, contacts=p.contacts, dynamics=p.dynamics)
     true_model = load(p.model, p.kind).perturbed(u)
     nominal = load(p.nominal_model) if p.nominal_model else load(p.model, p.kind)
     if nominal.n != true_model.n:
@@ -63,7 +64,7 @@ def build_models(cfg: Config) -> tuple[Any, Any, Any]:
         from .plants.mujoco_plant import MujocoPlant
 
         return true_model, MujocoPlant(true_model, cfg.sim.dt), nominal
-    return true_model, RK4Plant(true_model), nominal
+    return true_model, make_plant(true_model), nominal  # compiled RK4 unless plant.dynamics = "engine"
 
 
 def build_controller(cfg: Config, nominal, spec: RunSpec | None = None) -> Any:

@@ -115,6 +115,9 @@ class PlantConfig(_Strict):
     gravity: tuple[Num, Num, Num] | None = Field(None, description="world gravity (m/s^2, 3 numbers); default: "
                                                  "Pinocchio's / the MJCF's (two_link uses plant.g)")
     contacts: Bool = Field(False, description="keep MuJoCo contacts enabled")
+    dynamics: Literal["compiled", "engine"] = Field(
+        "compiled", description="URDF/MJCF models: 'compiled' runs fosmc's compiled tree dynamics (the compiled loop "
+                                "for a URDF plant), 'engine' calls Pinocchio/MuJoCo from Python")
     # the paper's closed-form arm (kind = "two_link"): Table 2 with the true masses m^ (the
     # defaults of fosmc.models.TwoLinkArm; a test keeps both equal)
     masses: tuple[Pos, Pos] = (0.5, 1.5)

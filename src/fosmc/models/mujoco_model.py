@@ -11,11 +11,18 @@ MuJoCo plant applies them.
 Only hinge and slide joints are accepted. Gravity is the MJCF's own unless ``gravity`` is given;
 contacts are disabled unless ``contacts=True``. A model object owns one ``MjData`` as scratch:
 one per thread.
+
+``dynamics = "compiled"`` (the default) gives the model a compiled form, its kinematic tree run
+by fosmc's compiled CRBA/RNEA kernel (:mod:`fosmc.models.tree`; M with the armature, the bias
+without passive forces, as here), so a controller built on it evaluates its nominal model
+without Python; ``"engine"``: through MuJoCo from Python. A MuJoCo *plant* is always stepped by
+MuJoCo (:class:`~fosmc.plants.mujoco_plant.MujocoPlant`).
 """
 
 from __future__ import annotations
 
 import copy
+import functools
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +30,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from .base import check_vector, gravity_vector
+from .pinocchio_model import check_dynamics
 from .uncertainty import Friction, Inertial, Uncertainty
 
 MUJOCO_RANGE = ">=4.0,<5"
@@ -45,10 +53,10 @@ def _quat_to_mat(mujoco, quat) -> np.ndarray:
 class MujocoModel:
     """A :class:`~fosmc.models.base.RigidBodyModel` backed by a ``mujoco.MjModel``."""
 
-    compiled_form = None  # evaluated from Python: runs use the Python-driven engine
-
-    def __init__(self, model: Any, *, source: str = "", friction: Friction | None = None):
+    def __init__(self, model: Any, *, source: str = "", friction: Friction | None = None, dynamics: str = "compiled"):
         mj = import_mujoco()
+        check_dynamics(dynamics)
+        self.dynamics = dynamics
         self._mj = mj
         kinds = {int(mj.mjtJoint.mjJNT_HINGE): "revolute", int(mj.mjtJoint.mjJNT_SLIDE): "prismatic"}
         for j in range(model.njnt):
@@ -66,8 +74,20 @@ class MujocoModel:
         self.joint_types = tuple(kinds[int(t)] for t in model.jnt_type)
         self.friction = friction or Friction.none(self.n)
 
+    @functools.cached_property
+    def compiled_form(self):
+        """The compiled tree's form (``dynamics = "compiled"``), or None: evaluated from Python."""
+        return self.tree().compiled_form if self.dynamics == "compiled" else None
+
+    def tree(self):
+        """This model as a :class:`~fosmc.models.compiled.CompiledModel` of its kinematic tree."""
+        from .tree import joints_of_mujoco, tree_model
+
+        return tree_model(joints_of_mujoco(self._model), self.gravity_vector)
+
     @classmethod
-    def from_mjcf(cls, path: str | Path, gravity=None, contacts: bool = False) -> "MujocoModel":
+    def from_mjcf(cls, path: str | Path, gravity=None, contacts: bool = False,
+                  dynamics: str = "compiled") -> "MujocoModel":
         mj = import_mujoco()
         path = Path(path)
         if not path.is_file():
@@ -80,7 +100,7 @@ class MujocoModel:
             model.opt.gravity[:] = gravity_vector(gravity)
         if not contacts:
             model.opt.disableflags |= int(mj.mjtDisableBit.mjDSBL_CONTACT)
-        return cls(model, source=str(path))
+        return cls(model, source=str(path), dynamics=dynamics)
 
     @property
     def mj_model(self) -> Any:
@@ -163,7 +183,7 @@ class MujocoModel:
         f = friction or Friction.none(self.n)
         m.dof_damping[:] += np.asarray(f.viscous)
         m.dof_frictionloss[:] += np.asarray(f.coulomb)
-        return MujocoModel(m, source=self.source, friction=f)
+        return MujocoModel(m, source=self.source, friction=f, dynamics=self.dynamics)
 
     def perturbed(self, u: Uncertainty) -> "MujocoModel":
         return self.with_links(u.true_links(self.links()), u.friction(self.n))

@@ -10,16 +10,22 @@ Pinocchio's (0, 0, -9.81).
 
 A model object owns one Pinocchio ``Data`` as scratch, so it must not be shared between
 threads; build one per run (``fosmc.build.build_scenario`` does).
+
+``dynamics = "compiled"`` (the default) gives the model a compiled form: the same tree run by
+fosmc's compiled CRBA/RNEA kernel (:mod:`fosmc.models.tree`, equal to Pinocchio's to rounding),
+so runs on it use the compiled loop and the compiled RK4 plant. ``"engine"``: every evaluation
+goes through Pinocchio from Python (the Python-driven engine).
 """
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..errors import ConfigError, OptionError
 from .base import check_vector, gravity_vector
 from .uncertainty import Friction, Inertial, Uncertainty
 
@@ -29,6 +35,14 @@ SUPPORTED_JOINTS = {
     "JointModelPX": "prismatic", "JointModelPY": "prismatic", "JointModelPZ": "prismatic",
     "JointModelPrismaticUnaligned": "prismatic",
 }
+
+
+DYNAMICS = ("compiled", "engine")
+
+
+def check_dynamics(dynamics: str) -> None:
+    if dynamics not in DYNAMICS:
+        raise OptionError("plant.dynamics", dynamics, f"one of {list(DYNAMICS)}")
 
 
 def import_pinocchio() -> Any:
@@ -42,10 +56,10 @@ def import_pinocchio() -> Any:
 class PinocchioModel:
     """A :class:`~fosmc.models.base.RigidBodyModel` backed by a ``pinocchio.Model``."""
 
-    compiled_form = None  # evaluated from Python: runs use the Python-driven engine
-
-    def __init__(self, model: Any, *, source: str = "", friction: Friction | None = None):
+    def __init__(self, model: Any, *, source: str = "", friction: Friction | None = None, dynamics: str = "compiled"):
         pin = import_pinocchio()
+        check_dynamics(dynamics)
+        self.dynamics = dynamics
         self._pin = pin
         bad = [(name, j.shortname()) for name, j in zip(model.names[1:], model.joints[1:])
                if j.shortname() not in SUPPORTED_JOINTS]
@@ -68,8 +82,19 @@ class PinocchioModel:
         iu = np.triu_indices(self.n, 1)
         self._upper, self._lower = iu, (iu[1], iu[0])
 
+    @functools.cached_property
+    def compiled_form(self):
+        """The compiled tree's form (``dynamics = "compiled"``), or None: evaluated from Python."""
+        return self.tree().compiled_form if self.dynamics == "compiled" else None
+
+    def tree(self):
+        """This model as a :class:`~fosmc.models.compiled.CompiledModel` of its kinematic tree."""
+        from .tree import joints_of_pinocchio, tree_model
+
+        return tree_model(joints_of_pinocchio(self._model), self.gravity_vector, self.friction)
+
     @classmethod
-    def from_urdf(cls, path: str | Path, gravity=None) -> "PinocchioModel":
+    def from_urdf(cls, path: str | Path, gravity=None, dynamics: str = "compiled") -> "PinocchioModel":
         pin = import_pinocchio()
         path = Path(path)
         if not path.is_file():
@@ -80,7 +105,7 @@ class PinocchioModel:
             raise ConfigError(f"plant.model = {str(path)!r}: Pinocchio could not read it: {e}") from None
         if gravity is not None:
             model.gravity.linear = gravity_vector(gravity)
-        return cls(model, source=str(path))
+        return cls(model, source=str(path), dynamics=dynamics)
 
     @property
     def pin_model(self) -> Any:
@@ -108,7 +133,7 @@ class PinocchioModel:
         model = self._pin.Model(self._model)
         for j, b in enumerate(links, start=1):
             model.inertias[j] = self._pin.Inertia(float(b.mass), np.asarray(b.com, float), np.asarray(b.inertia, float))
-        return PinocchioModel(model, source=self.source, friction=friction or self.friction)
+        return PinocchioModel(model, source=self.source, friction=friction or self.friction, dynamics=self.dynamics)
 
     def perturbed(self, u: Uncertainty) -> "PinocchioModel":
         return self.with_links(u.true_links(self.links()), u.friction(self.n))

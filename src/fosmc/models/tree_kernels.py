@@ -1,0 +1,227 @@
+"""The compiled dynamics of a kinematic tree (imports numba; the layout is in
+:mod:`fosmc.models.tree`).
+
+``tree_mass_bias(p, q, dq, M, b)`` is a ``mass_bias`` kernel (:mod:`fosmc.models.compiled`):
+M by the composite-rigid-body algorithm, b = C dq + G (+ friction) by the recursive
+Newton-Euler algorithm with q'' = 0 and gravity as an upward acceleration of the base
+(Featherstone, *Rigid Body Dynamics Algorithms*, 2008, ch. 5-6). Spatial vectors are kept as
+pairs of 3-vectors in each body's joint frame: motion (omega, v of the frame origin), force
+(moment n about the origin, force f), inertia (mass m, first moment h = m c, rotational inertia
+Ibar about the origin). The per-body working data lives in a stack buffer (the loops run
+without numba's runtime, so the kernel may not allocate).
+"""
+
+from __future__ import annotations
+
+import math
+
+from .._jit import kernel, stack_vector
+from .tree import (ARMATURE, AXIS, COULOMB, FIRST, HEAD, INERTIA, KIND, MASS, MAX_JOINTS, PARENT, POS, PRISMATIC, ROT,
+                   STRIDE, VISCOUS)
+
+# per-body working data in the stack buffer
+_E, _R, _OM, _V, _AL, _AC, _N, _F, _CM, _CH, _CI = 0, 9, 12, 15, 18, 21, 24, 27, 30, 31, 34
+_WS = 43
+_SCRATCH = MAX_JOINTS * _WS  # a module constant: numba sees a literal, as stack_vector needs
+
+
+@kernel(inline=True)
+def _cross(ax, ay, az, bx, by, bz):
+    return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+
+
+@kernel(inline=True)
+def _get3(a, o):
+    return a[o], a[o + 1], a[o + 2]
+
+
+@kernel(inline=True)
+def _set3(a, o, x, y, z):
+    a[o], a[o + 1], a[o + 2] = x, y, z
+
+
+@kernel(inline=True)
+def _mat(a, o, x, y, z):
+    """A x, A the row-major 3x3 at a[o:o+9]."""
+    return (a[o] * x + a[o + 1] * y + a[o + 2] * z, a[o + 3] * x + a[o + 4] * y + a[o + 5] * z,
+            a[o + 6] * x + a[o + 7] * y + a[o + 8] * z)
+
+
+@kernel(inline=True)
+def _mat_t(a, o, x, y, z):
+    """A^T x."""
+    return (a[o] * x + a[o + 3] * y + a[o + 6] * z, a[o + 1] * x + a[o + 4] * y + a[o + 7] * z,
+            a[o + 2] * x + a[o + 5] * y + a[o + 8] * z)
+
+
+@kernel(inline=True)
+def _placement(p, o, qk, w, wo):
+    """The body's rotation E (body axes in the parent's joint frame) and origin r (in the
+    parent's joint frame) at joint angle / displacement qk, into w[wo + _E], w[wo + _R]."""
+    ax, ay, az = _get3(p, o + AXIS)
+    if p[o + KIND] == PRISMATIC:
+        for i in range(9):
+            w[wo + _E + i] = p[o + ROT + i]
+        dx, dy, dz = _mat(p, o + ROT, ax * qk, ay * qk, az * qk)
+        _set3(w, wo + _R, p[o + POS] + dx, p[o + POS + 1] + dy, p[o + POS + 2] + dz)
+        return
+    c, s = math.cos(qk), math.sin(qk)
+    t = 1.0 - c
+    # Rodrigues: Rj = c I + s [a]x + (1 - c) a a^T; E = R_placement Rj
+    j00, j01, j02 = c + t * ax * ax, t * ax * ay - s * az, t * ax * az + s * ay
+    j10, j11, j12 = t * ay * ax + s * az, c + t * ay * ay, t * ay * az - s * ax
+    j20, j21, j22 = t * az * ax - s * ay, t * az * ay + s * ax, c + t * az * az
+    for i in range(3):
+        r0, r1, r2 = p[o + ROT + 3 * i], p[o + ROT + 3 * i + 1], p[o + ROT + 3 * i + 2]
+        w[wo + _E + 3 * i] = r0 * j00 + r1 * j10 + r2 * j20
+        w[wo + _E + 3 * i + 1] = r0 * j01 + r1 * j11 + r2 * j21
+        w[wo + _E + 3 * i + 2] = r0 * j02 + r1 * j12 + r2 * j22
+    for i in range(3):
+        w[wo + _R + i] = p[o + POS + i]
+
+
+@kernel
+def tree_mass_bias(p, q, dq, M, b):
+    """M(q) and b = C(q, dq) dq + G(q) + friction(dq) of the tree packed in p (module docstring)."""
+    n = int(p[0])
+    gx, gy, gz = p[1], p[2], p[3]
+    w = stack_vector(_SCRATCH)
+    # forward pass: placements, velocities, accelerations (base: -g), body forces
+    for k in range(n):
+        o, wo = HEAD + k * STRIDE, k * _WS
+        par = int(p[o + PARENT])
+        _placement(p, o, q[k], w, wo)
+        if par < 0:
+            opx, opy, opz, vpx, vpy, vpz = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+            apx, apy, apz, cpx, cpy, cpz = 0.0, 0.0, 0.0, -gx, -gy, -gz
+        else:
+            po = par * _WS
+            opx, opy, opz = _get3(w, po + _OM)
+            vpx, vpy, vpz = _get3(w, po + _V)
+            apx, apy, apz = _get3(w, po + _AL)
+            cpx, cpy, cpz = _get3(w, po + _AC)
+        rx, ry, rz = _get3(w, wo + _R)
+        ax, ay, az = _get3(p, o + AXIS)
+        u = dq[k]
+        # motion transform to the body: (E^T omega, E^T (v + omega x r))
+        tx, ty, tz = _cross(opx, opy, opz, rx, ry, rz)
+        omx, omy, omz = _mat_t(w, wo + _E, opx, opy, opz)
+        vx, vy, vz = _mat_t(w, wo + _E, vpx + tx, vpy + ty, vpz + tz)
+        tx, ty, tz = _cross(apx, apy, apz, rx, ry, rz)
+        alx, aly, alz = _mat_t(w, wo + _E, apx, apy, apz)
+        acx, acy, acz = _mat_t(w, wo + _E, cpx + tx, cpy + ty, cpz + tz)
+        if p[o + KIND] == PRISMATIC:  # S dq = (0, a dq); V x (S dq) = (0, omega x a dq)
+            vx, vy, vz = vx + ax * u, vy + ay * u, vz + az * u
+            tx, ty, tz = _cross(omx, omy, omz, ax * u, ay * u, az * u)
+            acx, acy, acz = acx + tx, acy + ty, acz + tz
+        else:  # S dq = (a dq, 0); V x (S dq) = (omega x a dq, v x a dq)
+            omx, omy, omz = omx + ax * u, omy + ay * u, omz + az * u
+            tx, ty, tz = _cross(omx, omy, omz, ax * u, ay * u, az * u)
+            alx, aly, alz = alx + tx, aly + ty, alz + tz
+            tx, ty, tz = _cross(vx, vy, vz, ax * u, ay * u, az * u)
+            acx, acy, acz = acx + tx, acy + ty, acz + tz
+        _set3(w, wo + _OM, omx, omy, omz)
+        _set3(w, wo + _V, vx, vy, vz)
+        _set3(w, wo + _AL, alx, aly, alz)
+        _set3(w, wo + _AC, acx, acy, acz)
+        # F = I A + V x* (I V), I V = (Ibar omega + h x v, m v - h x omega)
+        m = p[o + MASS]
+        hx, hy, hz = _get3(p, o + FIRST)
+        ix, iy, iz = _mat(p, o + INERTIA, omx, omy, omz)
+        tx, ty, tz = _cross(hx, hy, hz, vx, vy, vz)
+        nIx, nIy, nIz = ix + tx, iy + ty, iz + tz
+        tx, ty, tz = _cross(hx, hy, hz, omx, omy, omz)
+        fIx, fIy, fIz = m * vx - tx, m * vy - ty, m * vz - tz
+        ix, iy, iz = _mat(p, o + INERTIA, alx, aly, alz)
+        tx, ty, tz = _cross(hx, hy, hz, acx, acy, acz)
+        nx, ny, nz = ix + tx, iy + ty, iz + tz
+        tx, ty, tz = _cross(hx, hy, hz, alx, aly, alz)
+        fx, fy, fz = m * acx - tx, m * acy - ty, m * acz - tz
+        tx, ty, tz = _cross(omx, omy, omz, nIx, nIy, nIz)
+        sx, sy, sz = _cross(vx, vy, vz, fIx, fIy, fIz)
+        _set3(w, wo + _N, nx + tx + sx, ny + ty + sy, nz + tz + sz)
+        tx, ty, tz = _cross(omx, omy, omz, fIx, fIy, fIz)
+        _set3(w, wo + _F, fx + tx, fy + ty, fz + tz)
+        # the composite inertia starts as the body's own
+        w[wo + _CM] = m
+        _set3(w, wo + _CH, hx, hy, hz)
+        for i in range(9):
+            w[wo + _CI + i] = p[o + INERTIA + i]
+    # backward pass: joint forces into b, body forces and composite inertias into the parents
+    for k in range(n - 1, -1, -1):
+        o, wo = HEAD + k * STRIDE, k * _WS
+        par = int(p[o + PARENT])
+        ax, ay, az = _get3(p, o + AXIS)
+        nx, ny, nz = _get3(w, wo + _N)
+        fx, fy, fz = _get3(w, wo + _F)
+        u = dq[k]
+        sgn = 1.0 if u > 0.0 else (-1.0 if u < 0.0 else 0.0)
+        along = ax * fx + ay * fy + az * fz if p[o + KIND] == PRISMATIC else ax * nx + ay * ny + az * nz
+        b[k] = along + p[o + VISCOUS] * u + p[o + COULOMB] * sgn
+        if par < 0:
+            continue
+        po = par * _WS
+        rx, ry, rz = _get3(w, wo + _R)
+        # force to the parent: (E n + r x E f, E f)
+        fx, fy, fz = _mat(w, wo + _E, fx, fy, fz)
+        nx, ny, nz = _mat(w, wo + _E, nx, ny, nz)
+        tx, ty, tz = _cross(rx, ry, rz, fx, fy, fz)
+        _set3(w, po + _N, w[po + _N] + nx + tx, w[po + _N + 1] + ny + ty, w[po + _N + 2] + nz + tz)
+        _set3(w, po + _F, w[po + _F] + fx, w[po + _F + 1] + fy, w[po + _F + 2] + fz)
+        # composite inertia to the parent (parallel axes), with h_r = E h: h' = h_r + m r,
+        # Ibar' = E Ibar E^T + 2 (r.h_r) I - h_r r^T - r h_r^T + m (|r|^2 I - r r^T)
+        m = w[wo + _CM]
+        hx, hy, hz = _mat(w, wo + _E, w[wo + _CH], w[wo + _CH + 1], w[wo + _CH + 2])
+        rh, rr = rx * hx + ry * hy + rz * hz, rx * rx + ry * ry + rz * rz
+        w[po + _CM] += m
+        _set3(w, po + _CH, w[po + _CH] + hx + m * rx, w[po + _CH + 1] + hy + m * ry, w[po + _CH + 2] + hz + m * rz)
+        rv = (rx, ry, rz)
+        hv = (hx, hy, hz)
+        for i in range(3):
+            # row i of E Ibar E^T: E_i. (Ibar E^T)
+            for j in range(3):
+                acc = 0.0
+                for a in range(3):
+                    ea = w[wo + _E + 3 * i + a]
+                    for c in range(3):
+                        acc += ea * w[wo + _CI + 3 * a + c] * w[wo + _E + 3 * j + c]
+                acc += -hv[i] * rv[j] - rv[i] * hv[j] - m * rv[i] * rv[j]
+                if i == j:
+                    acc += 2.0 * rh + m * rr
+                w[po + _CI + 3 * i + j] += acc
+    # M: column k is the composite inertia of k times S_k, carried to the root; joints in
+    # different branches do not couple
+    for k in range(n):
+        for j in range(n):
+            M[k, j] = 0.0
+    for k in range(n):
+        o, wo = HEAD + k * STRIDE, k * _WS
+        ax, ay, az = _get3(p, o + AXIS)
+        hx, hy, hz = _get3(w, wo + _CH)
+        if p[o + KIND] == PRISMATIC:  # (h x a, m a)
+            nx, ny, nz = _cross(hx, hy, hz, ax, ay, az)
+            mk = w[wo + _CM]
+            fx, fy, fz = mk * ax, mk * ay, mk * az
+            M[k, k] = ax * fx + ay * fy + az * fz + p[o + ARMATURE]
+        else:  # (Ibar a, a x h)
+            nx, ny, nz = _mat(w, wo + _CI, ax, ay, az)
+            fx, fy, fz = _cross(ax, ay, az, hx, hy, hz)
+            M[k, k] = ax * nx + ay * ny + az * nz + p[o + ARMATURE]
+        j = k
+        while True:
+            oj = HEAD + j * STRIDE
+            par = int(p[oj + PARENT])
+            if par < 0:
+                break
+            wj = j * _WS
+            rx, ry, rz = _get3(w, wj + _R)
+            fx, fy, fz = _mat(w, wj + _E, fx, fy, fz)
+            nx, ny, nz = _mat(w, wj + _E, nx, ny, nz)
+            tx, ty, tz = _cross(rx, ry, rz, fx, fy, fz)
+            nx, ny, nz = nx + tx, ny + ty, nz + tz
+            j = par
+            op = HEAD + j * STRIDE
+            bx, by, bz = _get3(p, op + AXIS)
+            v = bx * fx + by * fy + bz * fz if p[op + KIND] == PRISMATIC else bx * nx + by * ny + bz * nz
+            M[k, j] = v
+            M[j, k] = v
