@@ -30,7 +30,7 @@ FILES = {
     "invalid.toml": b"[sim\ndt = ",
     "quoted.toml": b'[controller]\nalpha1 = "0.9"\n',
     "unknown_table.toml": b"[simulation]\ndt = 1e-4\n",
-    "continuous.urdf": _urdf("continuous").encode(),
+    "planar.urdf": _urdf("planar").encode(),
     "zero_mass.urdf": _urdf(mass=0.0, inertia=0.0).encode(),
     "position.xml": b"""<mujoco><worldbody><body><joint name="j" type="ball"/>
 <geom size="0.1" mass="1"/></body></worldbody></mujoco>""",
@@ -44,7 +44,7 @@ FILES = {
 def _files(tmp) -> None:
     for name, data in FILES.items():
         (tmp / name).write_bytes(data)
-    for name in ("continuous", "zero_mass"):
+    for name in ("planar", "zero_mass"):
         (tmp / f"{name}.toml").write_text(f'[plant]\nkind = "pinocchio"\nmodel = "{name}.urdf"\n'
                                           '[initial]\nq0 = [0.0]\ndq0 = [0.0]\n[reference]\nkind = "constant"\n'
                                           'value = [0.0]\n[disturbance]\nkind = "none"\n')
@@ -115,13 +115,13 @@ OTHER_CASES = [
     (["run", "{tmp}/unknown_table.toml", "--out", "{tmp}/o"], 2, "simulation"),
     (["run", "{tmp}/no_such.toml", "--out", "{tmp}/o"], 2, "no_such.toml"),
     (["run", "{tmp}/a_dir", "--out", "{tmp}/o"], 2, "a_dir"),
-    (["run", "{tmp}/continuous.toml", "--out", "{tmp}/o"], 2, "continuous"),
+    (["run", "{tmp}/planar.toml", "--out", "{tmp}/o"], 2, "JointModelPlanar"),
     (["run", "{tmp}/zero_mass.toml", "--out", "{tmp}/o"], 2, "not positive definite"),
     (["run", "{tmp}/ball.toml", "--out", "{tmp}/o"], 2, "position.xml"),
     (["run", "{tmp}/broken_mjcf.toml", "--out", "{tmp}/o"], 2, "not_a_model.xml"),
     (["config", "show", "{tmp}/binary.toml"], 2, "binary.toml"),
     (["config", "show", "{tmp}/zero_mass.toml"], 2, "not positive definite"),
-    (["config", "show", "{tmp}/continuous.toml"], 2, "continuous"),
+    (["config", "show", "{tmp}/planar.toml"], 2, "JointModelPlanar"),
     (["config", "show", "nope"], 2, "nope"),
     (["run", "paper", "--out", ""], 2, "--out"),
     (["run", "paper", "--out", "{tmp}/a_file"], 2, "a_file"),
@@ -194,7 +194,7 @@ OTHER_CASES = [
     (["tune", "paper", "--out", "{tmp}/t", "--set", "controller.beta=2"], 2, "controller.beta"),
     (["tune", "{tmp}/binary.toml", "--out", "{tmp}/t"], 2, "binary.toml"),
     (["model", "inspect", "{tmp}/no_such.urdf"], 2, "no_such.urdf"),
-    (["model", "inspect", "{tmp}/continuous.urdf"], 2, "continuous"),
+    (["model", "inspect", "{tmp}/planar.urdf"], 2, "JointModelPlanar"),
     (["model", "inspect", "{tmp}/not_a_model.xml"], 2, "not_a_model.xml"),
     (["model", "inspect", "{tmp}/binary.toml"], 2, "binary.toml"),
     (["model", "inspect", "{tmp}/zero_mass.urdf", "--q", "a"], 2, "--q"),

@@ -103,7 +103,7 @@ def test_model_inspect_json(path, backend):
     assert M.shape == (6, 6) and np.allclose(M, M.T) and np.all(np.linalg.eigvalsh(M) > 0)
     np.testing.assert_allclose(C @ dq + G, b, atol=1e-12)
     text = CliRunner().invoke(main, ["model", "inspect", str(EXAMPLES / path)])
-    assert "joints (6): joint1 (revolute)" in text.output and "M =" in text.output
+    assert "joints (6):\n  joint1           revolute   position [" in text.output and "M =" in text.output
 
 
 def test_model_inspect_reports_wrong_lengths():

@@ -62,9 +62,10 @@ def test_forward_dynamics_inverts_the_mass_matrix():
 
 
 def test_unsupported_joints_are_rejected_by_name(tmp_path):
-    text = PAPER_URDF.read_text().replace('name="joint2" type="revolute"', 'name="joint2" type="continuous"')
+    text = PAPER_URDF.read_text().replace('name="joint2" type="revolute"', 'name="joint2" type="planar"')
     (tmp_path / "c.urdf").write_text(text)
-    with pytest.raises(ConfigError, match=r"joint 'joint2' is of type JointModelRUB.*revolute and prismatic"):
+    with pytest.raises(ConfigError, match=r"joint 'joint2' is of type JointModelPlanar; fosmc supports revolute, "
+                                          r"continuous and prismatic"):
         PinocchioModel.from_urdf(tmp_path / "c.urdf")
     with pytest.raises(ConfigError, match="no such URDF file"):
         PinocchioModel.from_urdf(tmp_path / "missing.urdf")

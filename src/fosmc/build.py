@@ -35,16 +35,18 @@ def model_backend(path: str) -> str:
     return "pinocchio" if str(path).lower().endswith(".urdf") else "mujoco"
 
 
-def load_model(path: str, kind: str | None = None, *, gravity=None, contacts: bool = False, dynamics: str = "compiled"):
+def load_model(path: str, kind: str | None = None, *, gravity=None, contacts: bool = False, dynamics: str = "compiled",
+               locked: dict[str, float] | None = None):
     """A URDF (Pinocchio) or MJCF (MuJoCo) model; ``kind`` 'pinocchio'/'mujoco', or by extension;
-    ``dynamics``: "compiled" (fosmc's compiled tree) or "engine" (the library from Python)."""
+    ``dynamics``: "compiled" (fosmc's compiled tree) or "engine" (the library from Python);
+    ``locked``: joints frozen at a position (joint name -> rad or m)."""
     if (kind or model_backend(path)) == "pinocchio":
         from .models.pinocchio_model import PinocchioModel
 
-        return PinocchioModel.from_urdf(path, gravity=gravity, dynamics=dynamics)
+        return PinocchioModel.from_urdf(path, gravity=gravity, dynamics=dynamics, locked=locked)
     from .models.mujoco_model import MujocoModel
 
-    return MujocoModel.from_mjcf(path, gravity=gravity, contacts=contacts, dynamics=dynamics)
+    return MujocoModel.from_mjcf(path, gravity=gravity, contacts=contacts, dynamics=dynamics, locked=locked)
 
 
 def build_models(cfg: Config) -> tuple[Any, Any, Any]:
@@ -55,7 +57,8 @@ def build_models(cfg: Config) -> tuple[Any, Any, Any]:
         base = TwoLinkArm(tuple(p.masses), p.l1, p.r1, p.r2, p.J1, p.J2, p.g, p.m11)
         true_model = base.perturbed(u)
         return true_model, make_plant(true_model), base.with_masses(tuple(cfg.controller.nominal_masses))
-    load = functools.partial(load_model, gravity=p.gravity, contacts=p.contacts, dynamics=p.dynamics)
+    load = functools.partial(load_model, gravity=p.gravity, contacts=p.contacts, dynamics=p.dynamics,
+                             locked=p.locked_joints)
     true_model = load(p.model, p.kind).perturbed(u)
     nominal = load(p.nominal_model) if p.nominal_model else load(p.model, p.kind)
     if nominal.n != true_model.n:

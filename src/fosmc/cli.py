@@ -408,14 +408,18 @@ def model() -> None:
     """Check robot models (URDF through Pinocchio, MJCF through MuJoCo)."""
 
 
-@model.command("inspect", epilog="\b\nExamples:\n  fosmc model inspect examples/paper-arm/arm.urdf --gravity 0,-9.8,0 --q 0.5,2\n  fosmc model inspect examples/arm3/arm3.xml --q 0.1 --q 0.2 --q 0.3 --dq 1,0,0 --json")
+@model.command("inspect", epilog="\b\nExamples:\n  fosmc model inspect examples/paper-arm/arm.urdf --gravity 0,-9.8,0 --q 0.5,2\n  fosmc model inspect examples/arm3/arm3.xml --q 0.1 --q 0.2 --q 0.3 --dq 1,0,0 --json\n  fosmc model inspect examples/arm7-gripper/arm7.urdf --lock finger_left=0.02 --lock finger_right=0.02")
 @click.argument("path", type=click.Path(exists=True, dir_okay=False))
 @click.option("--q", "q", multiple=True, metavar="Q", help="Joint positions: repeat, or give a list like 0.1,0.2 (default 0).")
 @click.option("--dq", "dq", multiple=True, metavar="DQ", help="Joint velocities, like --q (default 0).")
 @click.option("--gravity", default=None, metavar="GX,GY,GZ", help="World gravity (default: Pinocchio's -9.81 z / the MJCF's).")
+@click.option("--lock", "lock", multiple=True, metavar="JOINT=VALUE",
+              help="Freeze a joint at a position (rad or m), as plant.locked_joints does; repeat for several.")
 @click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
-def model_inspect(path: str, q: tuple[str, ...], dq: tuple[str, ...], gravity: str | None, as_json: bool) -> None:
-    """Print the joints of the model at PATH and M, C (matrix), G and C dq + G at (q, dq).
+def model_inspect(path: str, q: tuple[str, ...], dq: tuple[str, ...], gravity: str | None, lock: tuple[str, ...],
+                  as_json: bool) -> None:
+    """Print the joints of the model at PATH (types and the file's position, velocity and effort
+    limits) and M, C (matrix), G and C dq + G at (q, dq). Continuous joints take their angle.
 
     A .urdf is read by Pinocchio (fosmc[pinocchio]), anything else by MuJoCo (fosmc[mujoco]).
     """
@@ -424,7 +428,13 @@ def model_inspect(path: str, q: tuple[str, ...], dq: tuple[str, ...], gravity: s
     g = _numbers((gravity,), "--gravity") if gravity else None
     if g is not None and len(g) != 3:
         _fail("--gravity needs 3 values, e.g. 0,0,-9.81")
-    info = inspect_model(path, _numbers(q, "--q"), _numbers(dq, "--dq"), gravity=g)
+    locked = {}
+    for item in lock:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            _fail(f"--lock {item!r}: expected JOINT=VALUE, e.g. --lock finger_left=0.02")
+        locked[name] = _numbers((value,), f"--lock {name}")[0]
+    info = inspect_model(path, _numbers(q, "--q"), _numbers(dq, "--dq"), gravity=g, locked=locked)
     click.echo(json.dumps(info, indent=2) if as_json else format_report(info))
 
 

@@ -115,6 +115,9 @@ class PlantConfig(_Strict):
     gravity: tuple[Num, Num, Num] | None = Field(None, description="world gravity (m/s^2, 3 numbers); default: "
                                                  "Pinocchio's / the MJCF's (two_link uses plant.g)")
     contacts: Bool = Field(False, description="keep MuJoCo contacts enabled")
+    locked_joints: dict[str, float] = Field(
+        default_factory=dict, description="URDF/MJCF joints frozen at a position (name = rad or m), in the plant and "
+                                          "the nominal model; the other joints are the ones configs and results list")
     dynamics: Literal["compiled", "engine"] = Field(
         "compiled", description="URDF/MJCF models: 'compiled' runs fosmc's compiled tree dynamics (the compiled loop "
                                 "for a URDF plant), 'engine' calls Pinocchio/MuJoCo from Python")
@@ -131,6 +134,9 @@ class PlantConfig(_Strict):
 
     @model_validator(mode="after")
     def _gravity_applies(self) -> "PlantConfig":
+        if self.kind == "two_link" and self.locked_joints:
+            raise ValueError("plant.locked_joints applies to URDF/MJCF models (plant.kind = 'pinocchio' or 'mujoco'), "
+                             "not to the closed-form two_link arm")
         if self.kind == "two_link" and self.gravity is not None:
             warnings.warn("plant.gravity has no effect on the closed-form two_link arm (it uses plant.g)",
                           ConfigWarning, stacklevel=2)

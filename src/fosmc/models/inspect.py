@@ -10,12 +10,14 @@ import numpy as np
 from ..errors import ConfigError
 
 
-def inspect_model(path: str | Path, q=None, dq=None, gravity=None) -> dict[str, Any]:
-    """Joints, M, C (matrix), G and the bias C dq + G at (q, dq) (zeros by default), from
-    Pinocchio for a ``.urdf`` and from MuJoCo for anything else (MJCF)."""
+def inspect_model(path: str | Path, q=None, dq=None, gravity=None, locked: dict[str, float] | None = None
+                  ) -> dict[str, Any]:
+    """Joints (with the file's limits), M, C (matrix), G and the bias C dq + G at (q, dq) (zeros
+    by default), from Pinocchio for a ``.urdf`` and from MuJoCo for anything else (MJCF);
+    ``locked`` joints are frozen first (the reduced model is what is shown)."""
     from ..build import load_model, model_backend
 
-    model = load_model(str(path), gravity=gravity)
+    model = load_model(str(path), gravity=gravity, locked=locked or None)
     n = model.n
     q = np.zeros(n) if q is None or len(q) == 0 else np.asarray(q, dtype=float)
     dq = np.zeros(n) if dq is None or len(dq) == 0 else np.asarray(dq, dtype=float)
@@ -23,12 +25,22 @@ def inspect_model(path: str | Path, q=None, dq=None, gravity=None) -> dict[str, 
         if v.shape != (n,):
             raise ConfigError(f"{name} needs {n} values (one per joint of {Path(path).name}), got {v.size}")
     links = model.links()
+    lo, hi = model.position_limits()
+    velocity = getattr(model, "velocity_limits", lambda: np.full(n, np.inf))()
+
+    def finite(v):
+        return [float(x) if np.isfinite(x) else None for x in v]
+
     return {
         "path": str(path),
         "backend": model_backend(str(path)),
         "n_joints": n,
         "joint_names": list(model.joint_names),
         "joint_types": list(model.joint_types),
+        "locked_joints": dict(locked or {}),
+        "position_limits": [finite(lo), finite(hi)],
+        "velocity_limits": finite(velocity),
+        "effort_limits": finite(model.torque_limits()),
         "gravity": model.gravity_vector.tolist(),
         "link_masses": [b.mass for b in links],
         "q": q.tolist(),
@@ -45,10 +57,16 @@ def format_report(info: dict[str, Any]) -> str:
     def mat(a) -> str:
         return np.array2string(np.asarray(a), precision=6, suppress_small=True, max_line_width=120)
 
-    joints = ", ".join(f"{n} ({t})" for n, t in zip(info["joint_names"], info["joint_types"]))
+    def lim(x) -> str:
+        return "-" if x is None else f"{x:g}"
+
+    joints = [f"  {n:16s} {t:10s} position [{lim(lo)}, {lim(hi)}]  velocity {lim(v)}  effort {lim(e)}"
+              for n, t, lo, hi, v, e in zip(info["joint_names"], info["joint_types"], *info["position_limits"],
+                                            info["velocity_limits"], info["effort_limits"])]
+    locked = ", ".join(f"{k} = {v:g}" for k, v in info["locked_joints"].items())
     lines = [
         f"{info['path']}  [{info['backend']}]",
-        f"joints ({info['n_joints']}): {joints}",
+        f"joints ({info['n_joints']}{', locked: ' + locked if locked else ''}):", *joints,
         f"link masses (kg): {mat(info['link_masses'])}   gravity: {mat(info['gravity'])}",
         f"at q = {mat(info['q'])}, dq = {mat(info['dq'])}:",
         "M =", mat(info["M"]), "C =", mat(info["C"]),

@@ -87,13 +87,18 @@ class MujocoModel:
 
     @classmethod
     def from_mjcf(cls, path: str | Path, gravity=None, contacts: bool = False,
-                  dynamics: str = "compiled") -> "MujocoModel":
+                  dynamics: str = "compiled", locked: dict[str, float] | None = None) -> "MujocoModel":
+        """The MJCF's model; ``locked`` maps joint names to the position (rad or m) they are
+        frozen at: the joint is removed and its body welded to its parent in that pose (with the
+        joint's actuators), which is what Pinocchio's reduced model does for a URDF."""
         mj = import_mujoco()
         path = Path(path)
         if not path.is_file():
             raise ConfigError(f"plant.model = {str(path)!r}: no such MJCF file")
         try:
-            model = mj.MjModel.from_xml_path(str(path))
+            model = mj.MjModel.from_xml_path(str(path)) if not locked else _locked(mj, path, dict(locked))
+        except ConfigError:
+            raise
         except Exception as e:  # MuJoCo raises ValueError with the compiler's message
             raise ConfigError(f"plant.model = {str(path)!r}: MuJoCo could not compile it: {e}") from None
         if gravity is not None:
@@ -226,3 +231,43 @@ class MujocoModel:
             for k in range(j + 1, n):
                 sym[:, j, k] = sym[:, k, j] = 0.5 * (quad(E[j] + E[k]) - diag[j] - diag[k])
         return sym @ dq
+
+
+def _locked(mj, path: Path, locked: dict[str, float]):
+    """The compiled MJCF with the joints in ``locked`` removed and their bodies posed at the given
+    positions (through MjSpec)."""
+    spec = mj.MjSpec.from_file(str(path))
+    ref = spec.compile()  # the resolved body poses and joint frames
+    hinge, slide = mj.mjtJoint.mjJNT_HINGE, mj.mjtJoint.mjJNT_SLIDE
+    for name, value in locked.items():
+        joint = spec.joint(name)
+        if joint is None:
+            names = [mj.mj_id2name(ref, mj.mjtObj.mjOBJ_JOINT, j) for j in range(ref.njnt)]
+            raise ConfigError(f"plant.locked_joints: {path} has no joint {name!r} (its joints: {names})")
+        if joint.type not in (hinge, slide):
+            raise ConfigError(f"plant.locked_joints: joint {name!r} is a {joint.type.name}; only hinge and slide "
+                              "joints can be locked at one position")
+        j = mj.mj_name2id(ref, mj.mjtObj.mjOBJ_JOINT, name)
+        b = int(ref.jnt_bodyid[j])
+        if int(ref.body_jntnum[b]) != 1:
+            raise ConfigError(f"plant.locked_joints: joint {name!r} shares its body with other joints")
+        R = _quat_to_mat(mj, ref.body_quat[b])
+        axis, anchor, value = np.array(ref.jnt_axis[j]), np.array(ref.jnt_pos[j]), float(value) - float(ref.qpos0[ref.jnt_qposadr[j]])
+        body = joint.parent
+        if joint.type == hinge:  # turn the body about the joint's axis through its anchor
+            turn = np.empty(4)
+            mj.mju_axisAngle2Quat(turn, axis, value)
+            quat = np.empty(4)
+            mj.mju_mulQuat(quat, np.array(ref.body_quat[b]), turn)
+            body.pos = ref.body_pos[b] + R @ (anchor - _quat_to_mat(mj, turn) @ anchor)
+            body.alt.type = mj.mjtOrientation.mjORIENTATION_QUAT
+            body.quat = quat
+        else:
+            body.pos = ref.body_pos[b] + R @ axis * value
+        for actuator in list(spec.actuators):
+            if actuator.target == name:
+                spec.delete(actuator)
+        spec.delete(joint)
+    if len(locked) >= ref.njnt:
+        raise ConfigError("plant.locked_joints locks every joint of the model; at least one must move")
+    return spec.compile()

@@ -2,8 +2,19 @@
 
 M comes from ``crba``, the Coriolis matrix from ``computeCoriolisMatrix``, G from
 ``computeGeneralizedGravity`` and the bias C dq + G from ``nonLinearEffects``; forward dynamics
-(for the plant) from ``aba``. Fixed joints are merged by Pinocchio's URDF parser; revolute and
-prismatic joints (one coordinate each) are supported, anything else is rejected by name.
+(for the plant) from ``aba``. Fixed joints are merged by Pinocchio's URDF parser; revolute,
+prismatic and continuous joints are supported, anything else (floating, planar, spherical,
+mimic joints) is rejected by name.
+
+A ``continuous`` joint is an unbounded revolute joint, which Pinocchio represents by two
+coordinates (cos, sin) for its one velocity. fosmc uses the joint angle as the coordinate
+everywhere (configs, references, ``model inspect --q``, results): :meth:`PinocchioModel.configuration`
+maps angles to Pinocchio's configuration vector and :meth:`PinocchioModel.angles` back; every
+Pinocchio call goes through the first.
+
+``locked`` joints (``plant.locked_joints``) are frozen at a given position with Pinocchio's
+``buildReducedModel``: the model then has the remaining joints only, the locked bodies welded to
+their parents in the locked pose.
 
 A URDF does not say where gravity points: ``gravity`` (m/s^2, world frame) defaults to
 Pinocchio's (0, 0, -9.81).
@@ -32,6 +43,8 @@ from .uncertainty import Friction, Inertial, Uncertainty
 SUPPORTED_JOINTS = {
     "JointModelRX": "revolute", "JointModelRY": "revolute", "JointModelRZ": "revolute",
     "JointModelRevoluteUnaligned": "revolute",
+    "JointModelRUBX": "continuous", "JointModelRUBY": "continuous", "JointModelRUBZ": "continuous",
+    "JointModelRevoluteUnboundedUnaligned": "continuous",
     "JointModelPX": "prismatic", "JointModelPY": "prismatic", "JointModelPZ": "prismatic",
     "JointModelPrismaticUnaligned": "prismatic",
 }
@@ -66,13 +79,14 @@ class PinocchioModel:
         if bad:
             name, kind = bad[0]
             raise ConfigError(
-                f"{source or 'model'}: joint {name!r} is of type {kind}; fosmc supports revolute and prismatic "
-                f"joints with one coordinate each (a 'continuous' URDF joint is unbounded in Pinocchio: "
-                f"make it 'revolute' with limits)"
+                f"{source or 'model'}: joint {name!r} is of type {kind}; fosmc supports revolute, continuous and "
+                f"prismatic joints (a floating base, planar or spherical joint is not supported: fix it in the file, "
+                f"or lock it with plant.locked_joints if it is a 1-DOF joint)"
             )
-        if model.nq != model.nv:
-            raise ConfigError(f"{source or 'model'}: nq = {model.nq} differs from nv = {model.nv}")
         self._model = model
+        # where each joint's coordinates sit in Pinocchio's configuration vector
+        self._idx_q = np.array([j.idx_q for j in model.joints[1:]], dtype=int)
+        self._unbounded = np.array([j.nq == 2 for j in model.joints[1:]], dtype=bool)
         self._data = model.createData()
         self.source = source
         self.n = int(model.nv)
@@ -94,18 +108,47 @@ class PinocchioModel:
         return tree_model(joints_of_pinocchio(self._model), self.gravity_vector, self.friction)
 
     @classmethod
-    def from_urdf(cls, path: str | Path, gravity=None, dynamics: str = "compiled") -> "PinocchioModel":
+    def from_urdf(cls, path: str | Path, gravity=None, dynamics: str = "compiled",
+                  locked: dict[str, float] | None = None) -> "PinocchioModel":
+        """The URDF's model; ``locked`` maps joint names to the position (rad or m) they are
+        frozen at."""
         pin = import_pinocchio()
         path = Path(path)
         if not path.is_file():
             raise ConfigError(f"plant.model = {str(path)!r}: no such URDF file")
+        text = path.read_text(errors="replace")
+        if "<mimic" in text:
+            raise ConfigError(f"plant.model = {str(path)!r}: mimic joints are not supported (a mimic joint's motion "
+                              "is tied to another's; lock it with plant.locked_joints or remove the <mimic> tag)")
         try:
             model = pin.buildModelFromUrdf(str(path))
         except Exception as e:  # Pinocchio raises ValueError/RuntimeError with the parser's message
             raise ConfigError(f"plant.model = {str(path)!r}: Pinocchio could not read it: {e}") from None
+        if locked:
+            model = _reduced(pin, model, dict(locked), str(path))
         if gravity is not None:
             model.gravity.linear = gravity_vector(gravity)
         return cls(model, source=str(path), dynamics=dynamics)
+
+    def configuration(self, q) -> np.ndarray:
+        """Pinocchio's configuration vector for the joint positions ``q`` (angles for
+        continuous joints, which Pinocchio stores as (cos, sin))."""
+        if not self._unbounded.any():
+            return q
+        out = np.empty(self._model.nq)
+        bounded = ~self._unbounded
+        out[self._idx_q[bounded]] = q[bounded]
+        out[self._idx_q[self._unbounded]] = np.cos(q[self._unbounded])
+        out[self._idx_q[self._unbounded] + 1] = np.sin(q[self._unbounded])
+        return out
+
+    def angles(self, config) -> np.ndarray:
+        """The joint positions of a Pinocchio configuration vector (inverse of :meth:`configuration`)."""
+        config = np.asarray(config, float)
+        out = config[self._idx_q].copy()
+        i = self._idx_q[self._unbounded]
+        out[self._unbounded] = np.arctan2(config[i + 1], config[i])
+        return out
 
     @property
     def pin_model(self) -> Any:
@@ -116,8 +159,16 @@ class PinocchioModel:
         return np.array(self._model.gravity.linear)
 
     def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
-        """(lower, upper) joint position limits from the URDF (infinite where it gives none)."""
-        return np.array(self._model.lowerPositionLimit, float), np.array(self._model.upperPositionLimit, float)
+        """(lower, upper) joint position limits from the URDF (infinite where it gives none, and
+        for continuous joints)."""
+        lo = np.array(self._model.lowerPositionLimit, float)[self._idx_q]
+        hi = np.array(self._model.upperPositionLimit, float)[self._idx_q]
+        return np.where(self._unbounded, -np.inf, lo), np.where(self._unbounded, np.inf, hi)
+
+    def velocity_limits(self) -> np.ndarray:
+        """Per-joint velocity limits from the URDF's <limit velocity> (inf where it gives none or 0)."""
+        v = np.array(self._model.velocityLimit, float)
+        return np.where((v > 0) & np.isfinite(v) & (v < 1e300), v, np.inf)
 
     def torque_limits(self) -> np.ndarray:
         """Per-joint torque limits from the URDF's <limit effort> (inf where it gives none or 0)."""
@@ -145,26 +196,50 @@ class PinocchioModel:
     def mass_and_bias(self, q, dq, M_out, b_out) -> None:
         """M and b = C dq + G (+ the plant's friction) into caller arrays."""
         pin, m, d = self._pin, self._model, self._data
+        q = self.configuration(q)
         M_out[:] = pin.crba(m, d, q)
         M_out[self._lower] = M_out[self._upper]  # some Pinocchio versions fill only the upper triangle
         b_out[:] = pin.nonLinearEffects(m, d, q, dq) + self._friction(dq)
 
     def mass_matrix(self, q) -> np.ndarray:
-        M = self._pin.crba(self._model, self._data, check_vector("q", q, self.n)).copy()
+        M = self._pin.crba(self._model, self._data, self.configuration(check_vector("q", q, self.n))).copy()
         M[self._lower] = M[self._upper]
         return M
 
     def coriolis_matrix(self, q, dq) -> np.ndarray:
         q, dq = check_vector("q", q, self.n), check_vector("dq", dq, self.n)
-        return self._pin.computeCoriolisMatrix(self._model, self._data, q, dq).copy()
+        return self._pin.computeCoriolisMatrix(self._model, self._data, self.configuration(q), dq).copy()
 
     def gravity(self, q) -> np.ndarray:
-        return self._pin.computeGeneralizedGravity(self._model, self._data, check_vector("q", q, self.n)).copy()
+        return self._pin.computeGeneralizedGravity(self._model, self._data,
+                                                   self.configuration(check_vector("q", q, self.n))).copy()
 
     def bias(self, q, dq) -> np.ndarray:
         q, dq = check_vector("q", q, self.n), check_vector("dq", dq, self.n)
-        return self._pin.nonLinearEffects(self._model, self._data, q, dq).copy() + self._friction(dq)
+        return self._pin.nonLinearEffects(self._model, self._data, self.configuration(q), dq).copy() + self._friction(dq)
 
     def forward_dynamics(self, q, dq, tau) -> np.ndarray:
         """qdd = M^-1 (tau - C dq - G - friction), by the articulated-body algorithm."""
-        return self._pin.aba(self._model, self._data, q, dq, tau - self._friction(dq)).copy()
+        return self._pin.aba(self._model, self._data, self.configuration(q), dq, tau - self._friction(dq)).copy()
+
+
+def _reduced(pin, model, locked: dict[str, float], source: str):
+    """``model`` with the joints named in ``locked`` frozen at those positions."""
+    ids, names = [], list(model.names)
+    q_ref = pin.neutral(model)
+    for name, value in locked.items():
+        if name not in names[1:]:
+            raise ConfigError(f"plant.locked_joints: {source} has no joint {name!r} (its joints: {names[1:]})")
+        j = names.index(name)
+        jm = model.joints[j]
+        if jm.nv != 1:
+            raise ConfigError(f"plant.locked_joints: joint {name!r} has {jm.nv} degrees of freedom; only 1-DOF joints "
+                              "can be locked at one position")
+        if jm.nq == 2:  # continuous: (cos, sin)
+            q_ref[jm.idx_q], q_ref[jm.idx_q + 1] = np.cos(value), np.sin(value)
+        else:
+            q_ref[jm.idx_q] = value
+        ids.append(j)
+    if len(ids) == model.njoints - 1:
+        raise ConfigError("plant.locked_joints locks every joint of the model; at least one must move")
+    return pin.buildReducedModel(model, ids, q_ref)

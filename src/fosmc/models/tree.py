@@ -98,7 +98,7 @@ def joints_of_pinocchio(model) -> list[TreeJoint]:
     for k in range(1, model.njoints):
         jm = model.joints[k]
         short = jm.shortname()
-        kind = "prismatic" if short.startswith("JointModelP") else "revolute"
+        kind = "prismatic" if short.startswith("JointModelP") else "revolute"  # continuous: the angle
         axis = np.array(jm.extract().axis if "Unaligned" in short else _PIN_AXES[short[-1]], float)
         M, inertia = model.jointPlacements[k], model.inertias[k]
         out.append(TreeJoint(str(model.names[k]), int(model.parents[k]) - 1, kind, np.array(M.rotation),

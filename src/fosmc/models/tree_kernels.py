@@ -177,14 +177,13 @@ def tree_mass_bias(p, q, dq, M, b):
         _set3(w, po + _CH, w[po + _CH] + hx + m * rx, w[po + _CH + 1] + hy + m * ry, w[po + _CH + 2] + hz + m * rz)
         rv = (rx, ry, rz)
         hv = (hx, hy, hz)
-        for i in range(3):
-            # row i of E Ibar E^T: E_i. (Ibar E^T)
+        for i in range(3):  # row i of E Ibar E^T, as (E Ibar)_i. E^T: Ibar E^T's column j is Ibar E_j.
+            e0, e1, e2 = w[wo + _E + 3 * i], w[wo + _E + 3 * i + 1], w[wo + _E + 3 * i + 2]
+            t0 = e0 * w[wo + _CI] + e1 * w[wo + _CI + 3] + e2 * w[wo + _CI + 6]
+            t1 = e0 * w[wo + _CI + 1] + e1 * w[wo + _CI + 4] + e2 * w[wo + _CI + 7]
+            t2 = e0 * w[wo + _CI + 2] + e1 * w[wo + _CI + 5] + e2 * w[wo + _CI + 8]
             for j in range(3):
-                acc = 0.0
-                for a in range(3):
-                    ea = w[wo + _E + 3 * i + a]
-                    for c in range(3):
-                        acc += ea * w[wo + _CI + 3 * a + c] * w[wo + _E + 3 * j + c]
+                acc = t0 * w[wo + _E + 3 * j] + t1 * w[wo + _E + 3 * j + 1] + t2 * w[wo + _E + 3 * j + 2]
                 acc += -hv[i] * rv[j] - rv[i] * hv[j] - m * rv[i] * rv[j]
                 if i == j:
                     acc += 2.0 * rh + m * rr
