@@ -91,7 +91,9 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
               help="Replace an --out that holds another run (its files are removed; other files are never deleted).")
 @click.option("--log-every", type=click.IntRange(min=1), default=None, metavar="K",
               help="Keep every K-th sample in the result and plots (sim.log_every); metrics use every sample.")
-def run(config: str, sets: tuple[str, ...], out: str, plots: bool, overwrite: bool, log_every: int | None) -> None:
+@click.option("--animate", "animate_", is_flag=True, help="Also write animation.gif: the arm moving (see fosmc animate).")
+def run(config: str, sets: tuple[str, ...], out: str, plots: bool, overwrite: bool, log_every: int | None,
+        animate_: bool) -> None:
     """Run one simulation of CONFIG (a TOML path or a built-in name such as 'paper').
 
     Writes result.npz/result.json, config.toml, summary.json and plots into --out, all at once
@@ -115,13 +117,13 @@ def run(config: str, sets: tuple[str, ...], out: str, plots: bool, overwrite: bo
             refuse_existing(target, "--out", "a different run" if (target / "result.json").is_file() else "other files")
     worker = PlotWorker() if plots else None  # matplotlib loads in it while the run computes
     try:
-        _run_and_write(cfg, target, plots, worker)
+        _run_and_write(cfg, target, plots, worker, animate_)
     finally:
         if worker is not None:
             worker.close()
 
 
-def _run_and_write(cfg, out: Path, plots: bool, worker) -> None:
+def _run_and_write(cfg, out: Path, plots: bool, worker, animation: bool = False) -> None:
     from .build import build_scenario
     from .outdir import staged
     from .outputs import write_run
@@ -147,6 +149,19 @@ def _run_and_write(cfg, out: Path, plots: bool, worker) -> None:
         summary = write_run(result, cfg, tmp, with_plots=plots and worker is None, plot_processes=2)
         if plots and worker is not None:
             worker.draw(tmp)
+        if animation:
+            from .animate import render, skeleton_of
+
+            with click.progressbar(length=100, label="animating", file=sys.stderr) as bar:
+                shown = [0]
+
+                def frames(done: int, total: int) -> None:
+                    k = done * 100 // total
+                    bar.update(k - shown[0])
+                    shown[0] = k
+
+                render(result, skeleton_of(cfg), tmp / "animation.gif", title=f"{cfg.name} (dashed: reference)",
+                       progress=frames)
     click.echo(f"wrote {out} in {time.perf_counter() - t0:.1f} s")
     click.echo(json.dumps({k: summary[k] for k in ("e_rms", "sum_rms", "settling_time", "tau_peak", "xi_final")}))
 
@@ -294,6 +309,32 @@ def claims(names: tuple[str, ...], out: str, quick: bool, workers: int | None, s
     for name, c in res["claims"].items():
         click.echo(f"{name}: {c['verdict']}\n")
     click.echo(f"wrote {res['report']} in {res['wall_time']:.1f} s")
+
+
+@main.command(epilog="\b\nExamples:\n  fosmc run examples/arm6/config.toml --out runs/arm6\n  fosmc animate runs/arm6 --out runs/arm6/arm6.gif\n  fosmc animate runs/paper --out paper.mp4 --fps 25 --every 40")
+@click.argument("run_dir", type=click.Path(exists=True, file_okay=False))
+@click.option("--out", "out", required=True, type=click.Path(dir_okay=False), help="The animation: a .gif or an .mp4 file.")
+@click.option("--fps", type=click.FloatRange(min=0, min_open=True), default=30.0, show_default=True,
+              help="Frames per second of the animation.")
+@click.option("--every", type=click.IntRange(min=1), default=None, metavar="K",
+              help="Draw every K-th logged sample (default: as many as play the run in real time at --fps).")
+def animate(run_dir: str, out: str, fps: float, every: int | None) -> None:
+    """Draw the run in RUN_DIR (written by fosmc run) moving: the arm from forward kinematics (a
+    3-D stick figure of a URDF/MJCF robot, the planar arm of the paper), the reference pose as
+    a dashed ghost, the time and the tracking error on every frame. Headless: no display or
+    OpenGL. A .gif needs nothing more; an .mp4 needs ffmpeg (pip install 'fosmc[animate]')."""
+    from .animate import animate_run
+
+    with click.progressbar(length=100, label=f"animating {Path(run_dir).name}", file=sys.stderr) as bar:
+        shown = [0]
+
+        def frames(done: int, total: int) -> None:
+            k = done * 100 // total
+            bar.update(k - shown[0])
+            shown[0] = k
+
+        res = animate_run(run_dir, out, fps=fps, every=every, progress=frames)
+    click.echo(f"wrote {res['path']}: {res['frames']} frames in {res['seconds']:.1f} s")
 
 
 @main.command(epilog="\b\nExamples:\n  fosmc compare --quick --out results/compare-quick\n  fosmc compare --out results/compare --workers 2\n  fosmc run results/compare/gains/super-twisting-implicit.toml --out runs/sta")

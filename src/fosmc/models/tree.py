@@ -167,3 +167,42 @@ def joints_of_mujoco(model) -> list[TreeJoint]:
     if len(out) != model.nv:
         raise ConfigError(f"the model has {model.nv} degrees of freedom and {len(out)} joints of one coordinate")
     return out
+
+
+def forward_kinematics(p: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World positions (n, 3) and rotations (n, 3, 3) of the joint frames of the tree packed in
+    ``p`` at joint positions ``q`` (numpy; for drawing and checks, not for the loop)."""
+    n = int(p[0])
+    pos, rot = np.zeros((n, 3)), np.zeros((n, 3, 3))
+    for k in range(n):
+        o = HEAD + k * STRIDE
+        R = p[o + ROT : o + ROT + 9].reshape(3, 3)
+        t = p[o + POS : o + POS + 3].copy()
+        a = p[o + AXIS : o + AXIS + 3]
+        if p[o + KIND] == PRISMATIC:
+            t = t + R @ a * q[k]
+        else:
+            c, s = np.cos(q[k]), np.sin(q[k])
+            ax = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+            R = R @ (c * np.eye(3) + s * ax + (1 - c) * np.outer(a, a))
+        par = int(p[o + PARENT])
+        if par < 0:
+            pos[k], rot[k] = t, R
+        else:
+            pos[k], rot[k] = pos[par] + rot[par] @ t, rot[par] @ R
+    return pos, rot
+
+
+def link_tips(p: np.ndarray, pos: np.ndarray, rot: np.ndarray) -> dict[int, np.ndarray]:
+    """For each leaf body (no child joint), the point twice as far from its joint as its centre
+    of mass: where a uniform link would end, the drawn end of the stick figure."""
+    n = int(p[0])
+    parents = {int(p[HEAD + k * STRIDE + PARENT]) for k in range(n)}
+    out = {}
+    for k in range(n):
+        o = HEAD + k * STRIDE
+        if k in parents or p[o + MASS] <= 0:
+            continue
+        com = p[o + FIRST : o + FIRST + 3] / p[o + MASS]
+        out[k] = pos[k] + rot[k] @ (2.0 * com)
+    return out
