@@ -96,8 +96,10 @@ def mjcf_with(actuator_xml: str) -> str:
 
 
 @pytest.mark.parametrize(("actuators", "match"), [
-    ('<actuator><motor joint="joint1" gear="2"/><motor joint="joint2"/></actuator>', "needs gear = 1"),
-    ('<actuator><position joint="joint1"/><motor joint="joint2"/></actuator>', "must have no bias"),
+    ('<actuator><motor joint="joint1" gear="0"/><motor joint="joint2"/></actuator>', "needs a nonzero gear"),
+    ('<actuator><position joint="joint1"/><motor joint="joint2"/></actuator>', "has a bias: it is a position or velocity servo"),
+    ('<actuator><general joint="joint1" gaintype="affine" gainprm="1 2 0"/><motor joint="joint2"/></actuator>',
+     "must have a fixed nonzero gain"),
     ('<actuator><motor joint="joint1"/></actuator>', "need one motor per joint"),
     ('<actuator><motor joint="joint1"/><motor joint="joint1"/></actuator>', "a second motor on the same joint"),
 ])
@@ -106,6 +108,24 @@ def test_actuators_that_would_not_apply_the_torque_are_rejected(tmp_path, actuat
     path.write_text(mjcf_with(actuators))
     with pytest.raises(ConfigError, match=match):
         MujocoPlant(MujocoModel.from_mjcf(path), 1e-4)
+
+
+def test_geared_motors_apply_the_commanded_joint_torque(tmp_path):
+    """A vendor's geared motor (gear 50, gain 0.2, ctrlrange in motor units): the plant writes
+    ctrl = tau / (gear gain), so the step equals the unit motor's; the torque limits read from
+    the file are in joint units."""
+    path = tmp_path / "geared.xml"
+    path.write_text(mjcf_with('<actuator><general joint="joint1" gear="50" gainprm="0.2" ctrlrange="-4 4" '
+                              'ctrllimited="true"/><motor joint="joint2" gear="-3"/></actuator>'))
+    model = MujocoModel.from_mjcf(path)
+    np.testing.assert_allclose(model.torque_limits(), [40.0, np.inf])
+    h, q, dq, tau = 1e-3, np.array([0.2, 0.4]), np.array([0.5, -0.1]), np.array([3.0, -1.0])
+    held = np.tile([0.1, 0.2], (3, 1))
+    a, b = (np.empty(2), np.empty(2)), (np.empty(2), np.empty(2))
+    MujocoPlant(model, h).step(q, dq, tau, held, h, *a)
+    MujocoPlant(MujocoModel.from_mjcf(PAPER_MJCF), h).step(q, dq, tau, held, h, *b)
+    np.testing.assert_allclose(a[0], b[0], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(a[1], b[1], rtol=1e-14, atol=1e-14)
 
 
 def test_limited_actuators_need_a_box_inside_their_ranges(tmp_path):

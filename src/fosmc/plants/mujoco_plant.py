@@ -2,8 +2,11 @@
 
 Each step writes (q, dq) and the torque into a private ``MjData`` and calls ``mj_step`` once with
 ``integrator = RK4`` and ``timestep = dt`` (both forced, whatever the MJCF says). The torque
-enters through the model's motor actuators, which must be one per joint with gear 1, unit gain,
-no bias and no activation dynamics; their ctrlrange/forcerange (and the joints' actuatorfrcrange)
+enters through the model's motor actuators, which must be one per joint, with a fixed gain and
+any gear (the control written is tau / (gear gain), so the joint gets tau: a geared motor with
+its ctrlrange in motor units works as written by the vendor), no bias (a position or velocity
+servo is not a torque source) and no activation dynamics; their ctrlrange/forcerange (and the
+joints' actuatorfrcrange)
 must contain the run's torque box (``actuator.torque_limit = "model"`` reads them), so that
 MuJoCo never clamps a torque fosmc logged as applied; a model without actuators gets the torque as
 ``qfrc_applied``. The disturbance is applied as ``qfrc_applied`` too and, unlike the closed-form
@@ -40,6 +43,8 @@ class MujocoPlant:
         self.dt = float(dt)
         self.n = model.n
         self._perm = self._actuator_order(m, model.source)
+        # joint torque per unit of control: MuJoCo applies gear * (gain * ctrl)
+        self._per_ctrl = None if self._perm is None else m.actuator_gear[self._perm, 0] * m.actuator_gainprm[self._perm, 0]
 
     def _actuator_order(self, m, source: str) -> np.ndarray | None:
         """ctrl index of each joint's motor, or None when torques go to qfrc_applied."""
@@ -54,10 +59,12 @@ class MujocoPlant:
             name = mj.mj_id2name(m, mj.mjtObj.mjOBJ_ACTUATOR, a) or f"#{a}"
             checks = (
                 (int(m.actuator_trntype[a]) == int(mj.mjtTrn.mjTRN_JOINT), "must act on a joint"),
-                (np.isclose(m.actuator_gear[a, 0], 1.0) and not np.any(m.actuator_gear[a, 1:]), "needs gear = 1"),
-                (int(m.actuator_gaintype[a]) == int(mj.mjtGain.mjGAIN_FIXED) and m.actuator_gainprm[a, 0] == 1.0,
-                 "must be a motor (fixed unit gain)"),
-                (int(m.actuator_biastype[a]) == int(mj.mjtBias.mjBIAS_NONE), "must have no bias (a motor)"),
+                (m.actuator_gear[a, 0] != 0.0 and not np.any(m.actuator_gear[a, 1:]), "needs a nonzero gear on its joint"),
+                (int(m.actuator_gaintype[a]) == int(mj.mjtGain.mjGAIN_FIXED) and m.actuator_gainprm[a, 0] != 0.0
+                 and not np.any(m.actuator_gainprm[a, 1:3]), "must have a fixed nonzero gain (a motor)"),
+                (int(m.actuator_biastype[a]) == int(mj.mjtBias.mjBIAS_NONE),
+                 "has a bias: it is a position or velocity servo, not a torque source (fosmc commands joint torques; "
+                 "make it a <motor>, or remove it to get the torque as qfrc_applied)"),
                 (int(m.actuator_dyntype[a]) == int(mj.mjtDyn.mjDYN_NONE), "must have no activation dynamics"),
             )
             for ok, why in checks:
@@ -91,7 +98,7 @@ class MujocoPlant:
         if self._perm is None:
             d.qfrc_applied[:] = tau + td[0]
         else:
-            d.ctrl[self._perm] = tau
+            d.ctrl[self._perm] = tau / self._per_ctrl
             d.qfrc_applied[:] = td[0]
         self._mj.mj_step(self._m, d)
         q_out[:] = d.qpos
