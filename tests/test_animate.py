@@ -30,10 +30,17 @@ def _gif_frames(path):
         return im.n_frames
 
 
-def test_the_paper_arm_is_drawn_where_its_closed_form_kinematics_put_it(tmp_path):
+def _frames(path):
+    if path.suffix == ".gif":
+        return _gif_frames(path)
+    return require("imageio_ffmpeg").count_frames_and_secs(str(path))[0]
+
+
+@pytest.mark.parametrize("suffix", [".gif", ".mp4"])
+def test_the_paper_arm_is_drawn_where_its_closed_form_kinematics_put_it(tmp_path, suffix):
     d = _saved_run(tmp_path, "paper", {"sim.t_final": 0.5})
-    res = animate_run(d, tmp_path / "a.gif", every=250)
-    assert res["frames"] == 21 == _gif_frames(tmp_path / "a.gif")
+    res = animate_run(d, tmp_path / f"a{suffix}", every=250)
+    assert res["frames"] == 21 == _frames(tmp_path / f"a{suffix}")
     from fosmc.result import Result
 
     q = Result.load(d).q[res["samples"]]
@@ -43,14 +50,14 @@ def test_the_paper_arm_is_drawn_where_its_closed_form_kinematics_put_it(tmp_path
     np.testing.assert_allclose(res["tip"], tip, rtol=0, atol=1e-12)
 
 
-def test_a_urdf_arm_is_drawn_where_pinocchio_puts_it(tmp_path):
+@pytest.mark.parametrize("suffix", [".gif", ".mp4"])
+def test_a_urdf_arm_is_drawn_where_pinocchio_puts_it(tmp_path, suffix):
     pin = require("pinocchio")
     urdf = EXAMPLES / "arm3" / "arm3.urdf"
     d = _saved_run(tmp_path, EXAMPLES / "arm3" / "config.toml",
                    {"sim.t_final": 0.3, "plant.kind": "pinocchio", "plant.model": str(urdf)})
-    res = animate_run(d, tmp_path / "a.mp4", fps=20, every=100)
-    imageio_ffmpeg = require("imageio_ffmpeg")
-    assert res["frames"] == 31 == imageio_ffmpeg.count_frames_and_secs(str(tmp_path / "a.mp4"))[0]
+    res = animate_run(d, tmp_path / f"a{suffix}", fps=20, every=100)
+    assert res["frames"] == 31 == _frames(tmp_path / f"a{suffix}")
     from fosmc.result import Result
 
     model = pin.buildModelFromUrdf(str(urdf))
@@ -62,12 +69,13 @@ def test_a_urdf_arm_is_drawn_where_pinocchio_puts_it(tmp_path):
         np.testing.assert_allclose(drawn, want, rtol=0, atol=1e-12)
 
 
-def test_an_mjcf_arm_is_drawn_where_mujoco_puts_it(tmp_path):
+@pytest.mark.parametrize("suffix", [".gif", ".mp4"])
+def test_an_mjcf_arm_is_drawn_where_mujoco_puts_it(tmp_path, suffix):
     mj = require("mujoco")
     xml = EXAMPLES / "arm6" / "arm6.xml"
     d = _saved_run(tmp_path, EXAMPLES / "arm6" / "config.toml", {"sim.t_final": 0.2})
-    res = animate_run(d, tmp_path / "a.gif", every=400)
-    assert res["frames"] == 6 == _gif_frames(tmp_path / "a.gif")
+    res = animate_run(d, tmp_path / f"a{suffix}", every=400)
+    assert res["frames"] == 6 == _frames(tmp_path / f"a{suffix}")
     from fosmc.result import Result
 
     m = mj.MjModel.from_xml_path(str(xml))

@@ -67,12 +67,12 @@ BRANCHED_MJCF = """<mujoco model="branched">
 PERTURB = Uncertainty(seed=7, mass=0.3, inertia=0.3, com=0.01, payload_mass=0.8, payload_com=(0.05, 0.0, 0.02))
 
 
-def _urdf_models():
-    return [EXAMPLES / "paper-arm" / "arm.urdf", EXAMPLES / "arm3" / "arm3.urdf", EXAMPLES / "arm6" / "arm6.urdf"]
+def _urdf_models():  # every example robot
+    return sorted(EXAMPLES.glob("*/*.urdf"))
 
 
 def _mjcf_models():
-    return [EXAMPLES / "paper-arm" / "arm.xml", EXAMPLES / "arm3" / "arm3.xml", EXAMPLES / "arm6" / "arm6.xml"]
+    return sorted(EXAMPLES.glob("*/*.xml"))
 
 
 def _evaluate(tree, q, dq):
@@ -96,12 +96,13 @@ def _check_against_pinocchio(model):
     for q, dq in states(model.n, count=30):
         tau = np.sin(np.arange(model.n) + q.sum()) * 3.0
         M, b, G = _evaluate(tree, q, dq)
-        Mp = pin.crba(m, d, q).copy()
+        x = model.configuration(q)  # (cos, sin) for continuous joints (checked in test_joints.py)
+        Mp = pin.crba(m, d, x).copy()
         Mp = np.triu(Mp) + np.triu(Mp, 1).T
         _assert_close(M, Mp, "M")
-        _assert_close(b, pin.nonLinearEffects(m, d, q, dq) + model.friction.torque(dq), "bias")
-        _assert_close(G, pin.computeGeneralizedGravity(m, d, q), "G")
-        _assert_close(np.linalg.solve(M, tau - b), pin.aba(m, d, q, dq, tau - model.friction.torque(dq)), "aba")
+        _assert_close(b, pin.nonLinearEffects(m, d, x, dq) + model.friction.torque(dq), "bias")
+        _assert_close(G, pin.computeGeneralizedGravity(m, d, x), "G")
+        _assert_close(np.linalg.solve(M, tau - b), pin.aba(m, d, x, dq, tau - model.friction.torque(dq)), "aba")
 
 
 def _check_against_mujoco(model):
@@ -130,6 +131,7 @@ def test_the_tree_equals_pinocchio_on_every_example_urdf_perturbed(path):
     from fosmc.build import load_model
 
     model = load_model(str(path))
+    assert len(_urdf_models()) >= 5
     for variant in (model, model.perturbed(PERTURB)):
         _check_against_pinocchio(variant)
     assert model.perturbed(PERTURB).tree().params[4 + 17] != model.tree().params[4 + 17]  # the masses moved
