@@ -122,8 +122,8 @@ def test_what_stays_unsupported_is_named(tmp_path):
         load_config("paper", {"plant.locked_joints": {"joint1": 0.0}})
     text = (EXAMPLES / "paper-arm" / "arm.urdf").read_text()
     (tmp_path / "mimic.urdf").write_text(text.replace('<axis xyz="0 0 1"/>\n    <limit', '<axis xyz="0 0 1"/>\n    '
-                                                      '<mimic joint="joint1"/>\n    <limit', 1))
-    with pytest.raises(ConfigError, match="mimic joints are not supported"):
+                                                      '<mimic joint="joint2"/>\n    <limit', 1))
+    with pytest.raises(ConfigError, match="joint 'joint1' is a mimic joint"):
         load_model(str(tmp_path / "mimic.urdf"))
     (tmp_path / "planar.urdf").write_text(text.replace('name="joint2" type="revolute"', 'name="joint2" type="planar"'))
     with pytest.raises(ConfigError, match="joint 'joint2' is of type JointModelPlanar"):

@@ -116,10 +116,11 @@ class PinocchioModel:
         path = Path(path)
         if not path.is_file():
             raise ConfigError(f"plant.model = {str(path)!r}: no such URDF file")
-        text = path.read_text(errors="replace")
-        if "<mimic" in text:
-            raise ConfigError(f"plant.model = {str(path)!r}: mimic joints are not supported (a mimic joint's motion "
-                              "is tied to another's; lock it with plant.locked_joints or remove the <mimic> tag)")
+        mimic = _mimic_joints(path)
+        if mimic:
+            raise ConfigError(f"plant.model = {str(path)!r}: joint {mimic[0]!r} is a mimic joint, which fosmc does not "
+                              "support (its motion is tied to another joint's; lock it with plant.locked_joints or "
+                              "remove its <mimic> tag)")
         try:
             model = pin.buildModelFromUrdf(str(path))
         except Exception as e:  # Pinocchio raises ValueError/RuntimeError with the parser's message
@@ -243,3 +244,14 @@ def _reduced(pin, model, locked: dict[str, float], source: str):
     if len(ids) == model.njoints - 1:
         raise ConfigError("plant.locked_joints locks every joint of the model; at least one must move")
     return pin.buildReducedModel(model, ids, q_ref)
+
+
+def _mimic_joints(path: Path) -> list[str]:
+    """Names of the URDF's joints with a <mimic> tag (Pinocchio would model them as free)."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError:
+        return []  # Pinocchio's parser reports the file's error
+    return [j.get("name", "?") for j in root.iter("joint") if j.find("mimic") is not None]
