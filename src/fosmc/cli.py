@@ -337,19 +337,21 @@ def animate(run_dir: str, out: str, fps: float, every: int | None) -> None:
     click.echo(f"wrote {res['path']}: {res['frames']} frames in {res['seconds']:.1f} s")
 
 
-@main.command(epilog="\b\nExamples:\n  fosmc compare --quick --out results/compare-quick\n  fosmc compare --out results/compare --workers 2\n  fosmc run results/compare/gains/super-twisting-implicit.toml --out runs/sta")
+@main.command(epilog="\b\nExamples:\n  fosmc compare --quick --out results/compare-quick\n  fosmc compare --out results/compare --workers 2\n  fosmc run results/compare/gains/super-twisting-implicit-hardware.toml --out runs/sta")
 @click.option("--out", "out", required=True, type=click.Path(file_okay=False), help="Output directory (resumable).")
 @click.option("--quick", is_flag=True, help="A small budget (3 trials x 2 draws, 4 evaluation draws): minutes, not hours.")
 @click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True, help="Runs at once.")
 @click.option("--scheduler", default=None, help="Run on Dask: 'local-cluster' or a scheduler address.")
 def compare(out: str, quick: bool, workers: int, scheduler: str | None) -> None:
-    """Tune every law with the same budget (trials, draws, objective, seeds, torque limit) and
-    rank them on one scenario matrix: the paper's ideal loop, hardware, a +-30 % mass/inertia +
-    payload Monte Carlo on both, initial errors up to +-3 rad, 500 Hz control, measurement noise.
+    """Tune every law with the same budget (trials, draws, objective, seeds, torque limit), on
+    the ideal loop and on hardware, and rank them on one scenario matrix: the paper's ideal
+    loop, hardware, a +-30 % mass/inertia + payload Monte Carlo on both, initial errors up to
+    +-3 rad, 500 Hz control, measurement noise (hardware scenarios run the hardware-tuned gains).
 
     Writes OUT/leaderboard.{md,csv,parquet,png}, OUT/pairs.csv (paired significance tests),
-    OUT/gains/<entry>.toml (the tuned gains, runnable) and OUT/runs.parquet. Running the same
-    command again resumes: no trial and no run is repeated.
+    OUT/gains/<entry>.toml and <entry>-hardware.toml (the tuned gains, runnable) and
+    OUT/runs.parquet. Running the same command again resumes: no trial and no run is repeated
+    (Ctrl-C keeps every finished run).
     """
     from .experiments.compare import compare as do_compare
 
