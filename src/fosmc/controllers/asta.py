@@ -38,10 +38,8 @@ import numpy as np
 
 from .._lazy import lazy_module
 from ..errors import GainError
-from .classic import ClassicLaw
 from .gains import check_range
-from .law import _kernel_of
-from .sta import STASampling
+from .sta import SuperTwisting
 
 K = lazy_module("fosmc.controllers.blocks")
 C = lazy_module("fosmc.controllers.classic_blocks")
@@ -113,31 +111,16 @@ def implicit_asta_step(P, L, S, X):
     counter[0] += 1.0
 
 
-class AdaptiveSuperTwisting(ClassicLaw):
+class AdaptiveSuperTwisting(SuperTwisting):
+    """The known-bound law's discretisation option and key reading, with adapted gains."""
+
     kind = "asta"
     label = "adaptive super-twisting"
     gains_class = AdaptiveSTAGains
     key_prefix = "asta_"
     kernel = staticmethod(asta_step)
     implicit_kernel = staticmethod(implicit_asta_step)
-    reads_actuator = True
     adaptive = True
-
-    def __init__(self, nominal, gains=None, sampling: STASampling = STASampling(), *, dt: float, horizon: float,
-                 torque_limit=None, rate_limit: float | None = None):
-        super().__init__(nominal, gains, dt=dt, horizon=horizon, torque_limit=torque_limit, rate_limit=rate_limit)
-        self.sampling = sampling
-
-    @classmethod
-    def from_config(cls, keys):
-        return {**super().from_config(keys), "sampling": keys.build(STASampling)}
-
-    @property
-    def implicit(self) -> bool:
-        return self.sampling.discretization == "implicit"
-
-    def kernel_function(self):
-        return _kernel_of(type(self), "implicit_kernel" if self.implicit else "kernel")
 
     def initial_gain(self) -> np.ndarray:
         return np.full(self.n, self.gains.alpha0)
