@@ -55,6 +55,17 @@ def _mat_t(a, o, x, y, z):
 
 
 @kernel(inline=True)
+def _force_to_parent(w, wo, nx, ny, nz, fx, fy, fz):
+    """A force (moment n about the origin, f) on the body at w[wo], in its parent's joint frame:
+    (E n + r x E f, E f)."""
+    fx, fy, fz = _mat(w, wo + _E, fx, fy, fz)
+    nx, ny, nz = _mat(w, wo + _E, nx, ny, nz)
+    rx, ry, rz = _get3(w, wo + _R)
+    tx, ty, tz = _cross(rx, ry, rz, fx, fy, fz)
+    return nx + tx, ny + ty, nz + tz, fx, fy, fz
+
+
+@kernel(inline=True)
 def _placement(p, o, qk, w, wo):
     """The body's rotation E (body axes in the parent's joint frame) and origin r (in the
     parent's joint frame) at joint angle / displacement qk, into w[wo + _E], w[wo + _R]."""
@@ -161,13 +172,10 @@ def tree_mass_bias(p, q, dq, M, b):
         if par < 0:
             continue
         po = par * _WS
-        rx, ry, rz = _get3(w, wo + _R)
-        # force to the parent: (E n + r x E f, E f)
-        fx, fy, fz = _mat(w, wo + _E, fx, fy, fz)
-        nx, ny, nz = _mat(w, wo + _E, nx, ny, nz)
-        tx, ty, tz = _cross(rx, ry, rz, fx, fy, fz)
-        _set3(w, po + _N, w[po + _N] + nx + tx, w[po + _N + 1] + ny + ty, w[po + _N + 2] + nz + tz)
+        nx, ny, nz, fx, fy, fz = _force_to_parent(w, wo, nx, ny, nz, fx, fy, fz)
+        _set3(w, po + _N, w[po + _N] + nx, w[po + _N + 1] + ny, w[po + _N + 2] + nz)
         _set3(w, po + _F, w[po + _F] + fx, w[po + _F + 1] + fy, w[po + _F + 2] + fz)
+        rx, ry, rz = _get3(w, wo + _R)
         # composite inertia to the parent (parallel axes), with h_r = E h: h' = h_r + m r,
         # Ibar' = E Ibar E^T + 2 (r.h_r) I - h_r r^T - r h_r^T + m (|r|^2 I - r r^T)
         m = w[wo + _CM]
@@ -212,12 +220,7 @@ def tree_mass_bias(p, q, dq, M, b):
             par = int(p[oj + PARENT])
             if par < 0:
                 break
-            wj = j * _WS
-            rx, ry, rz = _get3(w, wj + _R)
-            fx, fy, fz = _mat(w, wj + _E, fx, fy, fz)
-            nx, ny, nz = _mat(w, wj + _E, nx, ny, nz)
-            tx, ty, tz = _cross(rx, ry, rz, fx, fy, fz)
-            nx, ny, nz = nx + tx, ny + ty, nz + tz
+            nx, ny, nz, fx, fy, fz = _force_to_parent(w, j * _WS, nx, ny, nz, fx, fy, fz)
             j = par
             op = HEAD + j * STRIDE
             bx, by, bz = _get3(p, op + AXIS)
