@@ -228,7 +228,12 @@ def animate_run(run_dir: str | Path, out: str | Path, *, fps: float = 30.0, ever
     run_dir = Path(run_dir)
     if not (run_dir / "result.npz").is_file() or not (run_dir / "config.toml").is_file():
         raise ConfigError(f"{run_dir}: not a run directory (it needs result.npz and config.toml, as fosmc run writes)")
-    cfg = load_config(run_dir / "config.toml")
-    result = Result.load(run_dir)
+    return animate_result(Result.load(run_dir), load_config(run_dir / "config.toml"), out, fps=fps, every=every,
+                          progress=progress)
+
+
+def animate_result(result, cfg, out: str | Path, *, fps: float = 30.0, every: int | None = None,
+                   progress: Callable[[int, int], None] | None = None) -> dict:
+    """The animation of ``result``, a run of ``cfg`` (see :func:`render`)."""
     return render(result, skeleton_of(cfg), out, fps=fps, every=every, title=f"{cfg.name} (dashed: reference)",
                   progress=progress)

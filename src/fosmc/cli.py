@@ -9,6 +9,7 @@ import sys
 import time
 import warnings
 from pathlib import Path
+from typing import Callable
 
 import click
 
@@ -123,6 +124,18 @@ def run(config: str, sets: tuple[str, ...], out: str, plots: bool, overwrite: bo
             worker.close()
 
 
+def _percent(bar) -> Callable[[float], None]:
+    """A progress callback taking the completed fraction, for a click bar of length 100."""
+    shown = [0]
+
+    def update(frac: float) -> None:
+        k = int(frac * 100)
+        bar.update(k - shown[0])
+        shown[0] = k
+
+    return update
+
+
 def _run_and_write(cfg, out: Path, plots: bool, worker, animation: bool = False) -> None:
     from .build import build_scenario
     from .outdir import staged
@@ -132,15 +145,8 @@ def _run_and_write(cfg, out: Path, plots: bool, worker, animation: bool = False)
     t0 = time.perf_counter()
     scenario = build_scenario(cfg)  # every check before the first step, before the progress bar
     with click.progressbar(length=100, label=f"simulating {cfg.name}", file=sys.stderr) as bar:
-        done = [0]
-
-        def progress(frac: float) -> None:
-            k = int(frac * 100)
-            bar.update(k - done[0])
-            done[0] = k
-
         try:
-            result = simulate(scenario, progress=progress)
+            result = simulate(scenario, progress=_percent(bar))
         except DivergenceError as e:
             with staged(out) as tmp:
                 write_run(e.result, cfg, tmp, with_plots=False)
@@ -150,18 +156,11 @@ def _run_and_write(cfg, out: Path, plots: bool, worker, animation: bool = False)
         if plots and worker is not None:
             worker.draw(tmp)
         if animation:
-            from .animate import render, skeleton_of
+            from .animate import animate_result
 
             with click.progressbar(length=100, label="animating", file=sys.stderr) as bar:
-                shown = [0]
-
-                def frames(done: int, total: int) -> None:
-                    k = done * 100 // total
-                    bar.update(k - shown[0])
-                    shown[0] = k
-
-                render(result, skeleton_of(cfg), tmp / "animation.gif", title=f"{cfg.name} (dashed: reference)",
-                       progress=frames)
+                pct = _percent(bar)
+                animate_result(result, cfg, tmp / "animation.gif", progress=lambda done, total: pct(done / total))
     click.echo(f"wrote {out} in {time.perf_counter() - t0:.1f} s")
     click.echo(json.dumps({k: summary[k] for k in ("e_rms", "sum_rms", "settling_time", "tau_peak", "xi_final")}))
 
@@ -326,14 +325,8 @@ def animate(run_dir: str, out: str, fps: float, every: int | None) -> None:
     from .animate import animate_run
 
     with click.progressbar(length=100, label=f"animating {Path(run_dir).name}", file=sys.stderr) as bar:
-        shown = [0]
-
-        def frames(done: int, total: int) -> None:
-            k = done * 100 // total
-            bar.update(k - shown[0])
-            shown[0] = k
-
-        res = animate_run(run_dir, out, fps=fps, every=every, progress=frames)
+        pct = _percent(bar)
+        res = animate_run(run_dir, out, fps=fps, every=every, progress=lambda done, total: pct(done / total))
     click.echo(f"wrote {res['path']}: {res['frames']} frames in {res['seconds']:.1f} s")
 
 
