@@ -30,6 +30,8 @@ nav:
       - Real-time controller: api/realtime.md
       - Studies, tuning, experiments: api/studies.md
       - Errors: api/errors.md
+hooks:
+  - mkdocs_hooks.py
 plugins:
   - search
   - mkdocstrings:

@@ -22,7 +22,7 @@ from pathlib import Path
 
 from common import write
 
-# seconds, x baseline; `config show` builds the scenario since issue 10 (it checks exactly what
+# seconds, x baseline; `config show` builds the scenario (it checks exactly what
 # `run` checks: the model, the gains, M(q0), the memory), so it now imports numba like a run
 TARGETS = {"run": (1.5, 2.5), "run --no-plots": (0.8, 1.5), "config show": (0.7, 1.2)}
 

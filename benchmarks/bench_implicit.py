@@ -7,7 +7,7 @@ measured in this run.
 * whole run: the compiled paper run (h = 1e-4 s, 100,001 samples) and the hardware config
   (1 kHz control, plant at 1e-4 s, sensor and torque box).
 
-Target (issue 11): implicit law step <= 1.3x the explicit one.
+Target: implicit law step <= 1.3x the explicit one.
 
     python benchmarks/bench_implicit.py
 """
@@ -20,7 +20,7 @@ from common import best_of, write
 from fosmc._jit import call_law, kernel
 from fosmc.build import build_scenario
 from fosmc.config import load_config
-from fosmc.controllers.layout import io_size
+from fosmc.controllers.layout import IO
 from fosmc.simulate import simulate
 
 
@@ -43,17 +43,19 @@ def logged_inputs(overrides: dict) -> np.ndarray:
     r = simulate(sc)
     n = sc.controller.n
     _, _, ddqd = sc.reference.evaluate(r.t)
-    rows = np.empty((r.t.size, 5 * n + n * n + n))
-    M0, b0 = np.empty((n, n)), np.empty(n)
+    rows = np.empty((r.t.size, IO.offset("tau", n)))  # the slots before tau: what the loop writes
+    X = np.zeros(IO.size(n))
+    x = IO.views(X, n)
     for k in range(r.t.size):
-        sc.controller.nominal.mass_and_bias(r.q[k], r.dq[k], M0, b0)
-        rows[k] = np.concatenate([r.q[k], r.dq[k], r.qd[k], r.dqd[k], ddqd[k], M0.ravel(), b0])
+        x["q"][:], x["dq"][:], x["qd"][:], x["dqd"][:], x["ddqd"][:] = r.q[k], r.dq[k], r.qd[k], r.dqd[k], ddqd[k]
+        sc.controller.nominal.mass_and_bias(x["q"], x["dq"], x["M0"], x["b0"])
+        rows[k] = X[: rows.shape[1]]
     return rows
 
 
 def law_step_ns(overrides: dict, inputs: np.ndarray, repeat: int = 7) -> float:
     c = build_scenario(load_config("paper", {**overrides, "sim.t_final": 1.0})).controller
-    X = np.zeros(io_size(c.n))
+    X = np.zeros(IO.size(c.n))
 
     def go():
         drive(c.handle, c.P, c.L, c.init_state().S, X, inputs)

@@ -70,7 +70,7 @@ def realtime_us(path, over: dict, steps: int = 20_000) -> float:
 
     sc = build_scenario(load_config(path, over))
     rt = RealTimeController(sc.controller, sc.reference)
-    q, dq = np.array(sc.run.q0), np.zeros(sc.controller.n)
+    q, dq = np.array(sc.spec.q0), np.zeros(sc.controller.n)
 
     def go():
         for k in range(steps):

@@ -5,6 +5,6 @@ from fosmc.simulate import simulate
 
 
 def loop(plant, controller, reference, disturbance, *, engine="auto", progress=None, **run):
-    """simulate() of a Scenario with RunSpec(**run) (dt, t_final, q0, dq0, bounds, noise, hold)."""
+    """simulate() of a Scenario with RunSpec(**run) (plant_dt, t_final, q0, dq0, bounds, noise, hold)."""
     return simulate(Scenario(plant, controller, reference, disturbance, RunSpec(**run)), engine=engine,
                     progress=progress)

@@ -52,7 +52,7 @@ class NumpyLaw:
     """The laws' equations as their module docstrings state them, one sample at a time."""
 
     def __init__(self, ctrl):
-        self.c, self.g, self.h = ctrl, ctrl.gains, ctrl.dt
+        self.c, self.g, self.h = ctrl, ctrl.gains, ctrl.control_dt
         self.v = np.zeros(ctrl.n)
         self.limit = np.asarray(ctrl.torque_limit, dtype=float)
         self.k = ctrl.initial_gain().copy()  # the adaptive laws' gain (asmc k, asta alpha)
@@ -235,6 +235,6 @@ def test_the_laws_drive_a_urdf_arm_in_mujoco(case):
     assert r.info.engine == "python" and np.all(np.isfinite(r.tau))
     _, _, ddqd = sc.reference.evaluate(r.t)
     law = NumpyLaw(sc.controller)
-    k_every = max(1, round(sc.controller.dt / cfg.sim.dt))
+    k_every = max(1, round(sc.controller.control_dt / cfg.sim.dt))
     tau = np.array([law.step(r.q[k], r.dq[k], r.qd[k], r.dqd[k], ddqd[k]) for k in range(0, r.t.size, k_every)])
     np.testing.assert_allclose(r.tau_cmd[::k_every], tau, rtol=1e-10, atol=1e-10 * np.abs(tau).max())

@@ -39,8 +39,8 @@ def test_generic_loop_on_the_paper_scenario():
     sc = build_scenario(cfg)
     true = CompiledModel(two_link_mass_bias, sc.true_model.packed, 2)
     nominal = CompiledModel(two_link_mass_bias, sc.controller.nominal.packed, 2)
-    ctrl = AFoIFxTSM(nominal, dt=cfg.sim.dt, horizon=cfg.sim.t_final)
-    kw = dict(dt=cfg.sim.dt, t_final=cfg.sim.t_final, q0=cfg.initial.q0, dq0=cfg.initial.dq0)
+    ctrl = AFoIFxTSM(nominal, control_dt=cfg.sim.dt, horizon=cfg.sim.t_final)
+    kw = dict(plant_dt=cfg.sim.dt, t_final=cfg.sim.t_final, q0=cfg.initial.q0, dq0=cfg.initial.dq0)
     a = loop(CompiledPlant(true), ctrl, sc.reference, sc.disturbance, engine="compiled", **kw)
     b = loop(CompiledPlant(true), ctrl, sc.reference, sc.disturbance, engine="python", **kw)
     special = loop(sc.plant, sc.controller, sc.reference, sc.disturbance, **kw)
@@ -56,8 +56,8 @@ def _pendulum_run(engine, t_final=2.0):
     nominal = CompiledModel(pendulum, [1.0, 0.8, 9.81, 0.0], 1)
     ref = make_reference("sinusoid", 1, offset=[0.3], amplitude=[0.5], frequency=[2.0], phase=[0.0])
     dist = make_disturbance("constant", 1, value=[0.2])
-    ctrl = AFoIFxTSM(nominal, dt=1e-4, horizon=t_final)
-    return loop(CompiledPlant(true), ctrl, ref, dist, dt=1e-4, t_final=t_final, q0=[0.0], dq0=[0.0],
+    ctrl = AFoIFxTSM(nominal, control_dt=1e-4, horizon=t_final)
+    return loop(CompiledPlant(true), ctrl, ref, dist, plant_dt=1e-4, t_final=t_final, q0=[0.0], dq0=[0.0],
                     engine=engine)
 
 

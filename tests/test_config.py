@@ -1,7 +1,14 @@
+import re
+
 import pytest
 
 from fosmc.config import Config, builtin_names, config_from_dict, load_config, parse_override, read_toml
+from fosmc.controllers import registry
 from fosmc.errors import ConfigError
+
+# every law the registry knows, as the error message lists them ('a', 'b' or 'c')
+_KINDS = [repr(k) for k in registry.kinds()]
+_KNOWN_KINDS = ", ".join(_KINDS[:-1]) + " or " + _KINDS[-1]
 
 
 def test_builtin_paper_config_is_complete_and_equals_the_defaults():
@@ -35,7 +42,7 @@ def test_overrides_parse_toml_values():
     ({"controller.beta": 1.5}, r"controller.beta = 1.5 is out of range: must satisfy 0.0 < beta < 1.0"),
     ({"controller.gamma2": 0.9}, r"controller.gamma2 = 0.9 is out of range: must satisfy 1.0 < gamma2"),
     ({"controller.kind": "aftfosmc", "controller.mu11": 1.5}, r"controller.mu11 = 1.5 is out of range"),
-    ({"controller.kind": "pid"}, r"controller.kind = 'pid': Input should be 'afoifxtsm', 'foifxtsm', 'aftfosmc', 'ablation', 'fxtsm', 'ctc', 'smc', 'sta', 'ntsm', 'asmc' or 'asta'"),
+    ({"controller.kind": "pid"}, re.escape("controller.kind = 'pid': Input should be " + _KNOWN_KINDS)),
     ({"sim.dt": 0}, r"sim.dt = 0: Input should be greater than 0"),
     ({"sim.dt": "fast"}, r"sim.dt = 'fast': Input should be a valid number"),
     ({"plant.masses": [1.0]}, r"plant.masses"),

@@ -103,7 +103,7 @@ def assert_close(ours, ref):
 
 def test_afoifxtsm_matches_the_equations():
     g, a = SurfaceGains(), Adaptation(eta1=5.0, eta2=3.0, eta3=2.0, xi0=(0.1, 0.2, 0.3))
-    ours = run_kernel(AFoIFxTSM(NOMINAL, g, a, dt=H, horizon=K * H))
+    ours = run_kernel(AFoIFxTSM(NOMINAL, g, a, control_dt=H, horizon=K * H))
     ref = reference_integral_surface(g, lambda s, q, dq: euler_estimates(np.array(a.xi0), a.rates(), s, q, dq))
     assert_close(ours, ref)
     np.testing.assert_allclose(ours["e2"], ref["e2"], atol=1e-13)
@@ -114,7 +114,7 @@ def test_afoifxtsm_matches_the_equations():
 def test_afoifxtsm_matches_the_equations_for_n_joints(n):
     model = CoupledModel(n)
     g, a = SurfaceGains(), Adaptation(eta1=5.0, eta2=3.0, eta3=2.0, xi0=(0.1, 0.2, 0.3))
-    ours = run_kernel(AFoIFxTSM(model, g, a, dt=H, horizon=K * H))
+    ours = run_kernel(AFoIFxTSM(model, g, a, control_dt=H, horizon=K * H))
     ref = reference_integral_surface(g, lambda s, q, dq: euler_estimates(np.array(a.xi0), a.rates(), s, q, dq),
                                      model=model)
     assert ours["tau"].shape == (K, n)
@@ -123,7 +123,7 @@ def test_afoifxtsm_matches_the_equations_for_n_joints(n):
 
 def test_foifxtsm_uses_fixed_bounds():
     g, b = SurfaceGains(sigma3=0.5, beta=0.7), KnownBounds(0.8, 0.2, 0.05)
-    ours = run_kernel(FoIFxTSM(NOMINAL, g, b, dt=H, horizon=K * H))
+    ours = run_kernel(FoIFxTSM(NOMINAL, g, b, control_dt=H, horizon=K * H))
     ref = reference_integral_surface(g, lambda s, q, dq: np.tile(b.values(), (K, 1)))
     assert_close(ours, ref)
 
@@ -133,7 +133,7 @@ def test_boundary_layer_switching(switching):
     g, a = SurfaceGains(), Adaptation(xi0=(2.0, 0.0, 0.0), eta1=1e-9, eta2=1e-9, eta3=1e-9)
     width = 0.05
     opts = ControllerOptions(switching=switching, boundary_layer=width)
-    ours = run_kernel(AFoIFxTSM(NOMINAL, g, a, opts, dt=H, horizon=K * H))
+    ours = run_kernel(AFoIFxTSM(NOMINAL, g, a, opts, control_dt=H, horizon=K * H))
     fn = (lambda s: np.clip(s / width, -1, 1)) if switching == "sat" else (lambda s: np.tanh(s / width))
     ref = reference_integral_surface(g, lambda s, q, dq: euler_estimates(np.array(a.xi0), a.rates(), s, q, dq), fn)
     assert_close(ours, ref)
@@ -141,7 +141,7 @@ def test_boundary_layer_switching(switching):
 
 def test_ablation_is_the_surface_without_integral_and_fixed_time_terms():
     ag = AblationGains()
-    ours = run_kernel(AblationController(NOMINAL, ag, Adaptation(), dt=H, horizon=K * H))
+    ours = run_kernel(AblationController(NOMINAL, ag, Adaptation(), control_dt=H, horizon=K * H))
     _, q, dq, qd, dqd, ddqd = trajectory()
     e1, de1 = q - qd, dq - dqd
     e2 = de1 + ag.mu1 * sig_array(e1, ag.mu11)
@@ -152,7 +152,7 @@ def test_ablation_is_the_surface_without_integral_and_fixed_time_terms():
 @pytest.mark.parametrize("model", [NOMINAL, CoupledModel(1), CoupledModel(5)], ids=["arm", "n1", "n5"])
 def test_aftfosmc_matches_reconstruction_rb(model):
     gb, a = AFTFOSMCGains(), Adaptation(eta1=2.0)
-    ours = run_kernel(AFTFOSMC(model, gb, a, dt=H, horizon=K * H))
+    ours = run_kernel(AFTFOSMC(model, gb, a, control_dt=H, horizon=K * H))
     _, q, dq, qd, dqd, ddqd = trajectory(n=model.n)
     y = sig_array(q - qd, gb.gamma)
     s = dq - dqd + gb.lam * fr.integral(y, 1 - gb.alpha, H, method="pi-direct")
@@ -170,14 +170,14 @@ def test_aftfosmc_matches_reconstruction_rb(model):
 
 def test_caputo_option_changes_only_the_derivative_term():
     g = SurfaceGains()
-    rl = run_kernel(AFoIFxTSM(NOMINAL, g, dt=H, horizon=K * H))
-    cap = run_kernel(AFoIFxTSM(NOMINAL, g, options=ControllerOptions(caputo=True), dt=H, horizon=K * H))
+    rl = run_kernel(AFoIFxTSM(NOMINAL, g, control_dt=H, horizon=K * H))
+    cap = run_kernel(AFoIFxTSM(NOMINAL, g, options=ControllerOptions(caputo=True), control_dt=H, horizon=K * H))
     np.testing.assert_array_equal(rl["s"], cap["s"])
     assert np.max(np.abs(rl["tau"] - cap["tau"])) > 1e-3
 
 
 def test_state_copy_restores_a_run():
-    ctrl = AFoIFxTSM(NOMINAL, dt=H, horizon=1.0)
+    ctrl = AFoIFxTSM(NOMINAL, control_dt=H, horizon=1.0)
     _, q, dq, qd, dqd, ddqd = trajectory()
     st = ctrl.init_state()
     for k in range(50):
@@ -190,8 +190,8 @@ def test_state_copy_restores_a_run():
 
 def test_t1_bound_value():
     assert t1_bound(10, 100, 0.5, 1.1, 2) == pytest.approx(0.23784 + 0.10000, abs=2e-4)
-    assert AFoIFxTSM(NOMINAL, dt=1e-4, horizon=1.0).t1_bound() == pytest.approx(0.3378, abs=1e-4)
-    assert AFTFOSMC(NOMINAL, dt=1e-4, horizon=1.0).t1_bound() is None
+    assert AFoIFxTSM(NOMINAL, control_dt=1e-4, horizon=1.0).t1_bound() == pytest.approx(0.3378, abs=1e-4)
+    assert AFTFOSMC(NOMINAL, control_dt=1e-4, horizon=1.0).t1_bound() is None
 
 
 @pytest.mark.parametrize(("make", "match"), [
@@ -226,10 +226,10 @@ def test_option_validation_messages(make, match):
 
 
 def test_step_size_check_matches_measured_regions():
-    ctrl = AFoIFxTSM(NOMINAL, dt=1e-4, horizon=1.0)
+    ctrl = AFoIFxTSM(NOMINAL, control_dt=1e-4, horizon=1.0)
     assert ctrl.step_size_check(1e-4) is None
     assert ctrl.step_size_check(2e-4) is None
     assert "ring" in ctrl.step_size_check(5e-4)
     assert "diverge" in ctrl.step_size_check(1e-3)
-    soft = AFoIFxTSM(NOMINAL, SurfaceGains(sigma3=0.5), dt=1e-4, horizon=1.0)
+    soft = AFoIFxTSM(NOMINAL, SurfaceGains(sigma3=0.5), control_dt=1e-4, horizon=1.0)
     assert soft.step_size_check(1e-3) is None

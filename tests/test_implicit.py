@@ -207,7 +207,7 @@ class NumpyImplicitLaw:
     def __init__(self, ctrl, adaptive=True):
         self.c, self.g, self.d = ctrl, ctrl.gains, ctrl.discretization
         self.op, n = ctrl.operator, ctrl.n
-        self.h = ctrl.dt
+        self.h = ctrl.control_dt
         self.cI = self.op.integral_weight()
         self.hist = self.op.init_state(n)
         self.z, self.gp = np.zeros((2, n)), np.zeros((2, n))
@@ -337,7 +337,7 @@ def test_law_step_matches_numpy(case):
     ref = (NumpyImplicitRB if ctrl.kind == "aftfosmc" else NumpyImplicitLaw)(ctrl, adaptive=ctrl.adaptive)
     state = ctrl.init_state()
     rng = np.random.default_rng(4)
-    h = ctrl.dt
+    h = ctrl.control_dt
     t = np.arange(400) * h
     qd, dqd, ddqd = sc.reference.evaluate(t)
     err = np.array([0.6, -1.2])[None, :] * np.exp(-15 * t)[:, None] * np.cos(7 * t)[:, None]

@@ -14,7 +14,7 @@ from loops import loop
 def _run(overrides, engine, plant=None, **kw):
     cfg = load_config("paper", {"sim.t_final": 0.3, **overrides})
     sc = build_scenario(cfg)
-    return loop(plant or sc.plant, sc.controller, sc.reference, sc.disturbance, dt=cfg.sim.dt,
+    return loop(plant or sc.plant, sc.controller, sc.reference, sc.disturbance, plant_dt=cfg.sim.dt,
                     t_final=cfg.sim.t_final, q0=cfg.initial.q0, dq0=cfg.initial.dq0, engine=engine, **kw)
 
 

@@ -148,7 +148,7 @@ def test_a_mujoco_plant_steps_several_times_per_control_period():
     r = run(cfg)
     assert r.info.engine == "python" and r.t.size == 401 and r.t[1] == pytest.approx(5e-4)
     sc = build_scenario(cfg)
-    assert sc.controller.dt == pytest.approx(5e-4)
+    assert sc.controller.control_dt == pytest.approx(5e-4)
     assert simulate(sc).q.shape == (401, 3)
 
 

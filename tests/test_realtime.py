@@ -98,7 +98,8 @@ def test_python_nominal_model_gives_the_same_torques():
     cfg = load_config("paper", {"sim.t_final": 0.2})
     sc = build_scenario(cfg)
     c = sc.controller
-    other = AFoIFxTSM(PythonNominal(c.nominal), c.gains, c.adaptation, c.options, dt=c.dt, horizon=c.horizon)
+    other = AFoIFxTSM(PythonNominal(c.nominal), c.gains, c.adaptation, c.options, control_dt=c.control_dt,
+                      horizon=c.horizon)
     a = _closed_loop(RealTimeController(c, sc.reference), sc, cfg, 1000)
     b = _closed_loop(RealTimeController(other, sc.reference), sc, cfg, 1000)
     np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-9)

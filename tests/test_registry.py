@@ -64,8 +64,8 @@ class ToyPD(Controller):
     label = "toy PD"
     kernel = staticmethod(toy_step)
 
-    def __init__(self, nominal, gains: ToyGains = ToyGains(), *, dt: float, horizon: float):
-        super().__init__(nominal, dt=dt, horizon=horizon)
+    def __init__(self, nominal, gains: ToyGains = ToyGains(), *, control_dt: float, horizon: float):
+        super().__init__(nominal, control_dt=control_dt, horizon=horizon)
         self.gains = gains
 
     @classmethod

@@ -14,6 +14,7 @@ from fosmc.build import build_scenario, run
 from fosmc.config import load_config
 from fosmc.controllers import registry
 from fosmc.controllers.law import Controller
+from fosmc.engines.bundles import LoopParam
 from fosmc.realtime import RealTimeController
 
 K = lazy_module("fosmc.controllers.blocks")
@@ -118,7 +119,7 @@ def test_sensor_state_continues_across_chunks_of_a_thinned_run():
 
 def test_exact_sensor_defaults_leave_the_loop_as_it_was():
     sc = build_scenario(load_config("paper"))
-    assert sc.run.exact_sensor and sc.run.loop_params()[0] == 0.0
+    assert sc.spec.exact_sensor and sc.spec.loop_params()[LoopParam.REAL_SENSOR] == 0.0
 
 
 @pytest.mark.parametrize("engine", ["compiled", "python"])
@@ -137,7 +138,7 @@ def test_realtime_controller_applies_the_rate_limit():
     rt = RealTimeController(sc.controller, sc.reference, torque_limit=30.0, rate_limit=1e4)
     prev = np.zeros(2)
     for k in range(50):
-        tau = rt.step(k * sc.controller.dt, np.array([0.5, 2.0]), np.zeros(2)).copy()
+        tau = rt.step(k * sc.controller.control_dt, np.array([0.5, 2.0]), np.zeros(2)).copy()
         expected = np.clip(np.clip(rt.tau_cmd, prev - 1.0, prev + 1.0), -30.0, 30.0)
         np.testing.assert_array_equal(tau, expected)
         prev = tau

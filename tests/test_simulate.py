@@ -16,8 +16,8 @@ from loops import loop
 
 def _paper(t_final=0.3, dt=1e-4, **kw):
     nominal = TwoLinkArm((0.4, 1.2))
-    ctrl = AFoIFxTSM(nominal, dt=dt, horizon=t_final)
-    return ctrl, dict(dt=dt, t_final=t_final, q0=[0.5, 2.0], dq0=[0.0, 0.0], **kw)
+    ctrl = AFoIFxTSM(nominal, control_dt=dt, horizon=t_final)
+    return ctrl, dict(plant_dt=dt, t_final=t_final, q0=[0.5, 2.0], dq0=[0.0, 0.0], **kw)
 
 
 def test_compiled_and_python_plants_agree_on_the_paper_scenario():
@@ -78,7 +78,7 @@ def test_bad_shapes_and_steps():
     with pytest.raises(ShapeError, match=r"initial.q0 must have shape \(2,\)"):
         loop(RK4Plant(TwoLinkArm()), ctrl, paper_reference(), paper_disturbance(), **{**kw, "q0": [0.5]})
     with pytest.raises(ValueError, match=r"sim.dt = -0.1 is out of range"):
-        loop(RK4Plant(TwoLinkArm()), ctrl, paper_reference(), paper_disturbance(), **{**kw, "dt": -0.1})
+        loop(RK4Plant(TwoLinkArm()), ctrl, paper_reference(), paper_disturbance(), **{**kw, "plant_dt": -0.1})
 
 
 def test_progress_is_reported():

@@ -198,7 +198,7 @@ def test_the_realtime_step_on_a_urdf_nominal_model_runs_compiled():
     taus = {}
     for dynamics in ("compiled", "engine"):
         nominal = load_model(str(EXAMPLES / "arm6" / "arm6.urdf"), dynamics=dynamics)
-        rt = RealTimeController(AFoIFxTSM(nominal, dt=1e-3, horizon=1.0), ref)
+        rt = RealTimeController(AFoIFxTSM(nominal, control_dt=1e-3, horizon=1.0), ref)
         assert (rt._nominal is None) == (dynamics == "compiled")
         taus[dynamics] = np.array([rt.step(k * 1e-3, q, dq).copy() for k, (q, dq) in enumerate(states(6, count=40))])
     _assert_close(taus["compiled"], taus["engine"], "tau")

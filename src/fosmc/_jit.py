@@ -12,10 +12,17 @@ Kernel options (``kernel``):
   which were most of the time of a step (a GL step: 117 ns with NRT, 34 ns without).
   A kernel that tried to allocate would fail to compile, which keeps them allocation-free.
 * ``fast=True`` adds reassociation (no contraction into FMA, no finite-math assumptions) so the
-  sums over exponential modes vectorise. Such kernels are never inlined: every caller (compiled
-  loop, Python-driven loop, real-time step, offline apply) then runs the same machine code and
-  gets bit-identical results; inlined into callers with other flags they would round
-  differently, and the sliding-mode loop amplifies last-bit differences.
+  sums over exponential modes vectorise. Such kernels are never inlined at numba's IR level:
+  inlined into callers with other flags they would round differently, and the sliding-mode
+  loop amplifies last-bit differences. This does not make every caller run one machine code:
+  numba links a copy of the callee's optimised IR into each caller (``linkonce_odr``), the
+  JIT resolves the weak symbol to whichever copy it loaded first, and LLVM may re-optimise a
+  copy in its caller's context. Measured: the implicit law on ``hardware`` gives 1-ulp
+  differences in a few isolated torque samples between a run in a fresh process and the same
+  run after other laws were compiled in that process, and ``test_streaming_equals_offline[gl]``
+  fails when the streaming kernel comes from the cache and the offline one is compiled fresh.
+  So results are bit-reproducible run by run in a fresh process (how the reference arrays are
+  compared), not across every compile history.
 * ``inline=True`` inlines the kernel into its callers at numba's IR level.
 
 Control laws and compiled models (``compile_law``, ``handle``, ``call_law``, ``call_mass_bias``): a law's kernel is a plain Python
@@ -89,6 +96,13 @@ def kernel(fn=None, *, inline: bool = False, fast: bool = False):
     if fn is None:
         return lambda f: njit(**options)(f)
     return njit(**options)(fn)
+
+
+@kernel(inline=True)
+def at(c, n):
+    """The offset a n + b n^2 + c of a slot, from its coefficients c = (a, b, c) (the ``at``
+    tuples of :class:`fosmc.slots.VectorLayout`: compile-time constants, so this folds away)."""
+    return c[0] * n + c[1] * n * n + c[2]
 
 
 _VEC = types.Array(types.float64, 1, "C")

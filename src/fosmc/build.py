@@ -79,7 +79,7 @@ def build_controller(cfg: Config, nominal, spec: RunSpec | None = None) -> Any:
     spec = run_spec(cfg) if spec is None else spec
     if getattr(law, "reads_actuator", False):  # a law that projects onto the actuator's box itself
         kwargs.update(torque_limit=spec.torque_limit, rate_limit=cfg.actuator.rate_limit)
-    return law(nominal, **kwargs, dt=spec.period, horizon=cfg.sim.t_final)  # the law's own period
+    return law(nominal, **kwargs, control_dt=spec.control_dt, horizon=cfg.sim.t_final)
 
 
 def model_torque_limits(cfg: Config, true_model) -> tuple[float, ...]:
@@ -105,7 +105,7 @@ def run_spec(cfg: Config, true_model=None) -> RunSpec:
     if box == "model":
         box = model_torque_limits(cfg, true_model)
     noise_q, noise_dq = cfg.noise()
-    return RunSpec(dt=s.dt, t_final=s.t_final, q0=tuple(cfg.initial.q0), dq0=tuple(cfg.initial.dq0),
+    return RunSpec(plant_dt=s.dt, t_final=s.t_final, q0=tuple(cfg.initial.q0), dq0=tuple(cfg.initial.dq0),
                    max_abs_state=s.max_abs_state, max_abs_torque=s.max_abs_torque, noise_q=noise_q,
                    noise_dq=noise_dq, noise_seed=cfg.seed if s.noise_seed is None else s.noise_seed,
                    disturbance_hold=cfg.disturbance.hold, log_every=s.log_every, control_dt=s.control_dt,
@@ -142,7 +142,7 @@ def check_config(cfg: Config) -> Scenario:
     from .simulate import check_memory, compiled_unavailable
 
     sc = build_scenario(cfg)
-    check_memory(sc.run, sc.controller.n, thinned=sc.run.log_every > 1 and compiled_unavailable(sc) is None)
+    check_memory(sc.spec, sc.controller.n, thinned=sc.spec.log_every > 1 and compiled_unavailable(sc) is None)
     return sc
 
 

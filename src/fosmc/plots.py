@@ -197,11 +197,6 @@ def standard_plots(result: Result) -> dict[str, Callable[[], Figure]]:
     return plots
 
 
-def standard_figures(result: Result) -> dict[str, Figure]:
-    """The figures of :func:`standard_plots`, drawn."""
-    return {name: make() for name, make in standard_plots(result).items()}
-
-
 def save_figure(fig: Figure, path_stem, formats: Sequence[str] = ("png",), dpi: int = DPI) -> list[str]:
     out = []
     for fmt in formats:

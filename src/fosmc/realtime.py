@@ -5,7 +5,7 @@ The step runs the same pieces as a simulation: the law's kernel on its own P, L 
 the nominal model (compiled where it has a compiled form; otherwise evaluated from Python into X
 first, e.g. Pinocchio or MuJoCo with n joints). A call allocates no arrays: the returned torque
 is an internal buffer that the next call overwrites (copy it to keep it). Call ``step`` once per
-control period ``dt`` (the fractional memory assumes a uniform grid); ``t`` sets the reference
+control period ``control_dt`` (the fractional memory assumes a uniform grid); ``t`` sets the reference
 sample. ``save()``/``restore()`` snapshot the state, ``reset()`` returns to t = 0. Needs a
 compiled reference.
 
@@ -21,39 +21,49 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._jit import call_law, handle_array, kernel, view1, view2
+from ._jit import at, call_law, handle_array, kernel, view1, view2
+from .controllers.layout import IO, IO_AT
+from .engines.bundles import PYTHON_NOMINAL, Ids
 from .engines.step import saturate
-from .controllers.layout import io_size
 from .errors import OptionError, ShapeError
 from .scenario import torque_box
 from .models.base import compiled_form_of
 from .plants.kernels import mass_bias
 from .references import reference_eval
+from .slots import N, REST, Slot, VectorLayout, fixed
 
-# I: [reference kind, nominal code (-1: evaluated from Python), law handle, nominal handle]
-_REF, _NOMINAL, _LAW, _NOMINAL_HANDLE = range(4)
-PYTHON_NOMINAL = -1
+# the controller's working vector W: what save() returns and restore() takes
+RT_WORK = VectorLayout("real-time work", (
+    Slot("steps", fixed(1), "steps taken"),
+    Slot("tau_prev", N, "the last returned torque (rate limit; 0 before the first step)"),
+    Slot("law_state", REST, "the law's state S"),
+))
+RT_AT = RT_WORK.at
 
 
 @kernel
-def rt_step(I, P, L, W, X, R, p_nom, limit, rate_h, t, q, dq, tau, tau_cmd):
-    """W = [the law's S, steps taken]; X the law's input/output vector; R the reference; the
-    command clipped to [-limit, limit] and to the last torque +- rate_h (the loops'
-    ``saturate``; rate_h = rate_limit * dt, inf: none) is the torque returned."""
+def rt_step(ids, P, L, W, X, R, p_nom, limit, rate_h, t, q, dq, tau, tau_cmd):
+    """W (layout RT_WORK); X the law's input/output vector; R the reference; the command
+    clipped to [-limit, limit] and to the last torque +- rate_h (the loops' ``saturate``;
+    rate_h = rate_limit * control_dt, inf: none) is the torque returned."""
     n = L[0]
-    o = 5 * n + n * n
+    A = IO_AT
+    xq, xdq = at(A.q, n), at(A.dq, n)
     for i in range(n):
-        X[i] = q[i]
-        X[n + i] = dq[i]
-    reference_eval(I[_REF], R, t, X[2 * n : 3 * n], X[3 * n : 4 * n], X[4 * n : 5 * n])
-    if I[_NOMINAL] != PYTHON_NOMINAL:
-        mass_bias(I[_NOMINAL], I[_NOMINAL_HANDLE], p_nom, X[0:n], X[n : 2 * n],
-                  view2(X, 5 * n, n, n), X[o : o + n])
-    call_law(I[_LAW], P, L, W[: W.shape[0] - 1 - n], X)
-    W[W.shape[0] - 1] += 1.0
+        X[xq + i] = q[i]
+        X[xdq + i] = dq[i]
+    reference_eval(ids[Ids.REF_KIND], R, t, view1(X, at(A.qd, n), n), view1(X, at(A.dqd, n), n),
+                   view1(X, at(A.ddqd, n), n))
+    if ids[Ids.NOMINAL_CODE] != PYTHON_NOMINAL:
+        mass_bias(ids[Ids.NOMINAL_CODE], ids[Ids.NOMINAL], p_nom, view1(X, xq, n), view1(X, xdq, n),
+                  view2(X, at(A.M0, n), n, n), view1(X, at(A.b0, n), n))
+    law_state = at(RT_AT.law_state, n)
+    call_law(ids[Ids.LAW], P, L, view1(W, law_state, W.shape[0] - law_state), X)
+    W[at(RT_AT.steps, n)] += 1.0
+    xtau = at(A.tau, n)
     for i in range(n):
-        tau[i] = X[o + n + i]
-    saturate(0, view2(tau, 0, 1, n), view2(tau_cmd, 0, 1, n), limit, rate_h, view1(W, W.shape[0] - 1 - n, n))
+        tau[i] = X[xtau + i]
+    saturate(0, view2(tau, 0, 1, n), view2(tau_cmd, 0, 1, n), limit, rate_h, view1(W, at(RT_AT.tau_prev, n), n))
 
 
 class RealTimeController:
@@ -73,28 +83,26 @@ class RealTimeController:
         ref_kind, rp = reference.packed()
         form = compiled_form_of(controller.nominal)
         self._nominal = None if form is not None else controller.nominal
-        self._I = handle_array([ref_kind, PYTHON_NOMINAL if form is None else form.code, controller.handle,
-                                0 if form is None else form.handle])
+        by_slot = {Ids.REF_KIND: ref_kind, Ids.NOMINAL_CODE: PYTHON_NOMINAL if form is None else form.code,
+                   Ids.NOMINAL: 0 if form is None else form.handle, Ids.LAW: controller.handle}
+        self._ids = handle_array([by_slot[k] for k in Ids])
         self._P, self._L = controller.P, controller.L
         self._R = np.ascontiguousarray(rp, dtype=float)
         self._p_nom = np.zeros(1) if form is None else form.params
-        # [the law's S, the last applied torque (rate limit), steps taken]
-        self._W0 = np.concatenate([controller.layout.S0, np.zeros(n), [0.0]])
+        S0 = controller.layout.S0
+        self._W0 = RT_WORK.pack(n, {"law_state": S0}, rest=S0.size)
         self._W = self._W0.copy()
-        self._X = np.zeros(io_size(n))
-        o = 5 * n + n * n
-        self._M0 = self._X[5 * n : o].reshape(n, n)
-        self._b0 = self._X[o : o + n]
-        self._out = o + n
+        self._X = np.zeros(IO.size(n))
+        self._M0, self._b0 = IO.view(self._X, "M0", n), IO.view(self._X, "b0", n)
         self._tau = np.zeros(n)
         self._tau_cmd = np.zeros(n)
         self._limit = torque_box(torque_limit, n)
         if rate_limit is not None and not (isinstance(rate_limit, (int, float)) and 0 < rate_limit < np.inf):
             raise OptionError("rate_limit", rate_limit, "> 0 (N m/s), finite")
-        self._rate_h = np.inf if rate_limit is None else float(rate_limit) * controller.dt
+        self._rate_h = np.inf if rate_limit is None else float(rate_limit) * controller.control_dt
         self._shape = (n,)
         self.n = n
-        self.dt = controller.dt
+        self.control_dt = controller.control_dt
 
     def step(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """Torque at time t for the measured (q, dq) (float64 arrays of shape (n,)); buffer reused."""
@@ -103,7 +111,7 @@ class RealTimeController:
             raise ShapeError(f"q and dq must have shape {self._shape}, got {q.shape} and {dq.shape}")
         if self._nominal is not None:
             self._nominal.mass_and_bias(q, dq, self._M0, self._b0)
-        rt_step(self._I, self._P, self._L, self._W, self._X, self._R, self._p_nom, self._limit, self._rate_h, t, q, dq,
+        rt_step(self._ids, self._P, self._L, self._W, self._X, self._R, self._p_nom, self._limit, self._rate_h, t, q, dq,
                 self._tau, self._tau_cmd)
         return self._tau
 
@@ -114,18 +122,16 @@ class RealTimeController:
 
     @property
     def s(self) -> np.ndarray:
-        n, o = self.n, self._out
-        return self._X[o + n : o + 2 * n].copy()
+        return IO.view(self._X, "s", self.n).copy()
 
     @property
     def xi(self) -> np.ndarray:
         """Robust-gain estimates used by the last step."""
-        n, o = self.n, self._out
-        return self._X[o + 3 * n : o + 3 * n + 3].copy()
+        return IO.view(self._X, "xi", self.n).copy()
 
     @property
     def steps(self) -> int:
-        return int(self._W[-1])
+        return int(RT_WORK.view(self._W, "steps", self.n)[0])
 
     def reset(self) -> None:
         self._W[:] = self._W0

@@ -8,7 +8,7 @@ config, seed, package versions, label). Signals:
 ===========  ===========  ===========================================
 name         shape        meaning
 ===========  ===========  ===========================================
-t            (K,)         control sample times t_k = k h (h = sim.control_dt, default sim.dt)
+t            (K,)         control sample times t_k = k control_dt (sim.control_dt, default sim.dt)
 q, dq        (K, n)       joint angles and rates (rad, rad/s)
 qd, dqd      (K, n)       reference and its rate
 e1           (K, n)       tracking error q - qd
@@ -46,7 +46,7 @@ class RunInfo:
     message: str = ""
     label: str = ""
     engine: str = ""
-    dt: float = float("nan")
+    plant_dt: float = float("nan")
     t_final: float = float("nan")
     n_joints: int = 0
     disturbance_hold: str = ""
@@ -70,6 +70,7 @@ class RunInfo:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> "RunInfo":
         names = {f.name for f in dataclasses.fields(cls)}
+        d = {("plant_dt" if k == "dt" else k): v for k, v in d.items()}  # earlier result.json files: "dt"
         kw = {k: v for k, v in d.items() if k in names}
         for key in ("joint_names", "warnings"):
             if key in kw:
@@ -125,7 +126,8 @@ class Result:
         return self.info.label
 
     @property
-    def dt(self) -> float:
+    def sample_dt(self) -> float:
+        """The spacing of the logged samples: control_dt, times sim.log_every when thinned."""
         return float(self.t[1] - self.t[0]) if self.t.size > 1 else float("nan")
 
     def replace(self, **info_changes) -> "Result":

@@ -19,10 +19,10 @@ HOLDS = ("auto", "stage", "step")
 VELOCITIES = ("true", "difference")
 
 
-def steps_per_period(control_dt: float, dt: float) -> int | None:
-    """How many plant steps of ``dt`` make one control period ``control_dt`` (None when it is
-    not a whole number >= 1: the plant integrates whole steps per period)."""
-    ratio = control_dt / dt
+def steps_per_period(control_dt: float, plant_dt: float) -> int | None:
+    """How many plant steps of ``plant_dt`` make one control period ``control_dt`` (None when it
+    is not a whole number >= 1: the plant integrates whole steps per period)."""
+    ratio = control_dt / plant_dt
     m = round(ratio)
     return m if m >= 1 and abs(ratio - m) <= 1e-9 * ratio else None
 
@@ -46,8 +46,9 @@ def torque_box(limit, n: int) -> np.ndarray:
 class RunSpec:
     """The settings of one run.
 
-    dt: the plant's integration step (s); control_dt: the controller's period, an integer
-    multiple of dt (None: dt); t_final: horizon (s); q0, dq0: initial state.
+    plant_dt: the plant's integration step (s, config key ``sim.dt``); control_dt: the
+    controller's period (``sim.control_dt``), an integer multiple of plant_dt (None: plant_dt;
+    always a number once built); t_final: horizon (s); q0, dq0: initial state.
     torque_limit: the actuator's box |tau_i| <= torque_limit[i] (None: unlimited); the law's
     command is logged as ``tau_cmd``, the applied torque as ``tau``.
     max_abs_state, max_abs_torque: a run whose |q|, |dq| or |tau| exceed these (or turn
@@ -60,7 +61,7 @@ class RunSpec:
     see every sample (:attr:`fosmc.result.Result.full`).
     """
 
-    dt: float
+    plant_dt: float
     t_final: float
     q0: tuple[float, ...]
     dq0: tuple[float, ...]
@@ -80,7 +81,7 @@ class RunSpec:
     velocity_cutoff: float | None = None
 
     def __post_init__(self) -> None:
-        for name, v in (("sim.dt", self.dt), ("sim.t_final", self.t_final), ("sim.max_abs_state", self.max_abs_state),
+        for name, v in (("sim.dt", self.plant_dt), ("sim.t_final", self.t_final), ("sim.max_abs_state", self.max_abs_state),
                         ("sim.max_abs_torque", self.max_abs_torque)):
             if not (isinstance(v, (int, float)) and v > 0 and (math.isfinite(v) or name.startswith("sim.max"))):
                 raise OptionError(name, v, "> 0")
@@ -93,10 +94,10 @@ class RunSpec:
             raise OptionError("sim.noise_seed", self.noise_seed, "an integer >= 0")
         if self.control_dt is not None:
             c = self.control_dt
-            if not (isinstance(c, (int, float)) and math.isfinite(c) and steps_per_period(c, self.dt)):
-                raise OptionError("sim.control_dt", c, f"an integer multiple of sim.dt = {self.dt:g} s",
-                                  reason=f"is not an integer multiple (>= 1) of sim.dt = {self.dt:g} s: the plant "
-                                         "integrates whole steps per control period")
+            if not (isinstance(c, (int, float)) and math.isfinite(c) and steps_per_period(c, self.plant_dt)):
+                raise OptionError("sim.control_dt", c, f"an integer multiple of sim.dt = {self.plant_dt:g} s",
+                                  reason=f"is not an integer multiple (>= 1) of sim.dt = {self.plant_dt:g} s: the "
+                                         "plant integrates whole steps per control period")
         if self.torque_limit is not None:
             values = tuple(float(v) for v in self.torque_limit)
             torque_box(values, len(values))  # every value > 0
@@ -117,23 +118,19 @@ class RunSpec:
             raise OptionError("sensor.velocity_cutoff", c, "> 0 (Hz), with sensor.velocity = 'difference'")
         if self.disturbance_hold not in HOLDS:
             raise OptionError("disturbance.hold", self.disturbance_hold, f"one of {HOLDS}")
+        object.__setattr__(self, "control_dt", self.plant_dt if self.control_dt is None else float(self.control_dt))
         object.__setattr__(self, "q0", tuple(float(v) for v in self.q0))
         object.__setattr__(self, "dq0", tuple(float(v) for v in self.dq0))
 
     @property
-    def period(self) -> float:
-        """The controller's period h_c (control_dt, or dt)."""
-        return self.dt if self.control_dt is None else float(self.control_dt)
-
-    @property
     def control_every(self) -> int:
         """m: plant integration steps per control period."""
-        return 1 if self.control_dt is None else steps_per_period(self.control_dt, self.dt)
+        return steps_per_period(self.control_dt, self.plant_dt)
 
     @property
     def steps(self) -> int:
-        """N: the run has control samples t_k = k h_c for k = 0 .. N."""
-        return int(round(self.t_final / self.period))
+        """N: the run has control samples t_k = k control_dt for k = 0 .. N."""
+        return int(round(self.t_final / self.control_dt))
 
     def limits(self, n: int) -> np.ndarray:
         """The torque box as n per-joint limits (infinite when there is none)."""
@@ -154,33 +151,38 @@ class RunSpec:
         return self.delay == 0 and self.q_resolution == 0 and self.velocity == "true"
 
     def loop_params(self) -> np.ndarray:
-        """The loop's sensor and actuator settings (engines.step.LOOP_* layout): [1 when the
-        sensor is not exact, delay, q_resolution, 1 for differenced velocity, the low-pass
-        coefficient (1: none), rate_limit * control period (inf: none)]."""
-        h = self.period
+        """The loop's settings, the vector ``lp`` (layout :class:`fosmc.engines.bundles.LoopParam`)."""
+        from .engines.bundles import LoopParam  # not at import: reading a config imports no engine
+
+        h = self.control_dt
         alpha = 1.0 if self.velocity_cutoff is None else -math.expm1(-2 * math.pi * self.velocity_cutoff * h)
-        rate = math.inf if self.rate_limit is None else self.rate_limit * h
-        return np.array([float(not self.exact_sensor), self.delay, self.q_resolution,
-                         float(self.velocity == "difference"), alpha, rate])
+        values = {
+            LoopParam.REAL_SENSOR: float(not self.exact_sensor), LoopParam.DELAY: self.delay,
+            LoopParam.Q_RESOLUTION: self.q_resolution, LoopParam.DIFFERENCE: float(self.velocity == "difference"),
+            LoopParam.ALPHA: alpha, LoopParam.RATE: math.inf if self.rate_limit is None else self.rate_limit * h,
+            LoopParam.PERIOD: h, LoopParam.MAX_STATE: self.max_abs_state, LoopParam.MAX_TAU: self.max_abs_torque,
+        }
+        return np.array([float(values[k]) for k in LoopParam])
 
     def loop_state(self, n: int) -> np.ndarray:
-        """The loop's own state, carried across chunks: [the last applied torque (n), the last
-        measured q (n), the filtered velocity (n), samples sensed, the delay line of (q, dq)
-        measurements ((delay + 1) x 2n)]."""
-        return np.zeros(3 * n + 1 + (self.delay + 1) * 2 * n)
+        """The loop's own state, carried across chunks (layout
+        :data:`fosmc.engines.bundles.LOOP_STATE`; its delay line holds delay + 1 measurements)."""
+        from .engines.bundles import LOOP_STATE
+
+        return np.zeros(LOOP_STATE.size(n, rest=(self.delay + 1) * 2 * n))
 
 
 @dataclass(frozen=True)
 class Scenario:
     """Everything one run needs: plant (the true dynamics), controller (built on its nominal
-    model), reference, disturbance and the run's settings; ``config`` is the config it was
+    model), reference, disturbance and the run's settings (``spec``); ``config`` is the config it was
     built from, if any (recorded in the result)."""
 
     plant: Any
     controller: Any
     reference: Any
     disturbance: Any
-    run: RunSpec
+    spec: RunSpec
     config: Any = field(default=None, repr=False)
 
     @property

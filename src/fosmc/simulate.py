@@ -1,7 +1,8 @@
 """The one fixed-step sampled-data loop: ``simulate(scenario, *, engine, progress) -> Result``.
 
-At every sample t_k = k dt the controller reads (q_k, dq_k) (plus measurement noise, if any)
-and the reference, computes tau_k, and the plant advances over [t_k, t_k + dt] by RK4 with tau_k
+At every sample t_k = k control_dt the controller reads (q_k, dq_k) (plus measurement noise, if
+any) and the reference, computes tau_k, and the plant advances over [t_k, t_k + control_dt] in
+steps of plant_dt by RK4 with tau_k
 held (zero-order hold) and tau_d at the RK4 stage times (or held, see ``disturbance_hold``).
 The controller also runs at the last sample so that every signal has K = N + 1 samples.
 
@@ -29,6 +30,7 @@ from typing import Callable
 import numpy as np
 
 from .controllers.layout import io_size
+from .engines.bundles import Chain, Inputs, LawArrays, LoopSettings, Logs, Models, Scratch, scratch
 from .errors import ConfigError, DivergenceError, OptionError, ShapeError, StepSizeWarning
 from .models.base import compiled_form_of
 from .references import PRECOMPUTED
@@ -107,12 +109,12 @@ def simulate(scenario: Scenario, *, engine: str = "auto", progress: Callable[[fl
 
     Raises :class:`~fosmc.errors.DivergenceError` (with ``.result`` holding everything computed
     so far) when q, dq, tau or s becomes non-finite, or |q|, |dq| exceed
-    ``scenario.run.max_abs_state`` or |tau| exceeds ``max_abs_torque``. Warns
+    ``scenario.spec.max_abs_state`` or |tau| exceeds ``max_abs_torque``. Warns
     (:class:`~fosmc.errors.StepSizeWarning`) when the step is in the region where the
     controller's sampled loop is known to ring or diverge. ``progress`` is called with the
     completed fraction about every 2 % of the run. ``engine``: see the module docstring.
     """
-    sc, spec = scenario, scenario.run
+    sc, spec = scenario, scenario.spec
     if engine not in ENGINES:
         raise OptionError("engine", engine, f"one of {ENGINES}")
     ctrl = sc.controller
@@ -123,7 +125,7 @@ def simulate(scenario: Scenario, *, engine: str = "auto", progress: Callable[[fl
         raise OptionError("engine", engine, "one of ('auto', 'python') for this scenario",
                           reason=f"is not possible here: {reason} (the compiled engine needs a plant and a nominal "
                                  "model with a compiled form; use 'auto' or 'python')")
-    n, dt, N = ctrl.n, spec.period, spec.steps
+    n, control_dt, N = ctrl.n, spec.control_dt, spec.steps
     q0, dq0 = np.asarray(spec.q0, dtype=float), np.asarray(spec.dq0, dtype=float)
     for name, v in (("initial.q0", q0), ("initial.dq0", dq0)):
         if v.shape != (n,):
@@ -133,7 +135,7 @@ def simulate(scenario: Scenario, *, engine: str = "auto", progress: Callable[[fl
     thinned = spec.log_every > 1 and use_compiled
     check_memory(spec, n, thinned=thinned)
     notes = []
-    if message := ctrl.step_size_check(dt):  # the controller's period
+    if message := ctrl.step_size_check(control_dt):
         warnings.warn(message, StepSizeWarning, stacklevel=2)
         notes.append(message)
     if sc.config is not None:
@@ -142,8 +144,8 @@ def simulate(scenario: Scenario, *, engine: str = "auto", progress: Callable[[fl
     hold_code = ("stage", "step").index(hold)
     cfg = sc.config
     info = RunInfo(
-        status="ok", label=ctrl.label, engine="compiled" if use_compiled else "python", dt=spec.dt,
-        control_dt=dt, t_final=N * dt, torque_limit=None if spec.torque_limit is None else tuple(spec.limits(n)),
+        status="ok", label=ctrl.label, engine="compiled" if use_compiled else "python",
+        plant_dt=spec.plant_dt, control_dt=control_dt, t_final=N * control_dt, torque_limit=None if spec.torque_limit is None else tuple(spec.limits(n)),
         n_joints=n, disturbance_hold=hold, noise_q=spec.noise_q, noise_dq=spec.noise_dq,
         seed=None if cfg is None else cfg.seed, t1_bound=ctrl.t1_bound(),
         joint_names=_joint_names(sc),
@@ -213,7 +215,8 @@ def check_memory(spec, n: int, *, thinned: bool | None = None) -> None:
         return
     gib = 2**30
     raise ConfigError(
-        f"sim.t_final = {spec.t_final:g} s at sim.dt = {spec.period:g} s is {spec.steps:,} steps: the run needs about "
+        f"sim.t_final = {spec.t_final:g} s at a control period of {spec.control_dt:g} s is {spec.steps:,} steps: the run "
+        f"needs about "
         f"{need / gib:.3g} GiB, and {have / gib:.3g} GiB is available. Shorten sim.t_final, raise sim.dt, or keep "
         f"every K-th sample with sim.log_every = K (fosmc run --log-every K); the metrics still use every sample, "
         f"so about {memory_estimate(spec, n, thinned=True) / gib:.3g} GiB is the least this run can take at "
@@ -229,8 +232,8 @@ def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, inf
     of a full-resolution run: the chunks continue one another's state exactly."""
     from .engines.compiled import closed_loop
 
-    ctrl, spec = sc.controller, sc.run
-    h, m, K = spec.period, spec.control_every, N + 1
+    ctrl, spec = sc.controller, sc.spec
+    h, m, K = spec.control_dt, spec.control_every, N + 1
     keep = thin_index(K, spec.log_every)
     t = np.arange(K) * h
     e1, tau, xi = np.empty((K, n)), np.empty((K, n)), np.empty((K, 3))
@@ -241,9 +244,9 @@ def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, inf
     rows = min(CHUNK, N) + 1
     buf = {name: np.empty((rows, n)) for name in logs}
     buf["q"][0], buf["dq"][0] = q0, dq0
-    S, X = ctrl.init_state().S, np.zeros(io_size(n))
-    codes, handles, bounds, limit, p_plant, p_nominal, scratch = _loop_constants(sc, hold, inp.ref_kind)
-    lp, ls = spec.loop_params(), spec.loop_state(n)
+    settings, models, work = _loop_bundles(sc, hold, inp.ref_kind)
+    law = LawArrays(ctrl.P, ctrl.L, ctrl.init_state().S, np.zeros(io_size(n)))
+    chain = Chain(spec.limits(n), spec.loop_params(), spec.loop_state(n))
     status = np.zeros(4, dtype=np.int64)
     empty = np.empty((0, n))
     k0 = 0
@@ -259,10 +262,10 @@ def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, inf
             qd, dqd, ddqd = ref[0][k0 : k1 + 1], ref[1][k0 : k1 + 1], ref[2][k0 : k1 + 1]
         nq = noise_q[k0 : k1 + 1] if noise_q.shape[0] else empty
         ndq = noise_dq[k0 : k1 + 1] if noise_dq.shape[0] else empty
-        closed_loop(0, r if last else r - 1, k0, h, spec.dt, m, codes, handles, bounds, limit, lp, ls, p_plant, p_nominal,
-                    inp.rp, ctrl.P, ctrl.L, S, X, *scratch, td_all[2 * m * k0 : 2 * m * k1 + 1], nq, ndq, v["q"],
-                    v["dq"], qd, dqd, ddqd, e1[k0 : k1 + 1], tau[k0 : k1 + 1], tau_cmd[k0 : k1 + 1], v["s"], v["e2"],
-                    xi[k0 : k1 + 1], status)
+        inputs = Inputs(inp.rp, td_all[2 * m * k0 : 2 * m * k1 + 1], nq, ndq)
+        chunk_logs = Logs(v["q"], v["dq"], qd, dqd, ddqd, e1[k0 : k1 + 1], tau[k0 : k1 + 1], tau_cmd[k0 : k1 + 1],
+                          v["s"], v["e2"], xi[k0 : k1 + 1])
+        closed_loop((0, r if last else r - 1, k0), settings, law, chain, models, inputs, chunk_logs, work, status)
         chunk = {**v, "qd": qd, "dqd": dqd}  # this chunk's rows of every thinned log
         end = k0 + int(status[1]) if status[0] else (k1 if last else k1 - 1)  # last sample written
         sel = keep[(keep >= k0) & (keep <= end)]
@@ -270,7 +273,8 @@ def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, inf
         for name in logs:
             logs[name][at] = chunk[name][sel - k0]
         if status[0]:
-            raise _thinned_divergence(chunk, e1, tau, tau_cmd, xi, t, td_all, keep, logs, status, k0, info, spec)
+            every = {"t": t, "e1": e1, "tau": tau, "xi": xi, "tau_cmd": tau_cmd}
+            raise _thinned_divergence(chunk, every, td_all, keep, logs, status, k0, info, spec)
         if last:
             break
         buf["q"][0], buf["dq"][0] = buf["q"][r - 1], buf["dq"][r - 1]
@@ -279,29 +283,23 @@ def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, inf
             progress(k0 / K)
     if progress is not None:
         progress(1.0)
-    return Result(t[keep], logs["q"], logs["dq"], logs["qd"], logs["dqd"], e1[keep], tau[keep], td_all[2 * m * keep],
-                  logs["s"], logs["e2"], xi[keep], info, full=MetricSignals(t, e1, tau, xi, tau_cmd),
-                  tau_cmd=None if tau_cmd is tau else tau_cmd[keep])
+    return _assemble(keep, {"t": t, "e1": e1, "tau": tau, "xi": xi, "tau_cmd": tau_cmd}, logs, td_all[2 * m * keep],
+                     info, full=MetricSignals(t, e1, tau, xi, tau_cmd))
 
 
-def _thinned_divergence(chunk, e1, tau, tau_cmd, xi, t, td_all, keep, logs, status, k0, info, spec):
+def _thinned_divergence(chunk: dict, every: dict, td_all, keep, logs: dict, status, k0: int, info: RunInfo,
+                        spec) -> DivergenceError:
     """The DivergenceError of a thinned run: the kept rows up to the offending sample (always
-    kept) and the metric signals up to it."""
+    kept) and the metric signals (``every``: t, e1, tau, xi, tau_cmd at every sample) up to it."""
     k = int(status[1])
     g = k0 + k
-    local = {"tau": tau_cmd[k0:], "s": chunk["s"], "q": chunk["q"], "dq": chunk["dq"]}
-    msg, name, i = _divergence_message(status, local, t[g], g, spec)
     rows = keep[keep < g]
-    part = {name_: np.concatenate([logs[name_][: rows.size], chunk[name_][k : k + 1]]) for name_ in logs}
+    part = {name: np.concatenate([logs[name][: rows.size], chunk[name][k : k + 1]]) for name in logs}
     idx = np.r_[rows, g]
-    from dataclasses import replace
-
-    full = MetricSignals(t[: g + 1], e1[: g + 1], tau[: g + 1], xi[: g + 1], tau_cmd[: g + 1])
-    result = Result(t[idx], part["q"], part["dq"], part["qd"], part["dqd"], e1[idx], tau[idx],
-                    td_all[2 * spec.control_every * idx], part["s"], part["e2"], xi[idx],
-                    replace(info, status="diverged", message=msg), full=full,
-                    tau_cmd=None if tau_cmd is tau else tau_cmd[idx])
-    return DivergenceError(msg, time=float(t[g]), signal=f"{name}[{i}]", result=result)
+    full = MetricSignals(*(every[name][: g + 1] for name in ("t", "e1", "tau", "xi", "tau_cmd")))
+    local = {"tau": every["tau_cmd"][k0:], "s": chunk["s"], "q": chunk["q"], "dq": chunk["dq"]}
+    return _diverged(status, local, every["t"][g], g, spec, info,
+                     lambda inf: _assemble(idx, every, part, td_all[2 * spec.control_every * idx], inf, full=full))
 
 
 _SAMPLES: OrderedDict[bytes, np.ndarray] = OrderedDict()  # the last disturbance samples, by value
@@ -309,8 +307,8 @@ _SAMPLES_LOCK = threading.Lock()
 _SAMPLES_BYTES = 64 * 2**20
 
 
-def disturbance_samples(disturbance, N: int, dt: float) -> np.ndarray:
-    """tau_d at t_k and t_k + dt/2 for k = 0 .. N, shape (2N + 1, n), read-only.
+def disturbance_samples(disturbance, N: int, plant_dt: float) -> np.ndarray:
+    """tau_d at t_k and t_k + plant_dt/2 for k = 0 .. N (plant steps), shape (2N + 1, n), read-only.
 
     Every run of a batch or a study on the same grid has the same disturbance, and evaluating it
     is an eighth of a paper run (600,000 sines), so the latest samples are kept by value (up to
@@ -318,12 +316,12 @@ def disturbance_samples(disturbance, N: int, dt: float) -> np.ndarray:
     each time."""
     key = None
     if hasattr(disturbance, "packed"):
-        key = np.concatenate([disturbance.packed(), [N, dt]]).tobytes()
+        key = np.concatenate([disturbance.packed(), [N, plant_dt]]).tobytes()
         with _SAMPLES_LOCK:
             if (hit := _SAMPLES.get(key)) is not None:
                 _SAMPLES.move_to_end(key)
                 return hit
-    td = np.ascontiguousarray(disturbance.evaluate(np.arange(2 * N + 1) * (dt / 2)), dtype=float)
+    td = np.ascontiguousarray(disturbance.evaluate(np.arange(2 * N + 1) * (plant_dt / 2)), dtype=float)
     td.setflags(write=False)
     if key is not None and td.nbytes <= _SAMPLES_BYTES:
         with _SAMPLES_LOCK:
@@ -342,7 +340,7 @@ def _joint_names(sc: Scenario) -> tuple[str, ...]:
 @dataclass(frozen=True, eq=False)
 class LoopInputs:
     """What a run reads at every sample, whole-run long: the reference (compiled: ``kind`` and
-    parameters, evaluated in the loop; else its samples ``ref``), tau_d at t_k and t_k + dt/2,
+    parameters, evaluated in the loop; else its samples ``ref``), tau_d at the start and middle of every plant step,
     and the measurement noise ((0, n) without)."""
 
     ref_kind: int
@@ -354,7 +352,7 @@ class LoopInputs:
 
 
 def _inputs(sc: Scenario, N: int, n: int, t: np.ndarray) -> LoopInputs:
-    spec = sc.run
+    spec = sc.spec
     if hasattr(sc.reference, "packed"):
         ref_kind, rp = sc.reference.packed()
         rp, ref, ref_n = np.ascontiguousarray(rp, dtype=float), None, sc.reference.n
@@ -363,7 +361,7 @@ def _inputs(sc: Scenario, N: int, n: int, t: np.ndarray) -> LoopInputs:
         ref = sample_reference(sc.reference, t)
         ref_n = ref[0].shape[1]
     steps = N * spec.control_every  # the plant's integration steps
-    td_all = disturbance_samples(sc.disturbance, steps, spec.dt)
+    td_all = disturbance_samples(sc.disturbance, steps, spec.plant_dt)
     if ref_n != n or td_all.shape != (2 * steps + 1, n):
         raise ShapeError(f"reference and disturbance must have {n} joints, like the controller")
     if spec.noisy:
@@ -376,7 +374,7 @@ def _inputs(sc: Scenario, N: int, n: int, t: np.ndarray) -> LoopInputs:
 
 
 def _arrays(sc: Scenario, N: int, n: int, q0, dq0) -> LoopArrays:
-    t = np.arange(N + 1) * sc.run.period
+    t = np.arange(N + 1) * sc.spec.control_dt
     inp = _inputs(sc, N, n, t)
     if inp.ref is None:
         qd, dqd, ddqd = np.empty((N + 1, n)), np.empty((N + 1, n)), np.empty((0, n))
@@ -387,65 +385,81 @@ def _arrays(sc: Scenario, N: int, n: int, q0, dq0) -> LoopArrays:
     # every row up to a stop is written by the loop (a result never shows the rows after it)
     empty = lambda cols: np.empty((N + 1, cols))  # noqa: E731
     tau = empty(n)
-    tau_cmd = empty(n) if sc.run.actuated else tau  # without a box the command is the torque
+    tau_cmd = empty(n) if sc.spec.actuated else tau  # without a box the command is the torque
     return LoopArrays(t, inp.ref_kind, inp.rp, qd, dqd, ddqd, empty(n), inp.td_all, inp.noise_q, inp.noise_dq, q, dq,
                       tau, tau_cmd, empty(n), empty(n), empty(3), sc.controller.init_state().S, np.zeros(io_size(n)),
-                      sc.run.limits(n), sc.run.loop_params(), sc.run.loop_state(n))
+                      sc.spec.limits(n), sc.spec.loop_params(), sc.spec.loop_state(n))
 
 
-def _loop_constants(sc: Scenario, hold: int, ref_kind: int) -> tuple:
-    """The compiled loop's arguments that do not change during a run: codes, handles, bounds,
-    the torque box, the models' parameters and the scratch arrays."""
-    from ._jit import handle_array
-
-    ctrl, spec, n = sc.controller, sc.run, sc.controller.n
+def _loop_bundles(sc: Scenario, hold: int, ref_kind: int) -> tuple[LoopSettings, Models, Scratch]:
+    """The compiled loop's bundles that do not change during a run: its codes and handles, the
+    models' parameters and the plant step's scratch."""
+    ctrl, spec, n = sc.controller, sc.spec, sc.controller.n
     plant, nominal = compiled_form_of(sc.plant), compiled_form_of(ctrl.nominal)
-    codes = np.array([plant.code, nominal.code, hold, ref_kind, int(spec.actuated)], dtype=np.int64)
-    handles = handle_array([ctrl.handle, plant.handle, nominal.handle])
-    bounds = np.array([spec.max_abs_state, spec.max_abs_torque], dtype=float)
-    scratch = (np.empty((8, n)), np.empty((n, n)), np.empty((3, n)), np.empty((4, n)))
-    return codes, handles, bounds, spec.limits(n), plant.params, nominal.params, scratch
+    settings = LoopSettings(hp=float(spec.plant_dt), m=int(spec.control_every), plant_code=int(plant.code),
+                            nominal_code=int(nominal.code), hold=int(hold), ref_kind=int(ref_kind),
+                            boxed=bool(spec.actuated), law=ctrl.handle, plant_mass_bias=plant.handle,
+                            nominal_mass_bias=nominal.handle)
+    return settings, Models(plant.params, nominal.params), scratch(n)
 
 
 def _run_compiled(sc: Scenario, a: LoopArrays, hold: int, status: np.ndarray, progress) -> None:
     from .engines.compiled import closed_loop
 
-    ctrl, spec = sc.controller, sc.run
-    codes, handles, bounds, limit, p_plant, p_nominal, scratch = _loop_constants(sc, hold, a.ref_kind)
+    ctrl = sc.controller
+    settings, models, work = _loop_bundles(sc, hold, a.ref_kind)
+    law, chain = LawArrays(ctrl.P, ctrl.L, a.S, a.X), Chain(a.limit, a.lp, a.ls)
+    inputs = Inputs(a.rp, a.td_all, a.noise_q, a.noise_dq)
+    logs = Logs(a.q, a.dq, a.qd, a.dqd, a.ddqd, a.e1, a.tau, a.tau_cmd, a.s, a.e2, a.xi)
     K = a.q.shape[0]
     # without progress reports the loop runs in one call; with them, in chunks of 2 %
     every = K if progress is None else max((K - 1) // 50, 1)
     for k0 in range(0, K, every):
         if progress is not None:
             progress(k0 / K)
-        closed_loop(k0, min(k0 + every, K), 0, spec.period, spec.dt, spec.control_every, codes, handles, bounds, limit,
-                    a.lp, a.ls, p_plant, p_nominal, a.rp, ctrl.P, ctrl.L, a.S, a.X, *scratch, a.td_all, a.noise_q, a.noise_dq,
-                    a.q, a.dq, a.qd, a.dqd, a.ddqd, a.e1, a.tau, a.tau_cmd, a.s, a.e2, a.xi, status)
+        closed_loop((k0, min(k0 + every, K), 0), settings, law, chain, models, inputs, logs, work, status)
         if status[0]:
             return
 
 
+def _assemble(rows, every_sample: dict, logged: dict, tau_d: np.ndarray, info: RunInfo,
+              full: MetricSignals | None = None) -> Result:
+    """The one place a Result is made from a run: ``rows`` (an index or a slice) of the signals
+    logged at every sample (t, e1, tau, xi, tau_cmd: tau itself without a box), and the signals
+    ``logged`` already at those rows (q, dq, qd, dqd, s, e2)."""
+    a, tau_cmd = every_sample, every_sample["tau_cmd"]
+    return Result(t=a["t"][rows], q=logged["q"], dq=logged["dq"], qd=logged["qd"], dqd=logged["dqd"],
+                  e1=a["e1"][rows], tau=a["tau"][rows], tau_d=tau_d, s=logged["s"], e2=logged["e2"], xi=a["xi"][rows],
+                  info=info, full=full, tau_cmd=None if tau_cmd is a["tau"] else tau_cmd[rows])
+
+
 def _result(a: LoopArrays, k_end: int, info: RunInfo, m: int = 1) -> Result:
-    return Result(a.t[:k_end], a.q[:k_end], a.dq[:k_end], a.qd[:k_end], a.dqd[:k_end], a.e1[:k_end], a.tau[:k_end],
-                  a.td_all[: 2 * m * (k_end - 1) + 1 : 2 * m], a.s[:k_end], a.e2[:k_end], a.xi[:k_end], info,
-                  tau_cmd=None if a.tau_cmd is a.tau else a.tau_cmd[:k_end])
+    rows = slice(0, k_end)
+    return _assemble(rows, {"t": a.t, "e1": a.e1, "tau": a.tau, "xi": a.xi, "tau_cmd": a.tau_cmd},
+                     {name: getattr(a, name)[rows] for name in ("q", "dq", "qd", "dqd", "s", "e2")},
+                     a.td_all[: 2 * m * (k_end - 1) + 1 : 2 * m], info)
 
 
-def _divergence_message(status: np.ndarray, arrays: dict, t_k: float, step: int, spec) -> tuple[str, str, int]:
+def _diverged(status: np.ndarray, signals: dict, t_k: float, step: int, spec, info: RunInfo,
+              result_of: Callable[[RunInfo], Result]) -> DivergenceError:
+    """The error of a run stopped by ``status``: what crossed which bound, when (``signals``:
+    tau_cmd, s, q, dq with row status[1] the offending one), and the partial result that
+    ``result_of`` makes with the run's info marked diverged."""
+    from dataclasses import replace
+
     from .engines.step import SIGNAL_NAMES
 
     k, code, i = int(status[1]), int(status[2]), int(status[3])
     name = SIGNAL_NAMES[code]
-    value = arrays[name][k, i]
+    value = signals[name][k, i]
     bound = {"tau": spec.max_abs_torque, "s": math.inf}.get(name, spec.max_abs_state)
     reason = "is not finite" if not math.isfinite(value) else f"= {value:.4g} exceeds the bound {bound:g}"
-    return f"simulation diverged at t = {t_k:.6g} s (step {step}): {name}[{i}] {reason}", name, i
+    msg = f"simulation diverged at t = {t_k:.6g} s (step {step}): {name}[{i}] {reason}"
+    result = result_of(replace(info, status="diverged", message=msg))
+    return DivergenceError(msg, time=float(t_k), signal=f"{name}[{i}]", result=result)
 
 
 def _divergence(a: LoopArrays, info: RunInfo, status: np.ndarray, spec) -> DivergenceError:
     k = int(status[1])
-    msg, name, i = _divergence_message(status, {"tau": a.tau_cmd, "s": a.s, "q": a.q, "dq": a.dq}, a.t[k], k, spec)
-    from dataclasses import replace
-
-    result = _result(a, k + 1, replace(info, status="diverged", message=msg), spec.control_every)
-    return DivergenceError(msg, time=float(a.t[k]), signal=f"{name}[{i}]", result=result)
+    return _diverged(status, {"tau": a.tau_cmd, "s": a.s, "q": a.q, "dq": a.dq}, a.t[k], k, spec, info,
+                     lambda inf: _result(a, k + 1, inf, spec.control_every))

@@ -35,60 +35,22 @@ from typing import Any, Callable
 from .config import Config
 from .errors import ConfigError, OutputError, StepSizeWarning
 
-# name: (low, high, log) -- inside the open ranges the proofs need (controllers/gains.py)
-# the reference governor of the implicit laws (read with discretization = "implicit" only): from
-# one that holds the reference back to one with no effect inside the box
-GOVERNOR_RANGE = (0.1, 1000.0, True)
-SEARCH_SPACE: dict[str, tuple[float, float, bool]] = {
-    "sigma1": (0.5, 50.0, True), "sigma2": (2.5, 250.0, True), "sigma3": (0.05, 1.0, True),
-    "sigma4": (1.0, 100.0, True), "sigma5": (10.0, 1000.0, True), "mu1": (1.0, 100.0, True),
-    "mu2": (1.0, 100.0, True), "alpha1": (0.5, 0.99, False), "alpha2": (1.01, 1.5, False),
-    "beta": (0.5, 0.999, False), "mu11": (0.5, 0.99, False), "mu22": (1.01, 1.5, False),
-    "gamma1": (0.1, 0.95, False), "gamma2": (1.01, 1.5, False),
-    "governor_acceleration": GOVERNOR_RANGE,
-}
-DEFAULT_PARAMS = ("sigma3", "sigma4", "sigma5", "mu1", "mu2")
-_NO_FRACTIONAL = {k: v for k, v in SEARCH_SPACE.items() if k not in ("sigma3", "beta")}
-# per law: (search space, gains tuned by default); a registered law may declare its own as the
-# class attributes search_space and tuned_by_default
-SPACES: dict[str, tuple[dict[str, tuple[float, float, bool]], tuple[str, ...]]] = {
-    "afoifxtsm": (SEARCH_SPACE, DEFAULT_PARAMS),
-    "foifxtsm": (SEARCH_SPACE, DEFAULT_PARAMS),
-    "fxtsm": (_NO_FRACTIONAL, ("sigma4", "sigma5", "mu1", "mu2")),
-    "ablation": ({k: SEARCH_SPACE[k] for k in ("sigma3", "beta", "mu1", "mu11", "sigma4", "sigma5", "gamma1")},
-                 ("sigma3", "sigma4", "sigma5", "mu1")),
-    "aftfosmc": ({"lam": (1.0, 100.0, True), "gamma": (0.5, 0.99, False), "alpha": (0.5, 0.999, False),
-                  "k1": (10.0, 1000.0, True), "k2": (1.0, 100.0, True), "rho": (0.1, 0.95, False),
-                  "governor_acceleration": GOVERNOR_RANGE},
-                 ("lam", "k1", "k2")),
-    "ctc": ({"ctc_kp": (100.0, 1e5, True), "ctc_kd": (5.0, 500.0, True)}, ("ctc_kp", "ctc_kd")),
-    "smc": ({"smc_lam": (1.0, 100.0, True), "smc_k": (1.0, 300.0, True), "smc_phi": (1e-3, 1.0, True)},
-            ("smc_lam", "smc_k", "smc_phi")),
-    "sta": ({"sta_lam": (1.0, 100.0, True), "sta_k1": (1.0, 100.0, True), "sta_k2": (10.0, 2000.0, True)},
-            ("sta_lam", "sta_k1", "sta_k2")),
-    "asmc": ({"asmc_lam": (1.0, 100.0, True), "asmc_gamma": (1.0, 1e4, True), "asmc_eps": (1e-3, 1.0, True),
-              "asmc_k0": (1.0, 300.0, True), "asmc_phi": (1e-3, 1.0, True)}, ("asmc_lam", "asmc_gamma", "asmc_eps")),
-    "asta": ({"asta_lam": (1.0, 100.0, True), "asta_omega": (1.0, 1e3, True), "asta_mu": (1e-3, 1.0, True),
-              "asta_eps": (0.5, 50.0, True), "asta_alpha0": (1.0, 100.0, True)}, ("asta_lam", "asta_omega", "asta_mu")),
-    "ntsm": ({"ntsm_beta": (1.0, 100.0, True), "ntsm_k": (1.0, 300.0, True), "ntsm_phi": (1e-3, 1.0, True)},
-             ("ntsm_beta", "ntsm_k", "ntsm_phi")),
-}
 TUNING_SEED_BASE = 1_000_000
 AGGREGATES = ("mean", "worst", "cvar")
 
 
 def law_space(kind: str) -> tuple[dict[str, tuple[float, float, bool]], tuple[str, ...]]:
-    """(search space, default tuned gains) of the law ``kind``."""
+    """(search space, gains tuned by default) of the law ``kind``: the class attributes
+    ``search_space`` ({key: (low, high, log)}, inside the ranges the law accepts) and
+    ``tuned_by_default`` that every law declares in its module."""
     from .controllers import registry
 
-    if kind in SPACES:
-        return SPACES[kind]
     law = registry.get(kind)
     space = getattr(law, "search_space", None)
     if not space:
         raise ConfigError(f"tune: controller.kind = {kind!r} declares no search space (give its class the "
                           "attributes search_space = {{key: (low, high, log)}} and tuned_by_default)")
-    return dict(space), tuple(getattr(law, "tuned_by_default", tuple(space)))
+    return dict(space), tuple(getattr(law, "tuned_by_default", ()) or space)
 
 
 @dataclass(frozen=True)

@@ -22,8 +22,9 @@ import numpy as np
 from .._lazy import lazy_module
 from .gains import Adaptation, check_range
 from .fractional_smc import FractionalSMC
-from .implicit import Discretization
+from .implicit import GOVERNOR_RANGE, Discretization
 from .options import ControllerOptions
+from ..slots import field_slots, pack_fields
 
 K = lazy_module("fosmc.controllers.blocks")
 KI = lazy_module("fosmc.controllers.implicit_blocks")
@@ -51,17 +52,26 @@ class AFTFOSMCGains:
         check_range("rho", self.rho, 0.0, 1.0)
 
     def packed(self) -> np.ndarray:
-        return np.array([self.lam, self.gamma, self.alpha, self.k2, self.rho, self.k1])
+        """The gains in field order (AFTFOSMCSlot)."""
+        return pack_fields(self)
+
+
+AFTFOSMCSlot = field_slots(AFTFOSMCGains)  # the kernels read g[AFTFOSMCSlot.LAM], ...
 
 
 def aftfosmc_step(P, L, S, X):
-    """One control step of R-B; gains [lam, gamma, alpha, k2, rho, k1]. e2 does not exist for
+    """One control step of R-B; gains in AFTFOSMCSlot. e2 does not exist for
     this law and is logged as NaN; the Z and G_PREV blocks are unused."""
     n = L[0]
-    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out, e2_out, xi_out = K.io(X, n)
-    (g, eta, h, sw_width, fp, adaptive, sw_code, caputo, code,
-     fstate, fstate_c, _z, _g_prev, xi, x0, counter, work) = K.fractional_smc_blocks(P, L, S)
-    lam, gam, k2, rho_e, k1 = g[0], g[1], g[3], g[4], g[5]
+    io = K.io(X, n)
+    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out = io.q, io.dq, io.qd, io.dqd, io.ddqd, io.M0, io.b0, io.tau, io.s
+    e2_out, xi_out = io.e2, io.xi
+    fb = K.fractional_smc_blocks(P, L, S)
+    g, eta, h, sw_width, fp, adaptive = fb.gains, fb.eta, fb.h, fb.boundary_layer, fb.operator, fb.adaptive
+    sw_code, caputo, code, fstate, fstate_c, xi = fb.switching, fb.caputo, fb.method, fb.frac, fb.frac_caputo, fb.xi
+    x0, counter, work = fb.x0, fb.counter, fb.work
+    G = AFTFOSMCSlot
+    lam, gam, k2, rho_e, k1 = g[G.LAM], g[G.GAMMA], g[G.K2], g[G.RHO], g[G.K1]
     de1, y = work[K.DE1], work[K.E2]
     for i in range(n):
         de1[i] = dq[i] - dqd[i]
@@ -85,11 +95,17 @@ def implicit_aftfosmc_step(P, L, S, X):
     that signal held: it changes at the velocity level, by O(h)); then the same box,
     anti-windup (xi frozen; R-B has no other integrator), adaptation and governor."""
     n = L[0]
-    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out, e2_out, xi_out = K.io(X, n)
-    (g, eta, h, _width, fp, adaptive, _switch, _caputo, code,
-     fstate, _fstate_c, _z, _g_prev, xi, _x0, counter, work) = K.fractional_smc_blocks(P, L, S)
-    ip, limits, gov, saturated, tau_prev, probe, iw = KI.implicit_blocks(P, L, S)
-    lam, gam, k2, rho_e, k1 = g[0], g[1], g[3], g[4], g[5]
+    io = K.io(X, n)
+    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out = io.q, io.dq, io.qd, io.dqd, io.ddqd, io.M0, io.b0, io.tau, io.s
+    e2_out, xi_out = io.e2, io.xi
+    fb = K.fractional_smc_blocks(P, L, S)
+    g, eta, h, fp, adaptive, code, fstate = fb.gains, fb.eta, fb.h, fb.operator, fb.adaptive, fb.method, fb.frac
+    xi, counter, work = fb.xi, fb.counter, fb.work
+    ib = KI.implicit_blocks(P, L, S)
+    ip, limits, gov, saturated, tau_prev = ib.params, ib.limits, ib.governor, ib.saturated, ib.tau_prev
+    probe, iw = ib.probe, ib.work
+    G = AFTFOSMCSlot
+    lam, gam, k2, rho_e, k1 = g[G.LAM], g[G.GAMMA], g[G.K2], g[G.RHO], g[G.K1]
     k = counter[0]
     qr, dqr, ddqr = iw[KI.QR], iw[KI.DQR], iw[KI.DDQR]
     KI.governed_reference(ip[KI.GOV_A], ip[KI.GOV_V], h, k == 0.0, gov, q, dq, qd, dqd, ddqd, qr, dqr, ddqr)
@@ -114,22 +130,29 @@ def implicit_aftfosmc_step(P, L, S, X):
         if abs(si) > hk:
             short = True
         acc[i] = ddqr[i] - ((si - s_next) + lkn * ihat[i] - lk * frac_i[i]) / h
-    KI.finish(M0, b0, acc, tau, ip, limits, tau_prev, iw, saturated, adaptive, eta, h, xi, xi_out, s_out, nq, ndq2,
-              short)
+    boxed = KI.apply_box(M0, b0, acc, tau, ip, limits, tau_prev, iw, saturated, h)
+    KI.adapt(ip, boxed, adaptive, eta, h, xi, xi_out, s_out, nq, ndq2, short)
     counter[0] += 1.0
 
 
 class AFTFOSMC(FractionalSMC):
     kind = "aftfosmc"
     label = "AFTFOSMC (R-B)"
+    source = "a reconstruction (R-B) of the paper's comparison baseline, whose source was not available"
+    search_space = {"lam": (1.0, 100.0, True), "gamma": (0.5, 0.99, False), "alpha": (0.5, 0.999, False),
+                    "k1": (10.0, 1000.0, True), "k2": (1.0, 100.0, True), "rho": (0.1, 0.95, False),
+                    "governor_acceleration": GOVERNOR_RANGE}
+    tuned_by_default = ("lam", "k1", "k2")
+    compare_entries = {"AFTFOSMC explicit": {"controller.discretization": "explicit"},
+                       "AFTFOSMC implicit": {"controller.discretization": "implicit"}}
     kernel = staticmethod(aftfosmc_step)
     implicit_kernel = staticmethod(implicit_aftfosmc_step)
     reads_actuator = True
 
     def __init__(self, nominal, gains: AFTFOSMCGains = AFTFOSMCGains(), adaptation: Adaptation = Adaptation(),
-                 options: ControllerOptions | None = None, *, dt: float, horizon: float,
+                 options: ControllerOptions | None = None, *, control_dt: float, horizon: float,
                  discretization: Discretization | None = None, torque_limit=None, rate_limit: float | None = None):
-        super().__init__(nominal, options, order=gains.alpha, dt=dt, horizon=horizon, discretization=discretization,
+        super().__init__(nominal, options, order=gains.alpha, control_dt=control_dt, horizon=horizon, discretization=discretization,
                          torque_limit=torque_limit, rate_limit=rate_limit)
         self.gains = gains
         self.adaptation = adaptation

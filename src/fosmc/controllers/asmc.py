@@ -27,6 +27,7 @@ import numpy as np
 
 from .._lazy import lazy_module
 from ..errors import GainError
+from ..slots import field_slots
 from .classic import ClassicLaw
 from .gains import check_range
 
@@ -52,19 +53,22 @@ class AdaptiveSMCGains:
         if not self.k0 >= self.k_min:
             raise GainError("k0", self.k0, f"k0 >= k_min (k_min = {self.k_min})")
 
-    def packed(self):
-        return (self.lam, self.gamma, self.eps, self.k_min, self.phi)
+
+AdaptiveSMCSlot = field_slots(AdaptiveSMCGains)  # the kernel reads g[AdaptiveSMCSlot.NAME]
 
 
 def asmc_step(P, L, S, X):
-    """One step of the adaptive boundary-layer sliding mode (module docstring); gains
-    [lam, gamma, eps, k_min, phi]."""
+    """One step of the adaptive boundary-layer sliding mode (module docstring); gains in AdaptiveSMCSlot."""
     n = L[0]
-    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out, e2_out, xi_out = K.io(X, n)
-    g, h, limits, _v, saturated, _tangent, work, counter = C.classic_blocks(P, L, S)
+    io = K.io(X, n)
+    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out = io.q, io.dq, io.qd, io.dqd, io.ddqd, io.M0, io.b0, io.tau, io.s
+    e2_out, xi_out = io.e2, io.xi
+    cb = C.classic_blocks(P, L, S)
+    g, h, limits, saturated, work, counter = cb.gains, cb.h, cb.limits, cb.saturated, cb.work, cb.counter
     k = C.adapted_gain(S, L)
     a, rate = work[0], work[1]
-    lam, gamma, eps, k_min, phi = g[0], g[1], g[2], g[3], g[4]
+    G = AdaptiveSMCSlot
+    lam, gamma, eps, k_min, phi = g[G.LAM], g[G.GAMMA], g[G.EPS], g[G.K_MIN], g[G.PHI]
     for i in range(n):
         e, de = q[i] - qd[i], dq[i] - dqd[i]
         si = de + lam * e
@@ -80,6 +84,11 @@ def asmc_step(P, L, S, X):
 class AdaptiveSlidingMode(ClassicLaw):
     kind = "asmc"
     label = "adaptive sliding mode"
+    source = "Plestan, Shtessel, Brégeault & Poznyak, *Int. J. Control* 83(9), 2010"
+    search_space = {"asmc_lam": (1.0, 100.0, True), "asmc_gamma": (1.0, 1e4, True), "asmc_eps": (1e-3, 1.0, True),
+                    "asmc_k0": (1.0, 300.0, True), "asmc_phi": (1e-3, 1.0, True)}
+    tuned_by_default = ("asmc_lam", "asmc_gamma", "asmc_eps")
+    compare_entries = {"adaptive sliding mode": {}}
     gains_class = AdaptiveSMCGains
     key_prefix = "asmc_"
     kernel = staticmethod(asmc_step)

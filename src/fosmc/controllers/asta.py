@@ -39,6 +39,7 @@ import numpy as np
 from .._lazy import lazy_module
 from ..errors import GainError
 from .gains import check_range
+from ..slots import field_slots
 from .sta import SuperTwisting
 
 K = lazy_module("fosmc.controllers.blocks")
@@ -63,19 +64,22 @@ class AdaptiveSTAGains:
         if not self.alpha0 >= self.alpha_min:
             raise GainError("alpha0", self.alpha0, f"alpha0 >= alpha_min (alpha_min = {self.alpha_min})")
 
-    def packed(self):
-        return (self.lam, self.omega, self.mu, self.eps, self.alpha_min)
+
+AdaptiveSTASlot = field_slots(AdaptiveSTAGains)  # the kernel reads g[AdaptiveSTASlot.NAME]
 
 
 def asta_step(P, L, S, X):
-    """One explicit adaptive super-twisting step (module docstring); gains
-    [lam, omega, mu, eps, alpha_min]."""
+    """One explicit adaptive super-twisting step (module docstring); gains in AdaptiveSTASlot."""
     n = L[0]
-    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out, e2_out, xi_out = K.io(X, n)
-    g, h, limits, v, saturated, _tangent, work, counter = C.classic_blocks(P, L, S)
+    io = K.io(X, n)
+    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out = io.q, io.dq, io.qd, io.dqd, io.ddqd, io.M0, io.b0, io.tau, io.s
+    e2_out, xi_out = io.e2, io.xi
+    cb = C.classic_blocks(P, L, S)
+    g, h, limits, v, saturated, work, counter = cb.gains, cb.h, cb.limits, cb.v, cb.saturated, cb.work, cb.counter
     alpha = C.adapted_gain(S, L)
     a, rate, zeta_of = work[0], work[1], work[2]
-    lam, omega, mu, eps, alpha_min = g[0], g[1], g[2], g[3], g[4]
+    G = AdaptiveSTASlot
+    lam, omega, mu, eps, alpha_min = g[G.LAM], g[G.OMEGA], g[G.MU], g[G.EPS], g[G.ALPHA_MIN]
     for i in range(n):
         e, de = q[i] - qd[i], dq[i] - dqd[i]
         si = de + lam * e
@@ -92,11 +96,16 @@ def asta_step(P, L, S, X):
 def implicit_asta_step(P, L, S, X):
     """One implicit adaptive super-twisting step (module docstring)."""
     n = L[0]
-    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out, e2_out, xi_out = K.io(X, n)
-    g, h, limits, v, saturated, tangent, work, counter = C.classic_blocks(P, L, S)
+    io = K.io(X, n)
+    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out = io.q, io.dq, io.qd, io.dqd, io.ddqd, io.M0, io.b0, io.tau, io.s
+    e2_out, xi_out = io.e2, io.xi
+    cb = C.classic_blocks(P, L, S)
+    g, h, limits, v, saturated, tangent, work = cb.gains, cb.h, cb.limits, cb.v, cb.saturated, cb.tangent, cb.work
+    counter = cb.counter
     alpha = C.adapted_gain(S, L)
     a, rate, zeta_of = work[0], work[1], work[2]
-    lam, omega, mu, eps, alpha_min = g[0], g[1], g[2], g[3], g[4]
+    G = AdaptiveSTASlot
+    lam, omega, mu, eps, alpha_min = g[G.LAM], g[G.OMEGA], g[G.MU], g[G.EPS], g[G.ALPHA_MIN]
     for i in range(n):
         e, de = q[i] - qd[i], dq[i] - dqd[i]
         si = de + lam * e
@@ -116,6 +125,11 @@ class AdaptiveSuperTwisting(SuperTwisting):
 
     kind = "asta"
     label = "adaptive super-twisting"
+    source = "Shtessel, Taleb & Plestan, *Automatica* 48(5), 2012"
+    search_space = {"asta_lam": (1.0, 100.0, True), "asta_omega": (1.0, 1e3, True), "asta_mu": (1e-3, 1.0, True),
+                    "asta_eps": (0.5, 50.0, True), "asta_alpha0": (1.0, 100.0, True)}
+    tuned_by_default = ("asta_lam", "asta_omega", "asta_mu")
+    compare_entries = {"adaptive super-twisting implicit": {"controller.discretization": "implicit"}}
     gains_class = AdaptiveSTAGains
     key_prefix = "asta_"
     kernel = staticmethod(asta_step)

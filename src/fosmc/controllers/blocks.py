@@ -6,11 +6,13 @@ so that reading a config never imports numba.
 Views into the law's vectors (layout: :mod:`fosmc.controllers.layout`):
 
 * ``code(L, i)``, ``param(P, L, i)``, ``state(S, L, i)`` (1-D), ``state2(S, L, i)`` (2-D);
-* ``io(X, n)``: the step's inputs and outputs, one vector laid out as
-  ``[q, dq, qd, dqd, ddqd, M0 (n x n), b0, | tau, s, e2, xi (3)]``: the measured state, the
-  reference sample, the nominal model at the measured state (M0 and b0 = C0 dq + G0), then
-  what the law writes: torque, sliding variable, e2 (NaN for laws without it) and the three
-  robust-gain estimates used (zeros for laws without them).
+* ``io(X, n)``: the step's inputs and outputs (the layout ``IO`` of
+  :mod:`fosmc.controllers.layout`) as named views: ``x.q``, ``x.dq``, ``x.qd``, ``x.dqd``,
+  ``x.ddqd``, ``x.M0`` (n x n), ``x.b0`` (= C0 dq + G0), then what the law writes: ``x.tau``,
+  ``x.s``, ``x.e2`` (NaN for laws without it) and ``x.xi`` (the three robust-gain estimates used,
+  zeros for laws without them);
+* ``fractional_smc_blocks(P, L, S)``: the blocks of the fractional sliding-mode laws, named
+  (``FractionalBlocks``).
 
 Since N = -M0^-1 b0 - qdd_d, every law of the form tau = -M0 [N + w] is computed as
 tau = b0 - M0 (w - qdd_d) (``apply_mass``): no matrix inverse is needed.
@@ -21,12 +23,13 @@ The fractional sliding-mode laws share a scratch matrix of ``WORK_ROWS`` rows (`
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
-from .._jit import kernel, view1, view2
+from .._jit import at, kernel, view1, view2
 from ..fractional.kernels import frac_step
 from ..signed_power import sig, sig_pair, switch  # noqa: F401  (re-exported for the law kernels)
-from .fractional_smc import Codes, Params, State
-from .layout import HEADER
+from .fractional_smc import Codes, Params, State, StepSlot
+from .layout import HEADER, IO_AT, IOViews
 
 WORK_ROWS = 9
 E1, DE1, E2, FI, FD, W, TMP, SHIFT, SHIFT2 = range(WORK_ROWS)
@@ -67,10 +70,12 @@ def state2(S, L, i):
 
 @kernel(inline=True)
 def io(X, n):
-    o = 5 * n + n * n
-    return (view1(X, 0, n), view1(X, n, n), view1(X, 2 * n, n), view1(X, 3 * n, n), view1(X, 4 * n, n),
-            view2(X, 5 * n, n, n), view1(X, o, n), view1(X, o + n, n), view1(X, o + 2 * n, n),
-            view1(X, o + 3 * n, n), view1(X, o + 4 * n, 3))
+    """The slots of X as named views (IOViews)."""
+    A = IO_AT
+    return IOViews(view1(X, at(A.q, n), n), view1(X, at(A.dq, n), n), view1(X, at(A.qd, n), n),
+                   view1(X, at(A.dqd, n), n), view1(X, at(A.ddqd, n), n), view2(X, at(A.M0, n), n, n),
+                   view1(X, at(A.b0, n), n), view1(X, at(A.tau, n), n), view1(X, at(A.s, n), n),
+                   view1(X, at(A.e2, n), n), view1(X, at(A.xi, n), 3))
 
 
 @kernel(inline=True)
@@ -146,14 +151,23 @@ def finish(M0, b0, w, tau, adaptive, eta, h, xi, xi_out, s_out, nq, ndq2, counte
     counter[0] += 1.0
 
 
+# the blocks of the fractional sliding-mode laws' layout (fosmc.controllers.fractional_smc), named:
+# gains, eta (adaptation rates), h (control period), boundary_layer, operator (the RL operator's
+# parameters), adaptive, switching (code), caputo, method (operator code), frac and frac_caputo
+# (operator histories), z, g_prev, xi, x0, counter, work
+FractionalBlocks = namedtuple("FractionalBlocks", (
+    "gains", "eta", "h", "boundary_layer", "operator", "adaptive", "switching", "caputo", "method", "frac",
+    "frac_caputo", "z", "g_prev", "xi", "x0", "counter", "work"))
+
+
 @kernel(inline=True)
 def fractional_smc_blocks(P, L, S):
-    """The blocks of the fractional sliding-mode laws' layout (fosmc.controllers.fractional_smc):
-    (gains, eta, h, boundary layer, operator parameters, adaptive, switching code, caputo,
-    operator code, history, Caputo history, z, g_prev, xi, x0, counter, work)."""
+    """The law's vectors as FractionalBlocks (above)."""
     step = param(P, L, Params.STEP)
-    return (param(P, L, Params.GAINS), param(P, L, Params.ETA), step[0], step[1], param(P, L, Params.FRACTIONAL),
-            code(L, Codes.ADAPTIVE) != 0, code(L, Codes.SWITCHING), code(L, Codes.CAPUTO) != 0, code(L, Codes.METHOD),
-            state2(S, L, State.FRAC), state2(S, L, State.FRAC_CAPUTO), state2(S, L, State.Z),
-            state2(S, L, State.G_PREV), state(S, L, State.XI), state(S, L, State.X0), state(S, L, State.COUNTER),
-            state2(S, L, State.WORK))
+    return FractionalBlocks(
+        param(P, L, Params.GAINS), param(P, L, Params.ETA), step[StepSlot.H], step[StepSlot.BOUNDARY_LAYER],
+        param(P, L, Params.FRACTIONAL),
+        code(L, Codes.ADAPTIVE) != 0, code(L, Codes.SWITCHING), code(L, Codes.CAPUTO) != 0, code(L, Codes.METHOD),
+        state2(S, L, State.FRAC), state2(S, L, State.FRAC_CAPUTO), state2(S, L, State.Z),
+        state2(S, L, State.G_PREV), state(S, L, State.XI), state(S, L, State.X0), state(S, L, State.COUNTER),
+        state2(S, L, State.WORK))

@@ -11,17 +11,17 @@ of joints 1-3 there. Laws without the paper's e2 log NaN there.
 from __future__ import annotations
 
 import enum
-from dataclasses import astuple
 from typing import ClassVar
 
 import numpy as np
 
+from ..slots import pack_fields
 from .implicit import actuator_limits
 from .law import Controller
 
 
 class Params(enum.IntEnum):
-    GAINS = 0  # the gains dataclass's packed() vector, or its fields in order
+    GAINS = 0  # the gains dataclass's fields in order (each law's field_slots enum)
     STEP = 1  # [h]
     LIMITS = 2  # (n,) torque limits, inf where none (read by laws with reads_actuator)
 
@@ -44,9 +44,9 @@ class ClassicLaw(Controller):
     reads_actuator: ClassVar[bool] = False
     adaptive = False
 
-    def __init__(self, nominal, gains=None, *, dt: float, horizon: float, torque_limit=None,
+    def __init__(self, nominal, gains=None, *, control_dt: float, horizon: float, torque_limit=None,
                  rate_limit: float | None = None):
-        super().__init__(nominal, dt=dt, horizon=horizon)
+        super().__init__(nominal, control_dt=control_dt, horizon=horizon)
         self.gains = self.gains_class() if gains is None else gains
         self.torque_limit, self.rate_limit = actuator_limits(torque_limit, rate_limit, self.n)
 
@@ -55,7 +55,7 @@ class ClassicLaw(Controller):
         return {"gains": keys.build(cls.gains_class, key_prefix=cls.key_prefix)}
 
     def parameters(self):
-        return {Params.GAINS: np.array(getattr(self.gains, "packed", lambda: astuple(self.gains))(), dtype=float), Params.STEP: np.array([self.dt]),
+        return {Params.GAINS: pack_fields(self.gains), Params.STEP: np.array([self.control_dt]),
                 Params.LIMITS: self.torque_limit}
 
     def initial_state(self):

@@ -4,18 +4,23 @@
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 from .._jit import kernel
 from .blocks import param, state, state2
 from .classic import Params, State
 
 
+# gains, h (control period), limits (n,), v (n,), saturated (n,), tangent (3, n), work (3, n), counter
+ClassicBlocks = namedtuple("ClassicBlocks", ("gains", "h", "limits", "v", "saturated", "tangent", "work", "counter"))
+
+
 @kernel(inline=True)
 def classic_blocks(P, L, S):
-    """(gains, h, torque limits, v, saturated, tangent, work (3, n), counter)."""
-    return (param(P, L, Params.GAINS), param(P, L, Params.STEP)[0], param(P, L, Params.LIMITS),
-            state(S, L, State.V), state(S, L, State.SATURATED), state2(S, L, State.TANGENT),
-            state2(S, L, State.WORK), state(S, L, State.COUNTER))
+    """The classic laws' blocks as ClassicBlocks (above)."""
+    return ClassicBlocks(param(P, L, Params.GAINS), param(P, L, Params.STEP)[0], param(P, L, Params.LIMITS),
+                         state(S, L, State.V), state(S, L, State.SATURATED), state2(S, L, State.TANGENT),
+                         state2(S, L, State.WORK), state(S, L, State.COUNTER))
 
 
 @kernel(inline=True)

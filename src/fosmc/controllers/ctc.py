@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .._lazy import lazy_module
+from ..slots import field_slots
 from .classic import ClassicLaw
 from .gains import check_range
 
@@ -37,13 +38,20 @@ class CTCGains:
         check_range("kd", self.kd, 0.0)
 
 
+CTCSlot = field_slots(CTCGains)  # the kernel reads g[CTCSlot.NAME]
+
+
 def ctc_step(P, L, S, X):
     """One step of computed torque with PD (module docstring)."""
     n = L[0]
-    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out, e2_out, xi_out = K.io(X, n)
-    g, _h, _limits, _v, _sat, _tangent, work, counter = C.classic_blocks(P, L, S)
+    io = K.io(X, n)
+    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out = io.q, io.dq, io.qd, io.dqd, io.ddqd, io.M0, io.b0, io.tau, io.s
+    e2_out, xi_out = io.e2, io.xi
+    cb = C.classic_blocks(P, L, S)
+    g, work, counter = cb.gains, cb.work, cb.counter
     a = work[0]
-    kp, kd = g[0], g[1]
+    G = CTCSlot
+    kp, kd = g[G.KP], g[G.KD]
     for i in range(n):
         e, de = q[i] - qd[i], dq[i] - dqd[i]
         a[i] = ddqd[i] - kd * de - kp * e
@@ -55,6 +63,10 @@ def ctc_step(P, L, S, X):
 class ComputedTorque(ClassicLaw):
     kind = "ctc"
     label = "computed torque (PD)"
+    source = "Spong, Hutchinson & Vidyasagar, *Robot Modeling and Control*, 2006, §8.3"
+    search_space = {"ctc_kp": (100.0, 1e5, True), "ctc_kd": (5.0, 500.0, True)}
+    tuned_by_default = ("ctc_kp", "ctc_kd")
+    compare_entries = {"computed torque": {}}
     gains_class = CTCGains
     key_prefix = "ctc_"
     kernel = staticmethod(ctc_step)

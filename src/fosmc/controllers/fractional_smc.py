@@ -28,10 +28,15 @@ class Codes(enum.IntEnum):
 class Params(enum.IntEnum):
     GAINS = 0  # SurfaceGains.packed() layout
     ETA = 1
-    STEP = 2  # [h, boundary_layer]
+    STEP = 2  # StepSlot: [h, boundary_layer]
     FRACTIONAL = 3  # the operator design's parameter vector
     IMPLICIT = 4  # implicit_blocks' parameters (empty for the explicit discretisation)
     LIMITS = 5  # (n,) torque limits the implicit law projects onto (empty for the explicit one)
+
+
+class StepSlot(enum.IntEnum):
+    H = 0  # the control period (s)
+    BOUNDARY_LAYER = 1  # controller.boundary_layer
 
 
 class State(enum.IntEnum):
@@ -59,16 +64,16 @@ class FractionalSMC(Controller):
     implicit_kernel = None  # the step of discretization = "implicit", for the laws that have one
     reads_actuator = False  # the builder passes [actuator] torque_limit and rate_limit to the law
 
-    def __init__(self, nominal, options: ControllerOptions | None, *, order: float, dt: float, horizon: float,
+    def __init__(self, nominal, options: ControllerOptions | None, *, order: float, control_dt: float, horizon: float,
                  discretization: Discretization | None = None, torque_limit=None, rate_limit: float | None = None):
         from ..fractional.operator import design
 
-        super().__init__(nominal, dt=dt, horizon=horizon)
+        super().__init__(nominal, control_dt=control_dt, horizon=horizon)
         self.options = options or ControllerOptions()
         self.discretization = discretization or Discretization()
         check_implicit(self.options, self.discretization)
         o = self.options
-        self.operator = design(order, self.dt, self.horizon + 2 * self.dt, method=o.fractional_method,
+        self.operator = design(order, self.control_dt, self.horizon + 2 * self.control_dt, method=o.fractional_method,
                                tolerance=o.soe_tolerance)
         self.torque_limit, self.rate_limit = actuator_limits(torque_limit, rate_limit, self.n)
 
@@ -98,7 +103,8 @@ class FractionalSMC(Controller):
     def parameters(self):
         implicit = self.implicit
         return {Params.GAINS: self._gains_vector(), Params.ETA: self._rates(),
-                Params.STEP: np.array([self.dt, self.options.boundary_layer]), Params.FRACTIONAL: self.operator.params,
+                Params.STEP: np.array([{StepSlot.H: self.control_dt, StepSlot.BOUNDARY_LAYER: self.options.boundary_layer}[k]
+                                       for k in StepSlot]), Params.FRACTIONAL: self.operator.params,
                 Params.IMPLICIT: (self.discretization.packed(self.operator.integral_weight(), self.rate_limit)
                                   if implicit else np.zeros(0)),
                 Params.LIMITS: self.torque_limit if implicit else np.zeros(0)}

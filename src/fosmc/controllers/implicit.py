@@ -60,17 +60,31 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._lazy import lazy_module
 from ..errors import OptionError
+from ..slots import Slot, VectorLayout, fixed
 from .gains import check_range
-
-K = lazy_module("fosmc.controllers.blocks")
-KI = lazy_module("fosmc.controllers.implicit_blocks")
 
 DISCRETIZATIONS = ("explicit", "implicit")
 STARTUPS = ("kick", "ramp")
 PROJECTIONS = ("acceleration", "clip")  # codes of implicit_blocks.ACCELERATION, CLIP
+# the governor's authority as fosmc tune searches it (the governed laws' search spaces): from one
+# that holds the reference back to one with no effect inside the box
+GOVERNOR_RANGE = (0.1, 1000.0, True)
 MATRICES = 15  # rows of State.IWORK before its three n x n matrices (implicit_blocks)
+
+# the Params.IMPLICIT block (Discretization.packed); implicit_blocks reads it by these names
+IMPLICIT_PARAMS = VectorLayout("implicit", (
+    Slot("c_i", fixed(1), "the operator's weight of its newest sample"),
+    Slot("leakage", fixed(1), "adapt_leakage"),
+    Slot("dead_zone", fixed(1), "adapt_dead_zone"),
+    Slot("xi_max", fixed(3), "xi_max"),
+    Slot("ramp", fixed(1), "startup_time with startup = 'ramp', else 0"),
+    Slot("governor_acceleration", fixed(1), "governor_acceleration"),
+    Slot("governor_velocity", fixed(1), "governor_velocity"),
+    Slot("projection", fixed(1), "box_projection (index in PROJECTIONS)"),
+    Slot("anti_windup", fixed(1), "1 with anti_windup"),
+    Slot("rate_limit", fixed(1), "actuator.rate_limit (N m/s, inf: none)"),
+))
 
 
 @dataclass(frozen=True)
@@ -106,11 +120,13 @@ class Discretization:
         return self.discretization == "implicit"
 
     def packed(self, integral_weight: float, rate_limit: float) -> np.ndarray:
-        """The Params.IMPLICIT vector (layout: the constants of implicit_blocks)."""
+        """The Params.IMPLICIT vector (layout IMPLICIT_PARAMS)."""
         ramp = self.startup_time if self.startup == "ramp" else 0.0
-        return np.array([integral_weight, self.adapt_leakage, self.adapt_dead_zone, *self.xi_max, ramp,
-                         self.governor_acceleration, self.governor_velocity, PROJECTIONS.index(self.box_projection),
-                         float(self.anti_windup), rate_limit])
+        return IMPLICIT_PARAMS.pack(0, {
+            "c_i": integral_weight, "leakage": self.adapt_leakage, "dead_zone": self.adapt_dead_zone,
+            "xi_max": self.xi_max, "ramp": ramp, "governor_acceleration": self.governor_acceleration,
+            "governor_velocity": self.governor_velocity, "projection": PROJECTIONS.index(self.box_projection),
+            "anti_windup": float(self.anti_windup), "rate_limit": rate_limit})
 
 
 def check_implicit(options, d: Discretization) -> None:
@@ -132,51 +148,3 @@ def actuator_limits(torque_limit, rate_limit, n: int) -> tuple[np.ndarray, float
 
     rate = math.inf if rate_limit is None else float(rate_limit)
     return torque_box(torque_limit, n), rate
-
-
-def implicit_surface_step(P, L, S, X):
-    """One sample of the semi-implicit integral-surface law (module docstring); gains in the
-    SurfaceGains layout."""
-    n = L[0]
-    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out, e2_out, xi_out = K.io(X, n)
-    (g, eta, h, _width, fp, adaptive, _switch, _caputo, code,
-     fstate, _fstate_c, z, g_prev, xi, _x0, counter, work) = K.fractional_smc_blocks(P, L, S)
-    ip, limits, gov, saturated, tau_prev, probe, iw = KI.implicit_blocks(P, L, S)
-    sigma1, sigma2, sigma3 = g[0], g[1], g[2]
-    alpha1, alpha2 = g[3], g[4]
-    mu1, mu2, mu11, mu22 = g[6], g[7], g[8], g[9]
-    sigma4, sigma5, gamma1, gamma2 = g[10], g[11], g[12], g[13]
-    anti_windup = ip[KI.ANTI_WINDUP] != 0.0
-    k = counter[0]
-    qr, dqr, ddqr = iw[KI.QR], iw[KI.DQR], iw[KI.DDQR]
-    KI.governed_reference(ip[KI.GOV_A], ip[KI.GOV_V], h, k == 0.0, gov, q, dq, qd, dqd, ddqd, qr, dqr, ddqr)
-    e1, de1, e2, dterm = work[K.E1], work[K.DE1], work[K.E2], work[K.SHIFT2]
-    K.surface_errors(q, dq, qr, dqr, mu1, mu2, mu11, mu22, e1, de1, e2, dterm)
-    K.frac_step(code, fp, fstate, e2, work[K.FI], work[K.FD])
-    ihat = iw[KI.IHAT]
-    KI.next_integral(code, fp, fstate, probe, e2, ihat, work[K.TMP])
-    s3, s3n = KI.sigma_ramp(sigma3, ip[KI.RAMP], k, h)
-    frac_i, acc = work[K.FI], work[K.W]
-    rho, nq, ndq2 = K.robust_gain(xi, q, dq)
-    hk = h * rho
-    tangent = iw[KI.TANGENT : KI.TANGENT + 3]
-    b = 1.0 + s3n * ip[KI.C_I]
-    short = False  # some |s_i| > h K: the gain cannot hold s at 0 this step
-    for i in range(n):
-        g1, g2 = K.sig_pair(e2[i], alpha1, alpha2)
-        if k > 0.0 and not (anti_windup and saturated[i] != 0.0):
-            z[0, i] += 0.5 * h * (g_prev[0, i] + g1)
-            z[1, i] += 0.5 * h * (g_prev[1, i] + g2)
-        g_prev[0, i] = g1
-        g_prev[1, i] = g2
-        si = e2[i] + sigma1 * z[0, i] + sigma2 * z[1, i] + s3 * frac_i[i]
-        s_out[i] = si
-        e2_out[i] = e2[i]
-        s_next, _zeta = KI.reaching(si, hk, h * sigma4, h * sigma5, gamma1, gamma2, tangent, i)
-        if abs(si) > hk:
-            short = True
-        delta = -((si - s_next) + h * (sigma1 * g1 + sigma2 * g2) + s3n * ihat[i] - s3 * frac_i[i]) / b
-        acc[i] = delta / h + ddqr[i] - dterm[i]
-    KI.finish(M0, b0, acc, tau, ip, limits, tau_prev, iw, saturated, adaptive, eta, h, xi, xi_out, s_out, nq, ndq2,
-              short)
-    counter[0] += 1.0

@@ -7,29 +7,45 @@ from __future__ import annotations
 
 import math
 
+from collections import namedtuple
+
 from .._jit import kernel
 from ..fractional.kernels import next_integral  # noqa: F401  (re-exported for the law kernel)
 from .blocks import param, state, state2
 from .fractional_smc import Params, State
-from .implicit import MATRICES
+from .implicit import IMPLICIT_PARAMS, MATRICES
 
 # rows of the scratch block State.IWORK; then three n-row matrices (A, M0^-1, H) from MATRICES on
 # (all scratch of one step but TANGENT, three rows kept from step to step by reaching)
 QR, DQR, DDQR, IHAT, TAU_U, LO, HI, D, DNEW, ACTIVE, GRAD, RHS, TANGENT = range(13)
 
-# Params.IMPLICIT
-C_I, LEAK, DEAD_ZONE, XI_MAX, RAMP, GOV_A, GOV_V, PROJECTION, ANTI_WINDUP, RATE = 0, 1, 2, 3, 6, 7, 8, 9, 10, 11
-IMPLICIT_SIZE = 12
+# offsets in Params.IMPLICIT, from its layout
+_at = IMPLICIT_PARAMS.offset
+C_I = _at("c_i", 0)
+LEAK = _at("leakage", 0)
+DEAD_ZONE = _at("dead_zone", 0)
+XI_MAX = _at("xi_max", 0)
+RAMP = _at("ramp", 0)
+GOV_A = _at("governor_acceleration", 0)
+GOV_V = _at("governor_velocity", 0)
+PROJECTION = _at("projection", 0)
+ANTI_WINDUP = _at("anti_windup", 0)
+RATE = _at("rate_limit", 0)
 ACCELERATION, CLIP = 0, 1  # box projections
+
+
+# params (Params.IMPLICIT), limits (n,), governor (2, n), saturated (n,), tau_prev (n,), probe
+# (operator-history scratch), work (State.IWORK)
+ImplicitBlocks = namedtuple("ImplicitBlocks", ("params", "limits", "governor", "saturated", "tau_prev", "probe",
+                                               "work"))
 
 
 @kernel(inline=True)
 def implicit_blocks(P, L, S):
-    """(implicit parameters, torque limits, governor state (2, n), saturated flags, previous
-    torque, probe scratch, work)."""
-    return (param(P, L, Params.IMPLICIT), param(P, L, Params.LIMITS), state2(S, L, State.GOVERNOR),
-            state(S, L, State.SATURATED), state(S, L, State.TAU_PREV), state2(S, L, State.PROBE),
-            state2(S, L, State.IWORK))
+    """The implicit discretisation's blocks as ImplicitBlocks (above)."""
+    return ImplicitBlocks(param(P, L, Params.IMPLICIT), param(P, L, Params.LIMITS), state2(S, L, State.GOVERNOR),
+                          state(S, L, State.SATURATED), state(S, L, State.TAU_PREV), state2(S, L, State.PROBE),
+                          state2(S, L, State.IWORK))
 
 
 @kernel(inline=True)
@@ -331,12 +347,9 @@ def governed_reference(A, V, h, first, gov, q, dq, qd, dqd, ddqd, qr, dqr, ddqr)
 
 
 @kernel(inline=True)
-def finish(M0, b0, acc, tau, ip, limits, tau_prev, w, saturated, adaptive, eta, h, xi, xi_out, s, nq, ndq2, short):
+def apply_box(M0, b0, acc, tau, ip, limits, tau_prev, w, saturated, h):
     """tau_u = b0 + M0 acc projected onto the box (torque limits, and the rate limit around the
-    last torque: the actuator starts at rest, tau_{-1} = 0); log the estimates used, then
-    advance them outside the dead zone (some |s_i| > hK and ||s|| > adapt_dead_zone):
-    xi <- clip((xi + h eta phi ||s||) / (1 + h leakage), 0, xi_max); inside it, and while the
-    box acts (with anti-windup), they are frozen."""
+    last torque: the actuator starts at rest, tau_{-1} = 0); True when the box changed it."""
     n = b0.shape[0]
     tau_u, lo, hi = w[TAU_U], w[LO], w[HI]
     rate = ip[RATE]
@@ -352,6 +365,15 @@ def finish(M0, b0, acc, tau, ip, limits, tau_prev, w, saturated, adaptive, eta, 
     boxed = project_box(M0, n, int(ip[PROJECTION]), w, tau, saturated)
     for i in range(n):
         tau_prev[i] = tau[i]
+    return boxed
+
+
+@kernel(inline=True)
+def adapt(ip, boxed, adaptive, eta, h, xi, xi_out, s, nq, ndq2, short):
+    """Log the estimates used, then advance them outside the dead zone (some |s_i| > hK and
+    ||s|| > adapt_dead_zone): xi <- clip((xi + h eta phi ||s||) / (1 + h leakage), 0, xi_max);
+    inside it, and while the box acts (``boxed``, with anti-windup), they are frozen."""
+    n = s.shape[0]
     for j in range(3):
         xi_out[j] = xi[j]
     if adaptive and not (ip[ANTI_WINDUP] != 0.0 and boxed):

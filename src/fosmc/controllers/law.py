@@ -9,9 +9,11 @@ A law module defines
 * ``from_config(keys)``: how the flat ``[controller]`` table maps onto those dataclasses
   (:class:`~fosmc.controllers.keys.ControllerKeys`), returning the keyword arguments of the
   constructor;
-* the Controller subclass: ``kind`` (the config name), ``label``, ``codes()``,
-  ``parameters()`` and ``initial_state()`` (what its kernel needs, see
-  :mod:`fosmc.controllers.layout`), and ``kernel``: a plain function
+* the Controller subclass: ``kind`` (the config name), ``label``, ``source`` (where the law
+  comes from, for the docs' table of laws), ``codes()``, ``parameters()`` and
+  ``initial_state()`` (what its kernel needs, see :mod:`fosmc.controllers.layout`), what the
+  tools read about it (``search_space`` and ``tuned_by_default`` for ``fosmc tune``,
+  ``compare_entries`` for ``fosmc compare``), and ``kernel``: a plain function
   ``step(P, L, S, X)`` that fosmc compiles with numba on first use. The kernel reads its blocks
   with the views of :mod:`fosmc.controllers.blocks` (reached as ``K.<name>``, a lazily
   imported module, so that the law module itself never imports numba), reads the measured
@@ -32,7 +34,7 @@ from typing import Any, Callable, ClassVar, Mapping
 import numpy as np
 
 from ..errors import OptionError, ShapeError
-from .layout import Layout, io_size
+from .layout import IO, Layout
 
 
 @dataclass(frozen=True)
@@ -63,22 +65,31 @@ class Controller:
 
     kind: ClassVar[str] = ""
     label: ClassVar[str] = ""
+    source: ClassVar[str] = ""  # where the law comes from (the docs' table of laws)
     kernel: ClassVar[Callable[..., None]]
+    # fosmc tune: config key (under [controller]) -> (low, high, log scale), and the keys tuned
+    # when none are named
+    search_space: ClassVar[Mapping[str, tuple[float, float, bool]]] = {}
+    tuned_by_default: ClassVar[tuple[str, ...]] = ()
+    # fosmc compare: leaderboard label -> controller overrides besides controller.kind. Read
+    # from the class itself only (own_attribute), so a subclass does not inherit its parent's
+    # entries.
+    compare_entries: ClassVar[Mapping[str, Mapping[str, Any]]] = {}
 
-    def __init__(self, nominal, *, dt: float, horizon: float):
-        if not (isinstance(dt, (int, float)) and dt > 0 and math.isfinite(dt)):
-            raise OptionError("dt", dt, "a finite step > 0 (s)")
+    def __init__(self, nominal, *, control_dt: float, horizon: float):
+        if not (isinstance(control_dt, (int, float)) and control_dt > 0 and math.isfinite(control_dt)):
+            raise OptionError("control_dt", control_dt, "a finite period > 0 (s)")
         if not (isinstance(horizon, (int, float)) and horizon > 0 and math.isfinite(horizon)):
             raise OptionError("horizon", horizon, "a finite duration > 0 (s)")
         self.nominal = nominal
         self.n = int(nominal.n)
-        self.dt = float(dt)
+        self.control_dt = float(control_dt)
         self.horizon = float(horizon)
 
     # --- what a law provides ----------------------------------------------------------------
     @classmethod
     def from_config(cls, keys) -> dict[str, Any]:
-        """Constructor keyword arguments (besides nominal, dt, horizon) from the config table."""
+        """Constructor keyword arguments (besides nominal, control_dt, horizon) from the config table."""
         raise NotImplementedError
 
     def codes(self) -> Mapping:
@@ -95,8 +106,9 @@ class Controller:
         """Reaching-time bound, where the law has one (fixed-time reaching)."""
         return None
 
-    def step_size_check(self, dt: float) -> str | None:
-        """A message when ``dt`` is in the region where the sampled loop rings or diverges."""
+    def step_size_check(self, control_dt: float) -> str | None:
+        """A message when the control period ``control_dt`` is in the region where the sampled
+        loop rings or diverges."""
         return None
 
     # --- shared -----------------------------------------------------------------------------
@@ -139,18 +151,21 @@ class Controller:
         n = self.n
         if state.layout is not self.layout:
             raise ShapeError("state was not created by this controller's init_state()")
-        X = np.zeros(io_size(n))
-        for i, (name, a) in enumerate((("q", q), ("dq", dq), ("qd", qd), ("dqd", dqd), ("ddqd", ddqd))):
+        X = np.zeros(IO.size(n))
+        x = IO.views(X, n)
+        for name, a in (("q", q), ("dq", dq), ("qd", qd), ("dqd", dqd), ("ddqd", ddqd)):
             a = np.asarray(a, dtype=float)
             if a.shape != (n,):  # the compiled kernels do no bounds checks
                 raise ShapeError(f"{name} must have shape ({n},) for a {n}-joint controller, got {a.shape}")
-            X[i * n : (i + 1) * n] = a
-        o = 5 * n + n * n
-        M0 = X[5 * n : o].reshape(n, n)
-        self.nominal.mass_and_bias(X[:n], X[n : 2 * n], M0, X[o : o + n])
+            x[name][:] = a
+        self.nominal.mass_and_bias(x["q"], x["dq"], x["M0"], x["b0"])
         self.compiled(self.P, self.L, state.S, X)
-        tau, s, e2 = (X[o + (j + 1) * n : o + (j + 2) * n].copy() for j in range(3))
-        return StepOutput(tau, s, e2, X[o + 4 * n : o + 4 * n + 3].copy())
+        return StepOutput(x["tau"].copy(), x["s"].copy(), x["e2"].copy(), x["xi"].copy())
+
+
+def own_attribute(cls: type, name: str, default: Any = None) -> Any:
+    """``name`` as ``cls`` itself defines it (not inherited), else ``default``."""
+    return cls.__dict__.get(name, default)
 
 
 def _kernel_of(cls: type, name: str = "kernel") -> Callable:

@@ -19,10 +19,13 @@ kernel.
 from __future__ import annotations
 
 import enum
+from collections import namedtuple
 from dataclasses import dataclass, field
 from typing import Mapping
 
 import numpy as np
+
+from ..slots import N, N2, Slot, VectorLayout, fixed
 
 HEADER = 4  # n, n_codes, n_params, n_state
 
@@ -90,6 +93,23 @@ class Layout:
         return S[offset : offset + rows * cols].reshape(self._state_shapes[i])
 
 
+IO = VectorLayout("X", (
+    Slot("q", N, "measured joint positions (rad or m)"),
+    Slot("dq", N, "measured joint velocities"),
+    Slot("qd", N, "reference q_d at this sample"),
+    Slot("dqd", N, "reference q_d'"),
+    Slot("ddqd", N, "reference q_d''"),
+    Slot("M0", N2, "nominal mass matrix at the measured state (row-major)", cols="n"),
+    Slot("b0", N, "nominal bias C0 dq + G0 at the measured state"),
+    Slot("tau", N, "written by the law: its torque command (N m)"),
+    Slot("s", N, "written by the law: the sliding variable"),
+    Slot("e2", N, "written by the law: e2 (NaN for laws without it)"),
+    Slot("xi", fixed(3), "written by the law: the three robust-gain estimates used (zeros for laws without them)"),
+), doc="the input/output vector of one law step: what the loop writes before the step, then what the law writes")
+IO_AT = IO.at  # offsets for the kernels: at(IO_AT.tau, n)
+IOViews = namedtuple("IOViews", IO.names)  # what blocks.io returns: one view per slot
+
+
 def io_size(n: int) -> int:
-    """Length of the input/output vector X of an n-joint law (see :mod:`fosmc.controllers.blocks`)."""
-    return 9 * n + n * n + 3
+    """Length of the input/output vector X of an n-joint law (the layout ``IO``)."""
+    return IO.size(n)

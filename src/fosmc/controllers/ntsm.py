@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 from .._lazy import lazy_module
 from ..errors import GainError
+from ..slots import field_slots
 from .classic import ClassicLaw
 from .gains import check_range
 
@@ -43,18 +44,21 @@ class NTSMGains:
         if not 1.0 < self.p / self.q < 2.0:
             raise GainError("p", self.p, f"1 < p/q < 2 (q = {self.q})")
 
-    def packed(self):
-        return (self.beta, self.p / self.q, self.k, self.phi)
+
+NTSMSlot = field_slots(NTSMGains)  # the kernel reads g[NTSMSlot.NAME]
 
 
 def ntsm_step(P, L, S, X):
-    """One step of the nonsingular terminal sliding mode (module docstring); gains
-    [beta, p/q, k, phi]."""
+    """One step of the nonsingular terminal sliding mode (module docstring); gains in NTSMSlot."""
     n = L[0]
-    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out, e2_out, xi_out = K.io(X, n)
-    g, _h, _limits, _v, _sat, _tangent, work, counter = C.classic_blocks(P, L, S)
+    io = K.io(X, n)
+    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out = io.q, io.dq, io.qd, io.dqd, io.ddqd, io.M0, io.b0, io.tau, io.s
+    e2_out, xi_out = io.e2, io.xi
+    cb = C.classic_blocks(P, L, S)
+    g, work, counter = cb.gains, cb.work, cb.counter
     a = work[0]
-    beta, r, k, phi = g[0], g[1], g[2], g[3]
+    G = NTSMSlot
+    beta, r, k, phi = g[G.BETA], g[G.P] / g[G.Q], g[G.K], g[G.PHI]
     for i in range(n):
         e, de = q[i] - qd[i], dq[i] - dqd[i]
         si = e + K.sig(de, r) / beta
@@ -67,6 +71,10 @@ def ntsm_step(P, L, S, X):
 class TerminalSlidingMode(ClassicLaw):
     kind = "ntsm"
     label = "nonsingular terminal sliding mode"
+    source = "Feng, Yu & Man, *Automatica* 38(12), 2002"
+    search_space = {"ntsm_beta": (1.0, 100.0, True), "ntsm_k": (1.0, 300.0, True), "ntsm_phi": (1e-3, 1.0, True)}
+    tuned_by_default = ("ntsm_beta", "ntsm_k", "ntsm_phi")
+    compare_entries = {"terminal sliding mode": {}}
     gains_class = NTSMGains
     key_prefix = "ntsm_"
     kernel = staticmethod(ntsm_step)

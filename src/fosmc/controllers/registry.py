@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import functools
 import importlib
+import sys
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError
@@ -47,6 +49,11 @@ def register(law: type) -> type:
         raise ConfigError(f"controller.kind = {law.kind!r} is already taken by {taken.__module__}.{taken.__name__}")
     _REGISTERED[law.kind] = law
     _keys.cache_clear()
+    module_file = getattr(sys.modules.get(law.__module__), "__file__", None)
+    if module_file:  # its cached kernel inlines fosmc's blocks: drop it when those changed
+        from .._cache_guard import ensure_fresh_law_cache
+
+        ensure_fresh_law_cache(Path(module_file))
     return law
 
 
@@ -96,6 +103,30 @@ def _keys() -> dict[str, LawKeys]:
 
 def law_keys(kind: str) -> LawKeys:
     return _keys()[kind] if kind in kinds() else LawKeys(kind, {})
+
+
+def markdown_table() -> str:
+    """Every known law as a Markdown table (kind, label, source, the gains ``fosmc tune`` tunes
+    by default with their defaults), from the classes themselves: the docs' table of laws
+    (docs/hooks.py)."""
+    rows = ["| `controller.kind` | law | source | tuned by default (default value) |", "|---|---|---|---|"]
+    for kind in kinds():
+        law = get(kind)
+        keys = law_keys(kind).keys
+        tuned = ", ".join(f"`{k}` = {_shown(keys[k].default)}" if k in keys else f"`{k}`"
+                          for k in law.tuned_by_default)
+        rows.append(f"| `{kind}` | {law.label} | {law.source} | {tuned} |")
+    return "\n".join(rows)
+
+
+def _shown(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:g}"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_shown(v) for v in value) + "]"
+    if isinstance(value, str):
+        return f'"{value}"'
+    return str(value).lower() if isinstance(value, bool) else str(value)
 
 
 def all_keys() -> dict[str, Any]:

@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .._lazy import lazy_module
+from ..slots import field_slots
 from .classic import ClassicLaw
 from .gains import check_range
 
@@ -37,13 +38,20 @@ class SMCGains:
         check_range("phi", self.phi, 0.0, low_closed=True)
 
 
+SMCSlot = field_slots(SMCGains)  # the kernel reads g[SMCSlot.NAME]
+
+
 def smc_step(P, L, S, X):
     """One step of the boundary-layer sliding mode (module docstring)."""
     n = L[0]
-    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out, e2_out, xi_out = K.io(X, n)
-    g, _h, _limits, _v, _sat, _tangent, work, counter = C.classic_blocks(P, L, S)
+    io = K.io(X, n)
+    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out = io.q, io.dq, io.qd, io.dqd, io.ddqd, io.M0, io.b0, io.tau, io.s
+    e2_out, xi_out = io.e2, io.xi
+    cb = C.classic_blocks(P, L, S)
+    g, work, counter = cb.gains, cb.work, cb.counter
     a = work[0]
-    lam, k, phi = g[0], g[1], g[2]
+    G = SMCSlot
+    lam, k, phi = g[G.LAM], g[G.K], g[G.PHI]
     for i in range(n):
         e, de = q[i] - qd[i], dq[i] - dqd[i]
         si = de + lam * e
@@ -56,6 +64,10 @@ def smc_step(P, L, S, X):
 class SlidingMode(ClassicLaw):
     kind = "smc"
     label = "sliding mode (boundary layer)"
+    source = "Slotine & Li, *Applied Nonlinear Control*, 1991, §7.1–7.2"
+    search_space = {"smc_lam": (1.0, 100.0, True), "smc_k": (1.0, 300.0, True), "smc_phi": (1e-3, 1.0, True)}
+    tuned_by_default = ("smc_lam", "smc_k", "smc_phi")
+    compare_entries = {"sliding mode": {}}
     gains_class = SMCGains
     key_prefix = "smc_"
     kernel = staticmethod(smc_step)

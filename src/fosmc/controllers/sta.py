@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 from .._lazy import lazy_module
 from ..errors import OptionError
+from ..slots import field_slots
 from .classic import ClassicLaw
 from .gains import check_range
 from .implicit import DISCRETIZATIONS
@@ -63,13 +64,20 @@ class STASampling:
             raise OptionError("discretization", self.discretization, f"one of {list(DISCRETIZATIONS)}")
 
 
+STASlot = field_slots(STAGains)  # the kernel reads g[STASlot.NAME]
+
+
 def sta_step(P, L, S, X):
     """One explicit super-twisting step (module docstring)."""
     n = L[0]
-    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out, e2_out, xi_out = K.io(X, n)
-    g, h, _limits, v, _sat, _tangent, work, counter = C.classic_blocks(P, L, S)
+    io = K.io(X, n)
+    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out = io.q, io.dq, io.qd, io.dqd, io.ddqd, io.M0, io.b0, io.tau, io.s
+    e2_out, xi_out = io.e2, io.xi
+    cb = C.classic_blocks(P, L, S)
+    g, h, v, work, counter = cb.gains, cb.h, cb.v, cb.work, cb.counter
     a = work[0]
-    lam, k1, k2 = g[0], g[1], g[2]
+    G = STASlot
+    lam, k1, k2 = g[G.LAM], g[G.K1], g[G.K2]
     for i in range(n):
         e, de = q[i] - qd[i], dq[i] - dqd[i]
         si = de + lam * e
@@ -85,10 +93,15 @@ def implicit_sta_step(P, L, S, X):
     """One implicit super-twisting step with the torque box and conditional integration
     (module docstring)."""
     n = L[0]
-    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out, e2_out, xi_out = K.io(X, n)
-    g, h, limits, v, saturated, tangent, work, counter = C.classic_blocks(P, L, S)
+    io = K.io(X, n)
+    q, dq, qd, dqd, ddqd, M0, b0, tau, s_out = io.q, io.dq, io.qd, io.dqd, io.ddqd, io.M0, io.b0, io.tau, io.s
+    e2_out, xi_out = io.e2, io.xi
+    cb = C.classic_blocks(P, L, S)
+    g, h, limits, v, saturated, tangent, work = cb.gains, cb.h, cb.limits, cb.v, cb.saturated, cb.tangent, cb.work
+    counter = cb.counter
     a, zeta_of = work[0], work[1]
-    lam, k1, k2 = g[0], g[1], g[2]
+    G = STASlot
+    lam, k1, k2 = g[G.LAM], g[G.K1], g[G.K2]
     for i in range(n):
         e, de = q[i] - qd[i], dq[i] - dqd[i]
         si = de + lam * e
@@ -107,15 +120,20 @@ def implicit_sta_step(P, L, S, X):
 class SuperTwisting(ClassicLaw):
     kind = "sta"
     label = "super-twisting"
+    source = "Levant 1993; Moreno & Osorio 2012; implicit: Brogliato, Polyakov & Efimov, IEEE TAC 2020"
+    search_space = {"sta_lam": (1.0, 100.0, True), "sta_k1": (1.0, 100.0, True), "sta_k2": (10.0, 2000.0, True)}
+    tuned_by_default = ("sta_lam", "sta_k1", "sta_k2")
+    compare_entries = {"super-twisting explicit": {"controller.discretization": "explicit"},
+                       "super-twisting implicit": {"controller.discretization": "implicit"}}
     gains_class = STAGains
     key_prefix = "sta_"
     kernel = staticmethod(sta_step)
     implicit_kernel = staticmethod(implicit_sta_step)
     reads_actuator = True  # the implicit form clips to the box itself, for its anti-windup
 
-    def __init__(self, nominal, gains=None, sampling: STASampling = STASampling(), *, dt: float, horizon: float,
+    def __init__(self, nominal, gains=None, sampling: STASampling = STASampling(), *, control_dt: float, horizon: float,
                  torque_limit=None, rate_limit: float | None = None):
-        super().__init__(nominal, gains, dt=dt, horizon=horizon, torque_limit=torque_limit, rate_limit=rate_limit)
+        super().__init__(nominal, gains, control_dt=control_dt, horizon=horizon, torque_limit=torque_limit, rate_limit=rate_limit)
         self.sampling = sampling
 
     @classmethod

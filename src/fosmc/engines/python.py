@@ -10,36 +10,38 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._jit import handle_array
+from ..controllers.layout import IO
 from ..models.base import compiled_form_of
-from .step import control_step, inputs_step, sense_nominal_step, sense_step, state_step
+from .bundles import PYTHON_NOMINAL, Ids
+from .step import control_step, inputs_step, sense_step, state_step
 
 
 def run(sc, arrays, hold: int, status: np.ndarray, progress=None) -> None:
     """Advance ``arrays`` (a :class:`fosmc.simulate.LoopArrays`) from sample 0; stops early with
     ``status`` set when a bound is crossed."""
-    a, ctrl, run_spec = arrays, sc.controller, sc.run
-    n, N, h = ctrl.n, a.q.shape[0] - 1, run_spec.period
-    m, hp = run_spec.control_every, run_spec.dt
-    max_tau, max_state = float(run_spec.max_abs_torque), float(run_spec.max_abs_state)
-    law, P, L, S, X = ctrl.handle, ctrl.P, ctrl.L, a.S, a.X
+    a, ctrl, run_spec = arrays, sc.controller, sc.spec
+    n, N, h = ctrl.n, a.q.shape[0] - 1, run_spec.control_dt
+    m, hp = run_spec.control_every, run_spec.plant_dt
+    P, L, S, X = ctrl.P, ctrl.L, a.S, a.X
     form = compiled_form_of(ctrl.nominal)
-    o = 5 * n + n * n
-    xq, xdq, xM0, xb0 = X[:n], X[n : 2 * n], X[5 * n : o].reshape(n, n), X[o : o + n]
-    python_nominal = ctrl.nominal.mass_and_bias
+    by_slot = {Ids.REF_KIND: a.ref_kind, Ids.NOMINAL_CODE: PYTHON_NOMINAL if form is None else form.code,
+               Ids.NOMINAL: 0 if form is None else form.handle, Ids.LAW: ctrl.handle}
+    ids = handle_array([by_slot[k] for k in Ids])
+    p_nominal = np.zeros(1) if form is None else form.params
+    xq, xdq, xM0, xb0 = (IO.view(X, name, n) for name in ("q", "dq", "M0", "b0"))
+    python_nominal = ctrl.nominal.mass_and_bias if form is None else None
     step_plant = sc.plant.step
     held = np.empty((3, n))
     sub = np.empty((4, n))
     limit, lp, ls = a.limit, a.lp, a.ls
     every = max(N // 50, 1)
-    ref = (a.ref_kind, a.rp, h, a.qd, a.dqd, a.ddqd, a.e1)
+    ref = (a.ref_kind, a.rp, a.qd, a.dqd, a.ddqd, a.e1)
     for k in range(N + 1):
-        if form is None:
-            sense_step(k, a.q, a.dq, a.noise_q, a.noise_dq, X, lp, ls, *ref)
+        sense_step(k, a.q, a.dq, a.noise_q, a.noise_dq, X, lp, ls, ids, a.rp, a.qd, a.dqd, a.ddqd, a.e1, p_nominal)
+        if python_nominal is not None:
             python_nominal(xq, xdq, xM0, xb0)
-        else:
-            sense_nominal_step(k, a.q, a.dq, a.noise_q, a.noise_dq, X, lp, ls, *ref, form.code, form.handle,
-                               form.params)
-        if control_step(law, P, L, S, X, k, a.tau, a.tau_cmd, limit, lp, ls, a.s, a.e2, a.xi, max_tau, status):
+        if control_step(ids, P, L, S, X, k, a.tau, a.tau_cmd, limit, lp, ls, a.s, a.e2, a.xi, status):
             return
         if k == N:
             break
@@ -53,7 +55,7 @@ def run(sc, arrays, hold: int, status: np.ndarray, progress=None) -> None:
                 step_plant(sub[0], sub[1], a.tau[k], held, hp, sub[2], sub[3])
                 sub[0], sub[1] = sub[2], sub[3]
             a.q[k + 1], a.dq[k + 1] = sub[0], sub[1]
-        if state_step(k + 1, a.q, a.dq, max_state, status, *ref, X):
+        if state_step(k + 1, a.q, a.dq, lp, status, *ref, X):
             return
         if progress is not None and k % every == 0:
             progress(k / N)

@@ -2,7 +2,8 @@
 
 One sample k, in order:
 
-1. ``measure``: the controller's measurement of the state into the law's input vector X: the
+1. ``measure``: the controller's measurement of the state into the law's input vector X (layout
+   :data:`fosmc.controllers.layout.IO`): the
    true (q_k, dq_k) plus this sample's noise (``sense``), or through the sensor model
    (``sense_real``: encoder quantisation, differenced and filtered velocity, delay line);
 2. ``reference``: q_d, q_d', q_d'' at t_k into X (evaluated there when the reference has a
@@ -31,9 +32,11 @@ from __future__ import annotations
 
 import math
 
-from .._jit import call_law, kernel, view1, view2
+from .._jit import at, call_law, kernel, view1, view2
+from ..controllers.layout import IO_AT
 from ..plants.kernels import mass_bias
 from ..references import PRECOMPUTED, reference_eval
+from .bundles import LS_AT, Ids, LoopParam, PYTHON_NOMINAL
 
 SIGNAL_NAMES = ("tau", "s", "q", "dq")
 _NO_BOUND = math.inf  # s is only checked for being finite
@@ -64,34 +67,33 @@ def _check_pair(k, x, y, bound_x, bound_y, code_x, status):
 
 @kernel(inline=True)
 def sense(k, q, dq, noise_q, noise_dq, X):
-    """X[0:n], X[n:2n] <- q_k + noise_q[k], dq_k + noise_dq[k] (no noise: empty noise arrays)."""
+    """X.q, X.dq <- q_k + noise_q[k], dq_k + noise_dq[k] (no noise: empty noise arrays)."""
     n = q.shape[1]
+    xq, xdq = at(IO_AT.q, n), at(IO_AT.dq, n)
     if noise_q.shape[0] > 0:
         for i in range(n):
-            X[i] = q[k, i] + noise_q[k, i]
-            X[n + i] = dq[k, i] + noise_dq[k, i]
+            X[xq + i] = q[k, i] + noise_q[k, i]
+            X[xdq + i] = dq[k, i] + noise_dq[k, i]
     else:
         for i in range(n):
-            X[i] = q[k, i]
-            X[n + i] = dq[k, i]
-
-
-# loop parameters (RunSpec.loop_params) and the loop state (RunSpec.loop_state)
-LOOP_REAL_SENSOR, LOOP_DELAY, LOOP_Q_RESOLUTION, LOOP_DIFFERENCE, LOOP_ALPHA, LOOP_RATE = range(6)
+            X[xq + i] = q[k, i]
+            X[xdq + i] = dq[k, i]
 
 
 @kernel(inline=True)
-def sense_real(kg, k, h, q, dq, noise_q, noise_dq, X, lp, ls):
+def sense_real(kg, k, q, dq, noise_q, noise_dq, X, lp, ls):
     """The measurement chain, for sample kg of the run (row k of the arrays): q_k (+ noise)
     rounded to the encoder step; dq_k (+ noise), or the backward difference of the measured q
     over the control period h (0 at the first sample: the sensor starts at rest) through the
     first-order low-pass y += alpha (x - y); then the delay line: the law reads the measurement
     of sample kg - delay (the first one before that exists)."""
     n = q.shape[1]
-    d = int(lp[LOOP_DELAY])
-    res, diff, alpha = lp[LOOP_Q_RESOLUTION], lp[LOOP_DIFFERENCE] != 0.0, lp[LOOP_ALPHA]
-    first = ls[3 * n] == 0.0
-    line = 3 * n + 1
+    h = lp[LoopParam.PERIOD]
+    d = int(lp[LoopParam.DELAY])
+    res, diff, alpha = lp[LoopParam.Q_RESOLUTION], lp[LoopParam.DIFFERENCE] != 0.0, lp[LoopParam.ALPHA]
+    sensed, q_prev, vel = at(LS_AT.sensed, n), at(LS_AT.q_prev, n), at(LS_AT.velocity, n)
+    first = ls[sensed] == 0.0
+    line = at(LS_AT.line, n)
     put = line + (kg % (d + 1)) * 2 * n
     noisy = noise_q.shape[0] > 0
     for i in range(n):
@@ -99,45 +101,47 @@ def sense_real(kg, k, h, q, dq, noise_q, noise_dq, X, lp, ls):
         if res > 0.0:
             x = res * math.floor(x / res + 0.5)
         if diff:
-            raw = 0.0 if first else (x - ls[n + i]) / h
-            v = ls[2 * n + i] + alpha * (raw - ls[2 * n + i])
-            ls[2 * n + i] = v
-            ls[n + i] = x
+            raw = 0.0 if first else (x - ls[q_prev + i]) / h
+            v = ls[vel + i] + alpha * (raw - ls[vel + i])
+            ls[vel + i] = v
+            ls[q_prev + i] = x
         else:
             v = dq[k, i] + noise_dq[k, i] if noisy else dq[k, i]
         ls[put + i] = x
         ls[put + n + i] = v
-    ls[3 * n] += 1.0
+    ls[sensed] += 1.0
     get = line + (max(kg - d, 0) % (d + 1)) * 2 * n
+    xq, xdq = at(IO_AT.q, n), at(IO_AT.dq, n)
     for i in range(n):
-        X[i] = ls[get + i]
-        X[n + i] = ls[get + n + i]
+        X[xq + i] = ls[get + i]
+        X[xdq + i] = ls[get + n + i]
 
 
 @kernel(inline=True)
-def measure(kg, k, h, q, dq, noise_q, noise_dq, X, lp, ls):
+def measure(kg, k, q, dq, noise_q, noise_dq, X, lp, ls):
     """sense (the true state, perhaps with white noise) or, with a real sensor, sense_real."""
-    if lp[LOOP_REAL_SENSOR] != 0.0:
-        sense_real(kg, k, h, q, dq, noise_q, noise_dq, X, lp, ls)
+    if lp[LoopParam.REAL_SENSOR] != 0.0:
+        sense_real(kg, k, q, dq, noise_q, noise_dq, X, lp, ls)
     else:
         sense(k, q, dq, noise_q, noise_dq, X)
 
 
 @kernel(inline=True)
 def reference(kind, rp, t, k, q, qd, dqd, ddqd, e1, X):
-    """q_d, q_d', q_d'' at t = t_k into X[2n:5n] and q_d[k], q_d'[k], e1[k] = q[k] - q_d[k] into
-    the logs; ``kind`` PRECOMPUTED copies row k of (qd, dqd, ddqd) instead."""
+    """q_d, q_d', q_d'' at t = t_k into X.qd, X.dqd, X.ddqd and q_d[k], q_d'[k], e1[k] = q[k] -
+    q_d[k] into the logs; ``kind`` PRECOMPUTED copies row k of (qd, dqd, ddqd) instead."""
     n = q.shape[1]
+    xqd, xdqd, xddqd = at(IO_AT.qd, n), at(IO_AT.dqd, n), at(IO_AT.ddqd, n)
     if kind == PRECOMPUTED:
         for i in range(n):
-            X[2 * n + i] = qd[k, i]
-            X[3 * n + i] = dqd[k, i]
-            X[4 * n + i] = ddqd[k, i]
+            X[xqd + i] = qd[k, i]
+            X[xdqd + i] = dqd[k, i]
+            X[xddqd + i] = ddqd[k, i]
     else:
-        reference_eval(kind, rp, t, view1(X, 2 * n, n), view1(X, 3 * n, n), view1(X, 4 * n, n))
+        reference_eval(kind, rp, t, view1(X, xqd, n), view1(X, xdqd, n), view1(X, xddqd, n))
         for i in range(n):
-            qd[k, i] = X[2 * n + i]
-            dqd[k, i] = X[3 * n + i]
+            qd[k, i] = X[xqd + i]
+            dqd[k, i] = X[xdqd + i]
     for i in range(n):
         e1[k, i] = q[k, i] - qd[k, i]
 
@@ -145,8 +149,8 @@ def reference(kind, rp, t, k, q, qd, dqd, ddqd, e1, X):
 @kernel(inline=True)
 def nominal(code, handle, p, X, n):
     """M0 and b0 of the nominal model (compiled form code/handle/p) at the measured state in X."""
-    o = 5 * n + n * n
-    mass_bias(code, handle, p, X[0:n], X[n : 2 * n], view2(X, 5 * n, n, n), X[o : o + n])
+    mass_bias(code, handle, p, view1(X, at(IO_AT.q, n), n), view1(X, at(IO_AT.dq, n), n),
+              view2(X, at(IO_AT.M0, n), n, n), view1(X, at(IO_AT.b0, n), n))
 
 
 @kernel(inline=True)
@@ -154,13 +158,13 @@ def control(law, P, L, S, X, k, tau, s, e2, xi):
     """One law step (inputs already in X), its outputs into the logs at row k."""
     n = tau.shape[1]
     call_law(law, P, L, S, X)
-    o = 6 * n + n * n
+    xtau, xs, xe2, xxi = at(IO_AT.tau, n), at(IO_AT.s, n), at(IO_AT.e2, n), at(IO_AT.xi, n)
     for i in range(n):
-        tau[k, i] = X[o + i]
-        s[k, i] = X[o + n + i]
-        e2[k, i] = X[o + 2 * n + i]
+        tau[k, i] = X[xtau + i]
+        s[k, i] = X[xs + i]
+        e2[k, i] = X[xe2 + i]
     for i in range(3):
-        xi[k, i] = X[o + 3 * n + i]
+        xi[k, i] = X[xxi + i]
 
 
 @kernel(inline=True)
@@ -191,14 +195,21 @@ def check_control(k, tau_cmd, s, max_tau, status):
 
 
 @kernel(inline=True)
-def check_state(k, k0, q, dq, max_state, status, ref_kind, rp, h, qd, dqd, ddqd, e1, X):
-    """Bounds of q[k], dq[k]; on a stop also the reference row k, so the partial result's last
-    row is complete. True when the run must stop. Row k is sample k0 + k (k0 > 0 when the
-    arrays hold one chunk of a run)."""
-    if _check_pair(k, q, dq, max_state, max_state, 2, status):
-        reference(ref_kind, rp, (k + k0) * h, k, q, qd, dqd, ddqd, e1, X)
+def check_state(k, k0, q, dq, lp, status, ref_kind, rp, qd, dqd, ddqd, e1, X):
+    """Bounds of q[k], dq[k] (lp's MAX_STATE); on a stop also the reference row k, so the
+    partial result's last row is complete. True when the run must stop. Row k is sample k0 + k
+    (k0 > 0 when the arrays hold one chunk of a run)."""
+    bound = lp[LoopParam.MAX_STATE]
+    if _check_pair(k, q, dq, bound, bound, 2, status):
+        reference(ref_kind, rp, (k + k0) * lp[LoopParam.PERIOD], k, q, qd, dqd, ddqd, e1, X)
         return True
     return False
+
+
+@kernel(inline=True)
+def tau_prev(ls, n):
+    """The loop state's last applied torque (the rate limit's reference)."""
+    return view1(ls, at(LS_AT.tau_prev, n), n)
 
 
 @kernel(inline=True)
@@ -220,32 +231,29 @@ def plant_inputs(hold, k, td_all, held):
 
 
 # --- the same steps called from Python, once per sample (the Python-driven engine) ----------
+# Arguments stay flat arrays: numba unboxes a tuple argument more slowly than the same arrays
+# passed one by one, and these run once per sample.
 @kernel
-def sense_step(k, q, dq, noise_q, noise_dq, X, lp, ls, ref_kind, rp, h, qd, dqd, ddqd, e1):
-    """measure + reference (the nominal model is then evaluated from Python)."""
-    measure(k, k, h, q, dq, noise_q, noise_dq, X, lp, ls)
-    reference(ref_kind, rp, k * h, k, q, qd, dqd, ddqd, e1, X)
-
-
-@kernel
-def sense_nominal_step(k, q, dq, noise_q, noise_dq, X, lp, ls, ref_kind, rp, h, qd, dqd, ddqd, e1, code, handle, p):
-    """measure + reference + nominal."""
-    measure(k, k, h, q, dq, noise_q, noise_dq, X, lp, ls)
-    reference(ref_kind, rp, k * h, k, q, qd, dqd, ddqd, e1, X)
-    nominal(code, handle, p, X, q.shape[1])
+def sense_step(k, q, dq, noise_q, noise_dq, X, lp, ls, ids, rp, qd, dqd, ddqd, e1, p_nominal):
+    """measure + reference, then the nominal model unless ids[NOMINAL_CODE] is PYTHON_NOMINAL
+    (the caller then evaluates it from Python)."""
+    measure(k, k, q, dq, noise_q, noise_dq, X, lp, ls)
+    reference(ids[Ids.REF_KIND], rp, k * lp[LoopParam.PERIOD], k, q, qd, dqd, ddqd, e1, X)
+    if ids[Ids.NOMINAL_CODE] != PYTHON_NOMINAL:
+        nominal(ids[Ids.NOMINAL_CODE], ids[Ids.NOMINAL], p_nominal, X, q.shape[1])
 
 
 @kernel
-def control_step(law, P, L, S, X, k, tau, tau_cmd, limit, lp, ls, s, e2, xi, max_tau, status):
+def control_step(ids, P, L, S, X, k, tau, tau_cmd, limit, lp, ls, s, e2, xi, status):
     """control + saturate + check_control; True when the run must stop."""
-    control(law, P, L, S, X, k, tau, s, e2, xi)
-    saturate(k, tau, tau_cmd, limit, lp[LOOP_RATE], ls)
-    return check_control(k, tau_cmd, s, max_tau, status)
+    control(ids[Ids.LAW], P, L, S, X, k, tau, s, e2, xi)
+    saturate(k, tau, tau_cmd, limit, lp[LoopParam.RATE], tau_prev(ls, tau.shape[1]))
+    return check_control(k, tau_cmd, s, lp[LoopParam.MAX_TAU], status)
 
 
 @kernel
-def state_step(k, q, dq, max_state, status, ref_kind, rp, h, qd, dqd, ddqd, e1, X):
-    return check_state(k, 0, q, dq, max_state, status, ref_kind, rp, h, qd, dqd, ddqd, e1, X)
+def state_step(k, q, dq, lp, status, ref_kind, rp, qd, dqd, ddqd, e1, X):
+    return check_state(k, 0, q, dq, lp, status, ref_kind, rp, qd, dqd, ddqd, e1, X)
 
 
 @kernel

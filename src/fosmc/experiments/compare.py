@@ -4,14 +4,14 @@ Fairness, as built here:
 
 * **Same tuning budget.** Each entry (a law in one discretisation) is tuned by ``fosmc tune``
   with the same trial count, objective (Σ RMS), robustness (``draws`` seeded uncertainty draws,
-  no divergence allowed) and sampler seed, over its law's default gains (``fosmc.tune.SPACES``),
+  no divergence allowed) and sampler seed, over its law's default gains (its class's ``tuned_by_default``),
   with ±30 % mass and inertia, twice (``TUNING``): on the paper's ideal loop with one limit on
   control activity for all (``TUNING_TORQUE_LIMIT`` N·m; laws that read the actuator project
   onto it, the others are clipped by the loop), and on the ``hardware`` loop under its own
   40 N·m. A scenario is run with the gains tuned on the loop it is built on
-  (``Scenario.tuned_on``). On ``hardware`` the laws that have a reference governor (the
+  (``ComparisonScenario.tuned_on``). On ``hardware`` the laws that have a reference governor (the
   implicit fractional laws) also tune its authority ``governor_acceleration``
-  (``fosmc.tune.GOVERNOR_RANGE``): the governor is
+  (``fosmc.controllers.implicit.GOVERNOR_RANGE``): the governor is
   part of what such a law brings to a torque-limited arm, and the hardware config's value was
   chosen for Table 1's gains, not for tuned ones.
 * **Disjoint seeds.** Tuning draws use uncertainty seeds from ``fosmc.tune.TUNING_SEED_BASE`` up;
@@ -41,21 +41,21 @@ import numpy as np
 from ..errors import ConfigError, ConfigWarning, OutputError, StepSizeWarning
 
 TUNING_TORQUE_LIMIT = 200.0
-ENTRIES: dict[str, dict[str, Any]] = {
-    "AFoIFxTSM explicit": {"controller.kind": "afoifxtsm", "controller.discretization": "explicit"},
-    "AFoIFxTSM implicit": {"controller.kind": "afoifxtsm", "controller.discretization": "implicit"},
-    "FxTSM explicit": {"controller.kind": "fxtsm", "controller.discretization": "explicit"},
-    "FxTSM implicit": {"controller.kind": "fxtsm", "controller.discretization": "implicit"},
-    "AFTFOSMC explicit": {"controller.kind": "aftfosmc", "controller.discretization": "explicit"},
-    "AFTFOSMC implicit": {"controller.kind": "aftfosmc", "controller.discretization": "implicit"},
-    "computed torque": {"controller.kind": "ctc"},
-    "sliding mode": {"controller.kind": "smc"},
-    "super-twisting explicit": {"controller.kind": "sta", "controller.discretization": "explicit"},
-    "super-twisting implicit": {"controller.kind": "sta", "controller.discretization": "implicit"},
-    "terminal sliding mode": {"controller.kind": "ntsm"},
-    "adaptive sliding mode": {"controller.kind": "asmc"},
-    "adaptive super-twisting implicit": {"controller.kind": "asta", "controller.discretization": "implicit"},
-}
+def all_entries() -> dict[str, dict[str, Any]]:
+    """The leaderboard's entries, label -> controller overrides: every known law's
+    ``compare_entries`` (declared in its module), in registry order."""
+    from ..controllers import registry
+    from ..controllers.law import own_attribute
+
+    out: dict[str, dict[str, Any]] = {}
+    for kind in registry.kinds():
+        for label, overrides in own_attribute(registry.get(kind), "compare_entries", {}).items():
+            if label in out:
+                raise ConfigError(f"compare: the entry {label!r} is declared by two laws")
+            out[label] = {"controller.kind": kind, **overrides}
+    return out
+
+
 _MC = {"uncertainty.mass": 0.3, "uncertainty.inertia": 0.3, "uncertainty.payload_com": [1.0, 0.0, 0.0]}
 
 
@@ -74,7 +74,7 @@ TUNING = {
 
 
 @dataclass(frozen=True)
-class Scenario:
+class ComparisonScenario:
     """One column of the matrix: a built-in config, fixed overrides, how draw i differs, and
     which tuning's gains it runs with."""
 
@@ -99,13 +99,13 @@ class Scenario:
 
 
 SCENARIOS = (
-    Scenario("paper", "paper", {}, False),
-    Scenario("hardware", "hardware", {}, False, "hardware"),
-    Scenario("paper-mc", "paper", _MC, True),
-    Scenario("hardware-mc", "hardware", _MC, True, "hardware"),
-    Scenario("initial", "paper", {}, True),
-    Scenario("500hz", "paper", {"sim.control_dt": 2e-3}, False),
-    Scenario("noise", "paper", {"sensor.noise_q": 1e-4, "sensor.noise_dq": 1e-3}, True),
+    ComparisonScenario("paper", "paper", {}, False),
+    ComparisonScenario("hardware", "hardware", {}, False, "hardware"),
+    ComparisonScenario("paper-mc", "paper", _MC, True),
+    ComparisonScenario("hardware-mc", "hardware", _MC, True, "hardware"),
+    ComparisonScenario("initial", "paper", {}, True),
+    ComparisonScenario("500hz", "paper", {"sim.control_dt": 2e-3}, False),
+    ComparisonScenario("noise", "paper", {"sensor.noise_q": 1e-4, "sensor.noise_dq": 1e-3}, True),
 )
 
 
@@ -134,7 +134,7 @@ def _governed(name: str, tuning: str) -> bool:
     """Whether the entry's law has a reference governor that this tuning searches."""
     from ..controllers import registry
 
-    over = ENTRIES[name]
+    over = all_entries()[name]
     return (tuning == "hardware" and over.get("controller.discretization") == "implicit"
             and "governor_acceleration" in registry.law_keys(over["controller.kind"]).keys)
 
@@ -150,7 +150,7 @@ def tune_entry(name: str, tuning: str, out: Path, budget: Budget, workers: int) 
     where = TUNING[tuning]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConfigWarning)  # hardware's implicit keys, on explicit laws
-        base = load_config(where.config, {**ENTRIES[name], **_MC, **where.overrides, "sim.t_final": budget.t_tune,
+        base = load_config(where.config, {**all_entries()[name], **_MC, **where.overrides, "sim.t_final": budget.t_tune,
                                           "name": f"compare-{_entry_slug(name)}-{tuning}"})
     params = list(law_space(base.controller.kind)[1]) + (["governor_acceleration"] if _governed(name, tuning) else [])
     target = _tuning_dir(out, name, tuning)
@@ -183,11 +183,12 @@ def jobs_for(entries: dict[str, dict[str, dict]], budget: Budget) -> list:
     from ..config import load_config
     from ..many import Job
 
+    known = all_entries()
     out = []
     for entry, tuned in entries.items():
         for sc in SCENARIOS:
             for i in range(budget.eval_draws if sc.draws else 1):
-                over = {**ENTRIES[entry], **tuned[sc.tuned_on], **sc.overrides, **sc.draw(i), "sim.t_final": budget.t_eval}
+                over = {**known[entry], **tuned[sc.tuned_on], **sc.overrides, **sc.draw(i), "sim.t_final": budget.t_eval}
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", ConfigWarning)  # hardware's implicit keys, on explicit laws
                     cfg = load_config(sc.base, over)
@@ -223,13 +224,14 @@ def compare(out: str | Path, *, quick: bool = False, workers: int = 2, backend: 
 
     t0 = time.perf_counter()
     budget = budget or (QUICK if quick else FULL)
-    names = list(entries or ENTRIES)
-    unknown = [e for e in names if e not in ENTRIES]
+    known = all_entries()
+    names = list(entries or known)
+    unknown = [e for e in names if e not in known]
     if unknown:
-        raise ConfigError(f"compare: unknown entries {unknown}; known: {list(ENTRIES)}")
+        raise ConfigError(f"compare: unknown entries {unknown}; known: {list(known)}")
     out = check_target(out)
     marker = out / "compare.json"
-    settings = {"budget": budget.__dict__, "entries": {e: ENTRIES[e] for e in names},
+    settings = {"budget": budget.__dict__, "entries": {e: known[e] for e in names},
                 "scenarios": {s.name: s.tuned_on for s in SCENARIOS},
                 "tuning": {k: v.__dict__ for k, v in TUNING.items()}}
     if marker.is_file():
@@ -309,9 +311,10 @@ def _write_gains(out: Path, gains: dict[str, dict[str, dict]], budget: Budget) -
     from ..tune import _atomic_write
 
     (out / "gains").mkdir(exist_ok=True)
+    known = all_entries()
     for name, tuned in gains.items():
         for tuning, g in tuned.items():
-            over = {**ENTRIES[name], **g, "name": f"compare-{_entry_slug(name)}-{tuning}",
+            over = {**known[name], **g, "name": f"compare-{_entry_slug(name)}-{tuning}",
                     "description": f"{name}, tuned by fosmc compare on the {tuning} loop ({budget.trials} trials, "
                                    f"{budget.draws} draws)"}
             with warnings.catch_warnings():

@@ -29,7 +29,7 @@ PRINTED_TABLE3 = {
 
 
 @dataclass(frozen=True)
-class RunSpec:
+class PaperRun:
     key: str
     label: str
     overrides: dict[str, Any]
@@ -37,17 +37,17 @@ class RunSpec:
 
 
 RUNS = (
-    RunSpec("proposed", "AFoIFxTSM", {}, "Table 3, Figs. 3-8 (beta = 0.99)"),
-    RunSpec("aftfosmc", "AFTFOSMC (R-B)", {"controller.kind": "aftfosmc"}, "Table 3 baseline, Figs. 4-8"),
-    RunSpec("beta_0.9", "beta = 0.9", {"controller.beta": 0.9}, "Fig. 3"),
-    RunSpec("beta_0.8", "beta = 0.8", {"controller.beta": 0.8}, "Fig. 3"),
-    RunSpec("ablation", "ablation R-A", {"controller.kind": "ablation"}, "alternative baseline R-A (docs/controllers.md)"),
-    RunSpec("eta_20", "eta = 20 (text)", {"controller.eta1": 20.0, "controller.eta2": 20.0, "controller.eta3": 20.0},
+    PaperRun("proposed", "AFoIFxTSM", {}, "Table 3, Figs. 3-8 (beta = 0.99)"),
+    PaperRun("aftfosmc", "AFTFOSMC (R-B)", {"controller.kind": "aftfosmc"}, "Table 3 baseline, Figs. 4-8"),
+    PaperRun("beta_0.9", "beta = 0.9", {"controller.beta": 0.9}, "Fig. 3"),
+    PaperRun("beta_0.8", "beta = 0.8", {"controller.beta": 0.8}, "Fig. 3"),
+    PaperRun("ablation", "ablation R-A", {"controller.kind": "ablation"}, "alternative baseline R-A (docs/controllers.md)"),
+    PaperRun("eta_20", "eta = 20 (text)", {"controller.eta1": 20.0, "controller.eta2": 20.0, "controller.eta3": 20.0},
             "sensitivity: eta-bar printed in the text"),
-    RunSpec("masses_additive", "m = m0 + m^", {"plant.masses": [0.9, 2.7]}, "sensitivity: additive mass reading"),
-    RunSpec("m11_printed", "printed M11", {"plant.m11": "printed"}, "sensitivity: the paper's M11 typo"),
-    RunSpec("gl", "GL operators", {"controller.fractional_method": "gl"}, "cross-check: fast Grunwald-Letnikov"),
-    RunSpec("oustaloup", "Oustaloup operators", {"controller.fractional_method": "oustaloup"},
+    PaperRun("masses_additive", "m = m0 + m^", {"plant.masses": [0.9, 2.7]}, "sensitivity: additive mass reading"),
+    PaperRun("m11_printed", "printed M11", {"plant.m11": "printed"}, "sensitivity: the paper's M11 typo"),
+    PaperRun("gl", "GL operators", {"controller.fractional_method": "gl"}, "cross-check: fast Grunwald-Letnikov"),
+    PaperRun("oustaloup", "Oustaloup operators", {"controller.fractional_method": "oustaloup"},
             "cross-check: Oustaloup filters (FOMCON defaults)"),
 )
 
@@ -201,7 +201,7 @@ def _report(out: Path, rows, summaries, fig3, failures, wall, t1, chatter) -> No
 
 def reproduce(out: str | Path, *, progress: Callable[[str, int, int], None] | None = None,
               t_final: float | None = None) -> dict[str, Any]:
-    """Run every RunSpec, write table3.{md,csv,json}, figures (PNG+PDF), report.md, runs/*/summary.json.
+    """Run every PaperRun, write table3.{md,csv,json}, figures (PNG+PDF), report.md, runs/*/summary.json.
 
     ``t_final`` shortens every run (for quick checks only; Table 3 needs the default 10 s).
     """

@@ -13,6 +13,7 @@ product-integration family (``soe``, ``pi-direct``: the integral over an empty i
 from __future__ import annotations
 
 from .._jit import kernel
+from ..errors import ShapeError
 from .methods import GL, GL_DIRECT, PI_DIRECT, SOE
 
 # soe: p = [b, h, K, cI0, cI1, cD0, ck, d0, w(K), E(K), A(K), B(K)]
@@ -95,7 +96,7 @@ def _gl_direct_step(p, state, x, out_i, out_d):
     N, h_a, h_b = int(p[2]), p[3], p[4]
     n = int(state[0, 0])
     if n >= N:
-        raise ValueError("full-memory fractional operator: run is longer than its design horizon")
+        raise ShapeError("full-memory fractional operator: run is longer than its design horizon")
     wi, wd = DIRECT_HEADER, DIRECT_HEADER + N
     for c in range(x.shape[0]):
         state[c, 1 + n] = x[c]
@@ -115,7 +116,7 @@ def _pi_direct_step(p, state, x, out_i, out_d):
     b, h, N, c_pre, c_k, d0 = p[0], p[1], int(p[2]), p[3], p[4], p[5]
     n = int(state[0, 0])
     if n >= N:
-        raise ValueError("full-memory fractional operator: run is longer than its design horizon")
+        raise ShapeError("full-memory fractional operator: run is longer than its design horizon")
     pa, p0, pb = DIRECT_HEADER, DIRECT_HEADER + N, DIRECT_HEADER + 2 * N
     for c in range(x.shape[0]):
         state[c, 1 + n] = x[c]

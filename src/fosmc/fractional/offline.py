@@ -16,6 +16,7 @@ from scipy.integrate import cumulative_trapezoid
 from scipy.signal import fftconvolve
 from scipy.special import gamma
 
+from ..errors import OptionError, ShapeError
 from .operator import METHODS, check_order, check_step, design, pi_weights
 from .soe_design import gl_weights
 
@@ -27,7 +28,7 @@ _GL_FAMILY = {"gl", "gl-direct"}
 def _as_signal(x: np.ndarray) -> np.ndarray:
     x = np.asarray(x, dtype=float)
     if x.ndim not in (1, 2) or x.shape[0] < 1:
-        raise ValueError(f"x must have shape (T,) or (T, n) with T >= 1, got {x.shape}")
+        raise ShapeError(f"x must have shape (T,) or (T, n) with T >= 1, got {x.shape}")
     return x
 
 
@@ -70,7 +71,7 @@ def _pair(x: np.ndarray, b: float, dt: float, method: str, tolerance: float) -> 
 
 def _check_method(method: str) -> None:
     if method not in METHODS:
-        raise ValueError(f"method = {method!r} is not one of {sorted(METHODS)}")
+        raise OptionError("method", method, f"one of {sorted(METHODS)}")
 
 
 def integral(x: np.ndarray, alpha: float, dt: float, *, method: str = "soe", tolerance: float = 1e-8) -> np.ndarray:
@@ -85,7 +86,7 @@ def integral(x: np.ndarray, alpha: float, dt: float, *, method: str = "soe", tol
     dt = check_step(dt)
     alpha = float(alpha)
     if math.isnan(alpha) or alpha < 0.0:
-        raise ValueError(f"alpha = {alpha!r} is out of range: must satisfy alpha >= 0")
+        raise OptionError("alpha", alpha, "alpha >= 0", reason="is out of range: must satisfy alpha >= 0")
     m = math.floor(alpha)
     frac = alpha - m
     y = x.copy()

@@ -38,6 +38,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from ..errors import OptionError, ShapeError
 from ..special import gamma
 
 from . import kernels
@@ -47,18 +48,18 @@ from .soe_design import gl_weights, gl_weights_soe, kernel_soe
 
 
 def check_order(name: str, value: float, *, low: float, high: float | None) -> float:
-    """Validate an operator order: low < value (< high); raise ValueError naming ``name``."""
+    """Validate an operator order: low < value (< high); raise OptionError naming ``name``."""
     value = float(value)
     if math.isnan(value) or value <= low or (high is not None and value >= high):
         rng = f"{low} < {name}" + (f" < {high}" if high is not None else "")
-        raise ValueError(f"{name} = {value!r} is out of range: must satisfy {rng}")
+        raise OptionError(name, value, rng, reason=f"is out of range: must satisfy {rng}")
     return value
 
 
 def check_step(dt: float) -> float:
     dt = float(dt)
     if not (dt > 0.0 and math.isfinite(dt)):
-        raise ValueError(f"dt = {dt!r} is out of range: must be a finite number > 0")
+        raise OptionError("dt", dt, "a finite number > 0")
     return dt
 
 
@@ -84,7 +85,7 @@ class FractionalOperator:
         """Consume one sample ``x`` (shape ``(channels,)``); return ``(I, D)``; updates ``state``."""
         x = np.ascontiguousarray(x, dtype=float).reshape(-1)
         if state.shape != (x.size, self.state_size):  # the compiled kernels do no bounds checks
-            raise ValueError(f"state must have shape ({x.size}, {self.state_size}) for {x.size} channels, "
+            raise ShapeError(f"state must have shape ({x.size}, {self.state_size}) for {x.size} channels, "
                              f"got {state.shape}; create it with init_state({x.size})")
         out_i = np.empty_like(x)
         out_d = np.empty_like(x)
@@ -233,11 +234,11 @@ def design(
     Designs are cached per (method, beta, dt, horizon, tolerance).
     """
     if method not in METHODS:
-        raise ValueError(f"method = {method!r} is not one of {sorted(METHODS)}")
+        raise OptionError("method", method, f"one of {sorted(METHODS)}")
     beta = check_order("beta", beta, low=0.0, high=1.0)
     dt = check_step(dt)
     horizon = float(horizon)
     if not (horizon > 0 and math.isfinite(horizon)):
-        raise ValueError(f"horizon = {horizon!r} is out of range: must be a finite number > 0")
+        raise OptionError("horizon", horizon, "a finite number > 0")
     tolerance = check_order("tolerance", tolerance, low=0.0, high=1e-2)
     return _cached(method, beta, dt, max(horizon, 2 * dt), tolerance)

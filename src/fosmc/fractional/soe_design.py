@@ -20,6 +20,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from ..errors import OptionError
 from ..special import gamma
 
 __all__ = ["KernelSOE", "GLWeightsSOE", "kernel_soe", "gl_weights_soe", "gl_weights"]
@@ -100,14 +101,14 @@ def _fit(points: np.ndarray, exact: np.ndarray, quad_for, sigma: float, x_hi: fl
             break
         factor -= 0.05
     if err > tolerance:
-        raise ValueError(f"SOE design failed to reach tolerance {tolerance} (got {err:.2e})")
+        raise OptionError("tolerance", tolerance, "", reason=f"is not reached by the SOE design (got {err:.2e})")
     return nodes[lo:hi].copy(), quad[lo:hi].copy(), err
 
 
 def kernel_soe(b: float, h: float, horizon: float, tolerance: float = 1e-8) -> KernelSOE:
     """Design the SOE of t^{-b}/Gamma(1-b) on [h, horizon] to a relative tolerance."""
     if not 0.0 < b < 1.0:
-        raise ValueError(f"kernel exponent b must satisfy 0 < b < 1, got {b}")
+        raise OptionError("b", b, "0 < b < 1", reason="(the kernel exponent) is out of range: must satisfy 0 < b < 1")
     horizon = max(horizon, 2.0 * h)
     t = _log_grid(h, horizon)
     exact = t ** (-b) / gamma(1.0 - b)
@@ -134,7 +135,7 @@ def gl_weights(order: float, n: int) -> np.ndarray:
 def gl_weights_soe(b: float, n_max: int, tolerance: float = 1e-8) -> GLWeightsSOE:
     """Design the SOE of the GL integral weights of order a = 1-b for k = 1..n_max."""
     if not 0.0 < b < 1.0:
-        raise ValueError(f"kernel exponent b must satisfy 0 < b < 1, got {b}")
+        raise OptionError("b", b, "0 < b < 1", reason="(the kernel exponent) is out of range: must satisfy 0 < b < 1")
     a = 1.0 - b
     n_max = max(int(n_max), 2)
     k = np.unique(np.round(np.logspace(0.0, math.log10(n_max), 400))).astype(np.int64)

@@ -1,7 +1,7 @@
 """MuJoCo as the plant: the MJCF model stepped by MuJoCo's own RK4 at the control step.
 
 Each step writes (q, dq) and the torque into a private ``MjData`` and calls ``mj_step`` once with
-``integrator = RK4`` and ``timestep = dt`` (both forced, whatever the MJCF says). The torque
+``integrator = RK4`` and ``timestep = plant_dt`` (both forced, whatever the MJCF says). The torque
 enters through the model's motor actuators, which must be one per joint, with a fixed gain and
 any gear (the control written is tau / (gear gain), so the joint gets tau: a geared motor with
 its ctrlrange in motor units works as written by the vendor), no bias (a position or velocity
@@ -31,16 +31,16 @@ class MujocoPlant:
     compiled_form = None  # stepped from Python
     disturbance_holds = ("step",)  # MuJoCo evaluates no user force at its RK4 stages
 
-    def __init__(self, model: MujocoModel, dt: float):
+    def __init__(self, model: MujocoModel, plant_dt: float):
         mj = model._mj
         self._mj = mj
         self.model = model
         m = copy.deepcopy(model.mj_model)
         m.opt.integrator = int(mj.mjtIntegrator.mjINT_RK4)
-        m.opt.timestep = float(dt)
+        m.opt.timestep = float(plant_dt)
         self._m = m
         self._d = mj.MjData(m)
-        self.dt = float(dt)
+        self.plant_dt = float(plant_dt)
         self.n = model.n
         self._perm = self._actuator_order(m, model.source)
         # joint torque per unit of control: MuJoCo applies gear * (gain * ctrl)
@@ -89,9 +89,9 @@ class MujocoPlant:
                               "would clamp it unlogged: set actuator.torque_limit = 'model' or a box inside those limits")
 
     def step(self, q, dq, tau, td, h, q_out, dq_out) -> None:
-        """One MuJoCo RK4 step of length h (= dt) from (q, dq) with tau and td[0] held."""
-        if h != self.dt:
-            raise ValueError(f"MujocoPlant was built for dt = {self.dt}, asked to step {h}")
+        """One MuJoCo RK4 step of length h (= plant_dt) from (q, dq) with tau and td[0] held."""
+        if h != self.plant_dt:
+            raise ValueError(f"MujocoPlant was built for plant_dt = {self.plant_dt}, asked to step {h}")
         d = self._d
         d.qpos[:] = q
         d.qvel[:] = dq
