@@ -39,6 +39,7 @@ from typing import Any, Callable
 import numpy as np
 
 from ..errors import ConfigError, ConfigWarning, OutputError, StepSizeWarning
+from .text import number
 
 TUNING_TORQUE_LIMIT = 200.0
 def all_entries() -> dict[str, dict[str, Any]]:
@@ -406,10 +407,6 @@ def figure(board, path: Path) -> None:
     plt.close(fig)
 
 
-def _fmt(x, digits=4) -> str:
-    return "—" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}g}"
-
-
 def verdict(board) -> str:
     """A paragraph from the numbers: per scenario the best entry that never diverged, and where
     the two AFoIFxTSM entries rank."""
@@ -427,11 +424,11 @@ def verdict(board) -> str:
             if row.empty:
                 continue
             if e in ranks:
-                ours.append(f"{e} ranks {ranks[e]} of {len(clean)} ({_fmt(row.iloc[0]['median_sum_rms'])})")
+                ours.append(f"{e} ranks {ranks[e]} of {len(clean)} ({number(row.iloc[0]['median_sum_rms'])})")
             else:
                 ours.append(f"{e} diverged in {int(row.iloc[0]['diverged'])} of {int(row.iloc[0]['runs'])} runs")
         lines.append(f"{scenario}: {best['entry']} tracks best among the entries that never diverged (median Σ RMS "
-                     f"{_fmt(best['median_sum_rms'])} rad); " + "; ".join(ours) + ".")
+                     f"{number(best['median_sum_rms'])} rad); " + "; ".join(ours) + ".")
     return "\n".join(f"- {x}" for x in lines)
 
 
@@ -452,7 +449,7 @@ def report(board, pairs, budget: Budget, wall: float, quick: bool) -> str:
         parts.append(f"\n## {scenario}\n\n| entry | diverged | median Σ RMS | worst Σ RMS | settling (s) | peak τ | "
                      "RMS τ | chattering | saturated |\n|---|---|---|---|---|---|---|---|---|\n")
         for r in g.sort_values("median_sum_rms").itertuples():
-            parts.append(f"| {r.entry} | {r.diverged}/{r.runs} | " + " | ".join(_fmt(getattr(r, c)) for c in cols) + " |\n")
+            parts.append(f"| {r.entry} | {r.diverged}/{r.runs} | " + " | ".join(number(getattr(r, c)) for c in cols) + " |\n")
     if len(pairs):
         sig = pairs[(pairs["wilcoxon_p"] < 0.05) | (pairs["fisher_p"] < 0.05)]
         parts.append("\n## Paired tests\n\nWilcoxon signed-rank on Σ RMS paired by draw, Fisher's exact test on the "
@@ -460,8 +457,8 @@ def report(board, pairs, budget: Budget, wall: float, quick: bool) -> str:
                      "`pairs.csv`). Pairs involving AFoIFxTSM with p < 0.05:\n\n| scenario | a | b | median a − b | "
                      "Wilcoxon p | diverged a / b | Fisher p |\n|---|---|---|---|---|---|---|\n")
         for r in sig[sig["a"].str.startswith("AFoIFxTSM") | sig["b"].str.startswith("AFoIFxTSM")].itertuples():
-            parts.append(f"| {r.scenario} | {r.a} | {r.b} | {_fmt(r.median_diff_sum_rms, 3)} | {_fmt(r.wilcoxon_p, 2)} | "
-                         f"{r.diverged_a} / {r.diverged_b} | {_fmt(r.fisher_p, 2)} |\n")
+            parts.append(f"| {r.scenario} | {r.a} | {r.b} | {number(r.median_diff_sum_rms, '.3g')} | {number(r.wilcoxon_p, '.2g')} | "
+                         f"{r.diverged_a} / {r.diverged_b} | {number(r.fisher_p, '.2g')} |\n")
     parts.append("\nThe tuned gains of every entry are in `gains/<entry>.toml` (ideal loop) and "
                  "`gains/<entry>-hardware.toml` (run one with `fosmc run`); every run is in `runs.parquet`.\n")
     return "".join(parts)

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +37,7 @@ from matplotlib.figure import Figure
 
 from ..controllers.integral_surface import feedthrough_ratio
 from ..sweep import StudySpec
+from .text import markdown_table, number
 
 LAW_KEY = "controller.kind,controller.discretization,controller.startup,controller.adapt_dead_zone"
 LAWS = {  # label -> the linked values of LAW_KEY
@@ -126,10 +128,6 @@ def _limit_label(v) -> str:
     return "none" if _missing(v) else f"{float(v):g} N m"
 
 
-def _fmt(x: float, spec: str = ".4g") -> str:
-    return "—" if x is None or not np.isfinite(x) else format(x, spec)
-
-
 def _largest(values) -> float | None:
     """The largest finite value (None when there is none: nothing settled)."""
     v = np.asarray(values, dtype=float)
@@ -137,93 +135,160 @@ def _largest(values) -> float | None:
     return float(v.max()) if v.size else None
 
 
-def _table(rows: list[list[str]], header: list[str]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    return "\n".join(lines + ["| " + " | ".join(r) + " |" for r in rows])
+# --- verdict thresholds (the targets the study checks the implicit law against) -------------------
+STEP_RMS_SPREAD = 0.10  # its Σ RMS at h = 1 ms within this share of its value at 1e-4 s
+EXPLICIT_MATCH = 0.05  # at h = 1e-4 s, its Σ RMS within this share of the published (explicit) law's
+MASS_EDGE = 0.55  # it converges for every plant at least this heavy (F = plant / model)
+DEADLINES = {"none": {3.0: 5.0, 10.0: 5.0}, "40 N m": {3.0: 10.0, 10.0: 30.0}}  # s to |e| <= 1e-3, by error
+OVERSHOOT_MAX = 0.1  # rad, under the box
+CHATTERING_RATIO = 0.01  # its chattering index at most this share of the explicit law's
+XI_DRIFT_MAX = 0.01  # its estimates change less than this share over the last half of 100 s
+RESETTLE_MAX = 5.0  # s after a disturbance step, its estimates within 1 % of their final value
 
 
-# --- the studies' analyses ---------------------------------------------------------------------
-def _step(d, out: Path) -> tuple[str, dict, list[str]]:
-    fig = Figure(figsize=(6.5, 3.8), layout="constrained")
-    ax = fig.subplots()
+@dataclass(frozen=True)
+class Check:
+    """One target: the sentence the report prints (with its ✓/✗) and whether it is met."""
+
+    text: str
+    met: bool
+
+
+def _mark(met: bool) -> str:
+    return "✓" if met else "✗"
+
+
+@dataclass(frozen=True)
+class StudyFacts:
+    """What one study measured: ``table`` (per law or case, the numbers facts.json keeps), the
+    report's table (``header``, ``rows``) and the target checks."""
+
+    table: dict[str, Any]
+    header: list[str]
+    rows: list[list[str]]
+    checks: list[Check]
+
+
+# --- the studies: facts (from the table), then the figure -------------------------------------------
+def _step_facts(d) -> StudyFacts:
     rows, facts = [], {}
     for law in LAWS:
         k = d[d["law"] == law].sort_values("sim.control_dt")
         facts[law] = {float(h): (float(r) if ok else None) for h, r, ok in zip(k["sim.control_dt"], k["sum_rms"], k["ok"])}
+        rows.append([law] + [number(facts[law][h]) if facts[law][h] is not None else "diverged"
+                             for h in sorted(facts[law])])
+    imp, exp = facts["AFoIFxTSM implicit"], facts["AFoIFxTSM explicit"]
+    checks = []
+    if all(v is not None for v in imp.values()):
+        checks.append(Check(f"implicit converges at every h ({', '.join(f'{h:g}' for h in sorted(imp))} s): ✓", True))
+    else:
+        checks.append(Check(f"implicit diverges at h = {[h for h, v in imp.items() if v is None]}: ✗", False))
+    if 1e-4 in imp and 1e-3 in imp and imp[1e-4] and imp[1e-3]:
+        r = imp[1e-3] / imp[1e-4] - 1
+        met = abs(r) <= STEP_RMS_SPREAD
+        checks.append(Check(f"implicit RMS at 1 ms within {STEP_RMS_SPREAD * 100:g} % of its 1e-4 value: {r:+.1%} "
+                            f"{_mark(met)}", met))
+    if imp.get(1e-4) and exp.get(1e-4):
+        r = imp[1e-4] / exp[1e-4] - 1
+        met = abs(r) <= EXPLICIT_MATCH
+        checks.append(Check(f"implicit at h = 1e-4 within {EXPLICIT_MATCH * 100:g} % of the explicit law's RMS: "
+                            f"{r:+.2%} {_mark(met)}", met))
+    header = ["law"] + [f"h = {h:g}" for h in sorted(next(iter(facts.values())))]
+    return StudyFacts(facts, header, rows, checks)
+
+
+def _step_figure(d) -> Figure:
+    fig = Figure(figsize=(6.5, 3.8), layout="constrained")
+    ax = fig.subplots()
+    for law in LAWS:
+        k = d[d["law"] == law].sort_values("sim.control_dt")
         ok = k[k["ok"]]
         ax.loglog(ok["sim.control_dt"], ok["sum_rms"], "o-", color=COLORS[law], label=law)
         bad = k[~k["ok"]]
         ax.plot(bad["sim.control_dt"], np.full(len(bad), 1.0), "x", color=COLORS[law], ms=9)
-        rows.append([law] + [_fmt(facts[law][h]) if facts[law][h] is not None else "diverged"
-                             for h in sorted(facts[law])])
     ax.set_xlabel("control period h (s)")
     ax.set_ylabel("Σ RMS error (rad); x: diverged")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
-    fig.savefig(out / "step.png", dpi=130)
-    imp, exp = facts["AFoIFxTSM implicit"], facts["AFoIFxTSM explicit"]
-    checks = []
-    if all(v is not None for v in imp.values()):
-        checks.append(f"implicit converges at every h ({', '.join(f'{h:g}' for h in sorted(imp))} s): ✓")
-    else:
-        checks.append(f"implicit diverges at h = {[h for h, v in imp.items() if v is None]}: ✗")
-    if 1e-4 in imp and 1e-3 in imp and imp[1e-4] and imp[1e-3]:
-        r = imp[1e-3] / imp[1e-4] - 1
-        checks.append(f"implicit RMS at 1 ms within 10 % of its 1e-4 value: {r:+.1%} {'✓' if abs(r) <= 0.1 else '✗'}")
-    if imp.get(1e-4) and exp.get(1e-4):
-        r = imp[1e-4] / exp[1e-4] - 1
-        checks.append(f"implicit at h = 1e-4 within 5 % of the explicit law's RMS: {r:+.2%} {'✓' if abs(r) <= 0.05 else '✗'}")
-    header = ["law"] + [f"h = {h:g}" for h in sorted(next(iter(facts.values())))]
-    return _table(rows, header), facts, checks
+    return fig
 
 
-def _limit(d, out: Path) -> tuple[str, dict, list[str]]:
+def _limits(d):
     d = d.copy()
     d["limit"] = [_limit_label(v) for v in d["actuator.torque_limit"]]
     d["sat"] = _max(d, "saturation_fraction")
     order = [_limit_label(v) for v in LIMITS if _limit_label(v) in set(d["limit"])]
-    fig = Figure(figsize=(6.5, 3.8), layout="constrained")
-    ax = fig.subplots()
+    return d, order
+
+
+def _limit_facts(d) -> StudyFacts:
+    d, order = _limits(d)
     rows, facts = [], {}
-    for i, law in enumerate(LAWS):
+    for law in LAWS:
         k = d[d["law"] == law].set_index("limit")
-        vals = [float(k.loc[lim, "sum_rms"]) if lim in k.index and k.loc[lim, "converged"] else np.nan for lim in order]
         facts[law] = {lim: {"status": str(k.loc[lim, "status"]), "converged": bool(k.loc[lim, "converged"]),
                             "sum_rms": float(k.loc[lim, "sum_rms"]), "saturated": float(k.loc[lim, "sat"])}
                       for lim in order if lim in k.index}
-        ax.bar(np.arange(len(order)) + 0.2 * i - 0.3, vals, width=0.2, color=COLORS[law], label=law)
         rows.append([law] + [("lost" if not f["converged"] else f"{f['sum_rms']:.4g} ({f['saturated']:.1%})")
                              for f in (facts[law].get(lim, {"converged": False}) for lim in order)])
+    imp = facts["AFoIFxTSM implicit"]
+    met = all(f["converged"] for f in imp.values())
+    checks = [Check(f"implicit converges under every box ({', '.join(order)}): " + _mark(met), met)]
+    return StudyFacts(facts, ["law (Σ RMS, time saturated)"] + order, rows, checks)
+
+
+def _limit_figure(d) -> Figure:
+    d, order = _limits(d)
+    fig = Figure(figsize=(6.5, 3.8), layout="constrained")
+    ax = fig.subplots()
+    for i, law in enumerate(LAWS):
+        k = d[d["law"] == law].set_index("limit")
+        vals = [float(k.loc[lim, "sum_rms"]) if lim in k.index and k.loc[lim, "converged"] else np.nan for lim in order]
+        ax.bar(np.arange(len(order)) + 0.2 * i - 0.3, vals, width=0.2, color=COLORS[law], label=law)
     ax.set_xticks(range(len(order)), order)
     ax.set_ylabel("Σ RMS error (rad); missing: lost")
     ax.grid(alpha=0.3, axis="y")
     ax.legend(fontsize=8)
-    fig.savefig(out / "limit.png", dpi=130)
-    imp = facts["AFoIFxTSM implicit"]
-    checks = [f"implicit converges under every box ({', '.join(order)}): "
-              + ("✓" if all(f["converged"] for f in imp.values()) else "✗")]
-    return _table(rows, ["law (Σ RMS, time saturated)"] + order), facts, checks
+    return fig
 
 
-def _mass(d, out: Path) -> tuple[str, dict, list[str]]:
+def _converges_from(k) -> float | None:
+    """The smallest scale F from which every larger scale converged (None: none does)."""
+    for F in sorted(k["F"]):
+        if set(k.loc[k["F"] >= F, "converged"]) == {True}:
+            return F
+    return None
+
+
+def _mass_facts(d) -> StudyFacts:
+    d = d.copy()
+    d["F"] = d["uncertainty.mass_scale"].astype(float)
+    rows, facts = [], {}
+    for h in sorted(set(d["sim.control_dt"])):
+        for law in LAWS:
+            k = d[(d["law"] == law) & (d["sim.control_dt"] == h)].sort_values("F")
+            edge = _converges_from(k)
+            facts[f"{law} h={h:g}"] = {"converged": k.loc[k["converged"], "F"].to_numpy().tolist(), "from": edge}
+            rows.append([law, f"{h:g}", "none" if edge is None else f"F ≥ {edge:g}",
+                         ", ".join(f"{F:g}" for F in k.loc[~k["converged"], "F"]) or "—"])
+    checks = []
+    for h in sorted(set(d["sim.control_dt"])):
+        f = facts[f"AFoIFxTSM implicit h={h:g}"]
+        ok = f["from"] is not None and f["from"] <= MASS_EDGE
+        checks.append(Check(f"implicit at h = {h:g}: plants down to F = {MASS_EDGE:g} converge: "
+                            f"{_mark(ok)} (converges from F = {f['from']})", ok))
+    return StudyFacts(facts, ["law", "h (s)", "converges for", "fails at F ="], rows, checks)
+
+
+def _mass_figure(d) -> Figure:
     d = d.copy()
     d["F"] = d["uncertainty.mass_scale"].astype(float)
     fig = Figure(figsize=(7.5, 3.6), layout="constrained")
     axes = fig.subplots(1, 2, sharey=True)
-    rows, facts = [], {}
     for ax, h in zip(axes, sorted(set(d["sim.control_dt"]))):
         for j, law in enumerate(LAWS):
             k = d[(d["law"] == law) & (d["sim.control_dt"] == h)].sort_values("F")
             ax.scatter(k["F"], np.full(len(k), j), c=np.where(k["converged"], "tab:green", "tab:red"), s=40)
-            conv = k.loc[k["converged"], "F"].to_numpy()
-            edge = None
-            for F in sorted(k["F"]):  # the smallest F from which every larger scale converged
-                if set(k.loc[k["F"] >= F, "converged"]) == {True}:
-                    edge = F
-                    break
-            facts[f"{law} h={h:g}"] = {"converged": conv.tolist(), "from": edge}
-            rows.append([law, f"{h:g}", "none" if edge is None else f"F ≥ {edge:g}",
-                         ", ".join(f"{F:g}" for F in k.loc[~k["converged"], "F"]) or "—"])
         a = feedthrough_ratio(1.0, 0.99, 100.0, 1.1, h)[0]  # the paper's sigma3 = 1, beta = 0.99
         ax.axvline(a, color="tab:blue", ls="--", lw=1, label=f"explicit edge F = a = {a:.2f}")
         ax.axvline(0.5, color="tab:green", ls="--", lw=1, label="implicit edge F = 1/2")
@@ -232,36 +297,50 @@ def _mass(d, out: Path) -> tuple[str, dict, list[str]]:
         ax.set_yticks(range(len(LAWS)), list(LAWS), fontsize=7)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    fig.savefig(out / "mass.png", dpi=130)
-    checks = []
-    for h in sorted(set(d["sim.control_dt"])):
-        f = facts[f"AFoIFxTSM implicit h={h:g}"]
-        ok = f["from"] is not None and f["from"] <= 0.55
-        checks.append(f"implicit at h = {h:g}: plants down to F = 0.55 converge: "
-                      f"{'✓' if ok else '✗'} (converges from F = {f['from']})")
-    return _table(rows, ["law", "h (s)", "converges for", "fails at F ="]), facts, checks
+    return fig
 
 
-def _initial(d, out: Path) -> tuple[str, dict, list[str]]:
+def _initial_frame(d):
     d = d.copy()
     d["limit"] = [_limit_label(v) for v in d["actuator.torque_limit"]]
     d["size"] = [max(abs(q[0] - QD0[0]), abs(q[1] - QD0[1])) for q in map(_value, d["initial.q0"])]
     d["over"] = _max(d, "overshoot")
-    fig = Figure(figsize=(7.5, 3.6), layout="constrained")
-    axes = fig.subplots(1, 2, sharey=True)
+    return d
+
+
+def _initial_facts(d) -> StudyFacts:
+    d = _initial_frame(d)
     rows, facts, checks = [], {}, []
-    for ax, lim in zip(axes, ["none", "40 N m"]):
+    for lim in DEADLINES:
         for law in LAWS:
             k = d[(d["law"] == law) & (d["limit"] == lim)]
-            deadline = {3.0: 5.0, 10.0: 5.0} if lim == "none" else {3.0: 10.0, 10.0: 30.0}
-            met = [bool(ok and s is not None and np.isfinite(s) and s <= deadline[round(z)] and o <= 0.1)
+            met = [bool(ok and s is not None and np.isfinite(s) and s <= DEADLINES[lim][round(z)] and o <= OVERSHOOT_MAX)
                    for ok, s, z, o in zip(k["ok"], k["settle"], k["size"], k["over"])]
             facts[f"{law}, {lim}"] = {"cases": int(len(k)), "met": int(sum(met)), "diverged": int((~k["ok"]).sum()),
                                       "settle_max": _largest(k.loc[k["ok"], "settle"]),
                                       "overshoot_max": float(k.loc[k["ok"], "over"].max()) if k["ok"].any() else None}
             f = facts[f"{law}, {lim}"]
-            rows.append([law, lim, f"{f['met']}/{f['cases']}", str(f["diverged"]), _fmt(f["settle_max"], ".3g"),
-                         _fmt(f["overshoot_max"], ".2g")])
+            rows.append([law, lim, f"{f['met']}/{f['cases']}", str(f["diverged"]), number(f["settle_max"], ".3g"),
+                         number(f["overshoot_max"], ".2g")])
+    rules = {"none": f"|e| ≤ 1e-3 rad by {DEADLINES['none'][3.0]:g} s",
+             "40 N m": f"±3 rad by {DEADLINES['40 N m'][3.0]:g} s and ±10 rad by {DEADLINES['40 N m'][10.0]:g} s, "
+                       f"overshoot ≤ {OVERSHOOT_MAX:g} rad"}
+    for lim, rule in rules.items():
+        f = facts.get(f"AFoIFxTSM implicit, {lim}")
+        if f:
+            met = f["met"] == f["cases"]
+            checks.append(Check(f"implicit, limit {lim}: {rule}: {f['met']}/{f['cases']} {_mark(met)}", met))
+    header = ["law", "limit", "met the deadline", "diverged", "slowest settling (s)", "largest overshoot (rad)"]
+    return StudyFacts(facts, header, rows, checks)
+
+
+def _initial_figure(d) -> Figure:
+    d = _initial_frame(d)
+    fig = Figure(figsize=(7.5, 3.6), layout="constrained")
+    axes = fig.subplots(1, 2, sharey=True)
+    for ax, lim in zip(axes, DEADLINES):
+        for law in LAWS:
+            k = d[(d["law"] == law) & (d["limit"] == lim)]
             ok = k[k["ok"]]
             ax.scatter(ok["size"] + 0.15 * list(LAWS).index(law), ok["settle"], color=COLORS[law], s=18, label=law)
         ax.set_title(f"torque limit: {lim}", fontsize=9)
@@ -269,16 +348,10 @@ def _initial(d, out: Path) -> tuple[str, dict, list[str]]:
         ax.set_ylabel("settling time to 1e-3 rad (s)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    fig.savefig(out / "initial.png", dpi=130)
-    for lim, rule in (("none", "|e| ≤ 1e-3 rad by 5 s"), ("40 N m", "±3 rad by 10 s and ±10 rad by 30 s, overshoot ≤ 0.1 rad")):
-        f = facts.get(f"AFoIFxTSM implicit, {lim}")
-        if f:
-            checks.append(f"implicit, limit {lim}: {rule}: {f['met']}/{f['cases']} {'✓' if f['met'] == f['cases'] else '✗'}")
-    header = ["law", "limit", "met the deadline", "diverged", "slowest settling (s)", "largest overshoot (rad)"]
-    return _table(rows, header), facts, checks
+    return fig
 
 
-def _switching(d, out: Path) -> tuple[str, dict, list[str]]:
+def _switching_frame(d):
     d = d.copy()
     d["eta"] = d["controller.eta1"].astype(float)
     d["stepped"] = [not _missing(_value(s)) for s in d["disturbance.step"]]
@@ -289,20 +362,63 @@ def _switching(d, out: Path) -> tuple[str, dict, list[str]]:
     xi_half = xi_end - rate * (T.to_numpy()[:, None] / 2)
     d["xi_change"] = np.linalg.norm(xi_end - xi_half, axis=1) / np.maximum(np.linalg.norm(xi_half, axis=1), 1e-300)
     d["resettle"] = d["xi_settled_after"].astype(float) - T / 2
-    fig = Figure(figsize=(7.5, 3.6), layout="constrained")
-    a1, a2 = fig.subplots(1, 2)
-    rows, facts = [], {}
-    for i, law in enumerate(LAWS):
+    return d
+
+
+def _switching_table(d) -> dict[str, dict]:
+    facts = {}
+    for law in LAWS:
         for eta in sorted(set(d["eta"])):
             k = d[(d["law"] == law) & (d["eta"] == eta)]
             calm, step = k[~k["stepped"]], k[k["stepped"]]
-            f = {"diverged": int((~k["ok"]).sum()),
-                 "chattering": float(calm["chat"].iloc[0]) if len(calm) and calm["ok"].iloc[0] else None,
-                 "xi_change": float(calm["xi_change"].iloc[0]) if len(calm) and calm["ok"].iloc[0] else None,
-                 "resettle": float(step["resettle"].iloc[0]) if len(step) and step["ok"].iloc[0] else None}
-            facts[f"{law}, eta={eta:g}"] = f
-            rows.append([law, f"{eta:g}", _fmt(f["chattering"], ".3g"), _fmt(f["xi_change"], ".2%"),
-                         _fmt(max(f["resettle"], 0.0) if f["resettle"] is not None else None, ".3g"), str(f["diverged"])])
+            facts[f"{law}, eta={eta:g}"] = {
+                "diverged": int((~k["ok"]).sum()),
+                "chattering": float(calm["chat"].iloc[0]) if len(calm) and calm["ok"].iloc[0] else None,
+                "xi_change": float(calm["xi_change"].iloc[0]) if len(calm) and calm["ok"].iloc[0] else None,
+                "resettle": float(step["resettle"].iloc[0]) if len(step) and step["ok"].iloc[0] else None}
+    return facts
+
+
+def _switching_facts(d) -> StudyFacts:
+    d = _switching_frame(d)
+    facts = _switching_table(d)
+    rows = []
+    for law in LAWS:
+        for eta in sorted(set(d["eta"])):
+            f = facts[f"{law}, eta={eta:g}"]
+            rows.append([law, f"{eta:g}", number(f["chattering"], ".3g"), number(f["xi_change"], ".2%"),
+                         number(max(f["resettle"], 0.0) if f["resettle"] is not None else None, ".3g"), str(f["diverged"])])
+    checks = []
+    ratio_rule = f"(≤ 1/{1 / CHATTERING_RATIO:g})"
+    for eta in sorted(set(d["eta"])):
+        im, ex = facts.get(f"AFoIFxTSM implicit, eta={eta:g}"), facts.get(f"AFoIFxTSM explicit, eta={eta:g}")
+        if im and im["chattering"] is not None:
+            ratio = im["chattering"] / ex["chattering"] if ex and ex["chattering"] else None
+            met = ratio is None or ratio <= CHATTERING_RATIO
+            checks.append(Check(f"η̄ = {eta:g}: implicit chattering {im['chattering']:.3g} N m/s"
+                                + (f", {ratio:.2g} of the explicit law's: {_mark(met)} {ratio_rule}"
+                                   if ratio is not None else ", the explicit law diverged (its chattering grew without "
+                                   f"bound): ✓ {ratio_rule}"), met))
+        if im and im["xi_change"] is not None:
+            met = im["xi_change"] < XI_DRIFT_MAX
+            checks.append(Check(f"η̄ = {eta:g}: ξ̂ changes {im['xi_change']:.2%} over the last half: "
+                                f"{_mark(met)} (< {XI_DRIFT_MAX * 100:g} %)", met))
+        if im and im["resettle"] is not None:
+            met = im["resettle"] <= RESETTLE_MAX
+            checks.append(Check(f"η̄ = {eta:g}: after the step ξ̂ is within 1 % of its final value "
+                                f"{max(im['resettle'], 0.0):.3g} s later: {_mark(met)} (≤ {RESETTLE_MAX:g} s)", met))
+    header = ["law", "η̄", "chattering (N m/s)", "ξ̂ change, last half", "ξ̂ settles after the step (s)", "diverged"]
+    return StudyFacts(facts, header, rows, checks)
+
+
+def _switching_figure(d) -> Figure:
+    d = _switching_frame(d)
+    facts = _switching_table(d)
+    fig = Figure(figsize=(7.5, 3.6), layout="constrained")
+    a1, a2 = fig.subplots(1, 2)
+    for i, law in enumerate(LAWS):
+        for eta in sorted(set(d["eta"])):
+            f = facts[f"{law}, eta={eta:g}"]
             x = i + (0.2 if eta > 1 else -0.2)
             if f["diverged"]:
                 for ax in (a1, a2):
@@ -318,29 +434,10 @@ def _switching(d, out: Path) -> tuple[str, dict, list[str]]:
         ax.set_ylabel(label)
         ax.grid(alpha=0.3, axis="y")
     fig.suptitle("sign switching, 100 s: pale bars η̄ = 0.1, solid η̄ = 20", fontsize=9)
-    fig.savefig(out / "switching.png", dpi=130)
-    checks = []
-    for eta in sorted(set(d["eta"])):
-        im, ex = facts.get(f"AFoIFxTSM implicit, eta={eta:g}"), facts.get(f"AFoIFxTSM explicit, eta={eta:g}")
-        if im and im["chattering"] is not None:
-            ratio = im["chattering"] / ex["chattering"] if ex and ex["chattering"] else None
-            checks.append(f"η̄ = {eta:g}: implicit chattering {im['chattering']:.3g} N m/s"
-                          + (f", {ratio:.2g} of the explicit law's: {'✓' if ratio <= 0.01 else '✗'} (≤ 1/100)"
-                             if ratio is not None else ", the explicit law diverged (its chattering grew without "
-                             "bound): ✓ (≤ 1/100)"))
-        if im and im["xi_change"] is not None:
-            checks.append(f"η̄ = {eta:g}: ξ̂ changes {im['xi_change']:.2%} over the last half: "
-                          f"{'✓' if im['xi_change'] < 0.01 else '✗'} (< 1 %)")
-        if im and im["resettle"] is not None:
-            checks.append(f"η̄ = {eta:g}: after the step ξ̂ is within 1 % of its final value "
-                          f"{max(im['resettle'], 0.0):.3g} s later: {'✓' if im['resettle'] <= 5.0 else '✗'} (≤ 5 s)")
-    header = ["law", "η̄", "chattering (N m/s)", "ξ̂ change, last half", "ξ̂ settles after the step (s)", "diverged"]
-    return _table(rows, header), facts, checks
+    return fig
 
 
-def _montecarlo(d, out: Path) -> tuple[str, dict, list[str]]:
-    fig = Figure(figsize=(7.5, 3.6), layout="constrained")
-    a1, a2 = fig.subplots(1, 2)
+def _montecarlo_facts(d) -> StudyFacts:
     rows, facts = [], {}
     for law in LAWS:
         k = d[d["law"] == law]
@@ -350,8 +447,21 @@ def _montecarlo(d, out: Path) -> tuple[str, dict, list[str]]:
              "sum_rms_p95": float(ok["sum_rms"].quantile(0.95)) if len(ok) else None,
              "late_max": float(ok["late"].max()) if len(ok) else None}
         facts[law] = f
-        rows.append([law, f"{f['diverged']}/{f['runs']}", str(f["not_converged"]), _fmt(f["sum_rms_median"]),
-                     _fmt(f["sum_rms_p95"]), _fmt(f["late_max"], ".2g")])
+        rows.append([law, f"{f['diverged']}/{f['runs']}", str(f["not_converged"]), number(f["sum_rms_median"]),
+                     number(f["sum_rms_p95"]), number(f["late_max"], ".2g")])
+    f = facts["AFoIFxTSM implicit"]
+    met = f["diverged"] == 0
+    checks = [Check(f"implicit on hardware: {f['diverged']} of {f['runs']} draws diverge: {_mark(met)} "
+                    f"(target 0); {f['not_converged']} end above 1e-3 rad", met)]
+    header = ["law", "diverged", "not within 1e-3 rad", "median Σ RMS", "p95 Σ RMS", "worst late max |e| (rad)"]
+    return StudyFacts(facts, header, rows, checks)
+
+
+def _montecarlo_figure(d) -> Figure:
+    fig = Figure(figsize=(7.5, 3.6), layout="constrained")
+    a1, a2 = fig.subplots(1, 2)
+    for law in LAWS:
+        ok = d[(d["law"] == law) & d["ok"]]
         if len(ok):
             a1.hist(ok["sum_rms"], bins=30, alpha=0.6, color=COLORS[law], label=law)
             a2.hist(np.log10(ok["late"]), bins=30, alpha=0.6, color=COLORS[law], label=law)
@@ -360,33 +470,39 @@ def _montecarlo(d, out: Path) -> tuple[str, dict, list[str]]:
     for ax in (a1, a2):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    fig.savefig(out / "montecarlo.png", dpi=130)
-    f = facts["AFoIFxTSM implicit"]
-    checks = [f"implicit on hardware: {f['diverged']} of {f['runs']} draws diverge: {'✓' if f['diverged'] == 0 else '✗'} "
-              f"(target 0); {f['not_converged']} end above 1e-3 rad"]
-    header = ["law", "diverged", "not within 1e-3 rad", "median Σ RMS", "p95 Σ RMS", "worst late max |e| (rad)"]
-    return _table(rows, header), facts, checks
+    return fig
 
 
-ANALYSES = {"step": _step, "limit": _limit, "mass": _mass, "initial": _initial, "switching": _switching,
-            "montecarlo": _montecarlo}
+FACTS = {"step": _step_facts, "limit": _limit_facts, "mass": _mass_facts, "initial": _initial_facts,
+         "switching": _switching_facts, "montecarlo": _montecarlo_facts}
+FIGURES = {"step": _step_figure, "limit": _limit_figure, "mass": _mass_figure, "initial": _initial_figure,
+           "switching": _switching_figure, "montecarlo": _montecarlo_figure}
 TITLES = {"step": "Control period (plant at 1e-4 s, no limits)", "limit": "Torque box (h = 1e-4 s)",
           "mass": "Plant lighter or heavier than the model", "initial": "Large initial errors (h = 1e-4 s)",
           "switching": "Sign switching and the adaptive estimates", "montecarlo": "Monte Carlo on `hardware`"}
 
 
-def analyse(dfs: dict[str, Any], out: Path, specs: dict[str, StudySpec]) -> tuple[str, dict[str, Any]]:
-    """The verdict (markdown: one table and the target checks per study) and the facts."""
-    parts, facts, checks_all = [], {}, []
-    for name, df in dfs.items():
-        table, f, checks = ANALYSES[name](_prepare(df), out / name)
-        facts[name] = {"table": f, "checks": checks}
-        checks_all += checks
+def report(facts: dict[str, StudyFacts]) -> str:
+    """The verdict in Markdown: the count of targets met, then per study its figure, table and checks."""
+    parts, checks_all = [], []
+    for name, f in facts.items():
+        checks_all += f.checks
+        table = markdown_table(f.rows, f.header)
         parts.append(f"### {TITLES[name]}\n\n![{name}](hardware/{name}/{name}.png)\n\n{table}\n\n"
-                     + "".join(f"- {c}\n" for c in checks))
-    met = sum("✓" in c for c in checks_all)
+                     + "".join(f"- {c.text}\n" for c in f.checks))
+    met = sum(c.met for c in checks_all)
     missed = len(checks_all) - met
-    verdict = (f"{met} of {len(checks_all)} targets of the implicit AFoIFxTSM met"
-               + (f"; {missed} missed, each listed with the measurement that misses it" if missed else "")
-               + ".\n\n" + "\n".join(parts))
-    return verdict, facts
+    return (f"{met} of {len(checks_all)} targets of the implicit AFoIFxTSM met"
+            + (f"; {missed} missed, each listed with the measurement that misses it" if missed else "")
+            + ".\n\n" + "\n".join(parts))
+
+
+def analyse(dfs: dict[str, Any], out: Path, specs: dict[str, StudySpec]) -> tuple[str, dict[str, Any]]:
+    """Facts of every study, its figure into ``out/<name>/<name>.png``, and the report; returns
+    the verdict (Markdown) and the facts (JSON-ready)."""
+    facts = {}
+    for name, df in dfs.items():
+        d = _prepare(df)
+        facts[name] = FACTS[name](d)
+        FIGURES[name](d).savefig(out / name / f"{name}.png", dpi=130)
+    return report(facts), {name: {"table": f.table, "checks": [c.text for c in f.checks]} for name, f in facts.items()}
