@@ -95,3 +95,13 @@ def test_hardware_claim_puts_four_laws_side_by_side(quick_claims):
         assert (step[law][r["sim.control_dt"]] is None) == (r["status"] != "ok")
     assert step["AFoIFxTSM explicit"][1e-3] is None  # the published law diverges at 1 kHz ...
     assert all(v is not None for v in step["AFoIFxTSM implicit"].values())  # ... the implicit one does not
+
+
+def test_hardware_report_counts_the_checks_it_prints():
+    from fosmc.experiments.hardware import Check, StudyFacts, report
+
+    facts = {"step": StudyFacts({}, ["law", "x"], [["a", "1"]], [Check("first: ✓", True), Check("second: ✗", False)]),
+             "limit": StudyFacts({}, ["law"], [["b"]], [Check("third: ✓", True)])}
+    text = report(facts)
+    assert text.startswith("2 of 3 targets of the implicit AFoIFxTSM met; 1 missed")
+    assert "- second: ✗\n" in text and "| a | 1 |" in text and "![limit](hardware/limit/limit.png)" in text
