@@ -156,13 +156,17 @@ class RunSpec:
 
         h = self.control_dt
         alpha = 1.0 if self.velocity_cutoff is None else -math.expm1(-2 * math.pi * self.velocity_cutoff * h)
-        values = {
-            LoopParam.REAL_SENSOR: float(not self.exact_sensor), LoopParam.DELAY: self.delay,
-            LoopParam.Q_RESOLUTION: self.q_resolution, LoopParam.DIFFERENCE: float(self.velocity == "difference"),
-            LoopParam.ALPHA: alpha, LoopParam.RATE: math.inf if self.rate_limit is None else self.rate_limit * h,
-            LoopParam.PERIOD: h, LoopParam.MAX_STATE: self.max_abs_state, LoopParam.MAX_TAU: self.max_abs_torque,
-        }
-        return np.array([float(values[k]) for k in LoopParam])
+        lp = np.empty(len(LoopParam))
+        lp[LoopParam.REAL_SENSOR] = float(not self.exact_sensor)
+        lp[LoopParam.DELAY] = self.delay
+        lp[LoopParam.Q_RESOLUTION] = self.q_resolution
+        lp[LoopParam.DIFFERENCE] = float(self.velocity == "difference")
+        lp[LoopParam.ALPHA] = alpha
+        lp[LoopParam.RATE] = math.inf if self.rate_limit is None else self.rate_limit * h
+        lp[LoopParam.PERIOD] = h
+        lp[LoopParam.MAX_STATE] = self.max_abs_state
+        lp[LoopParam.MAX_TAU] = self.max_abs_torque
+        return lp
 
     def loop_state(self, n: int) -> np.ndarray:
         """The loop's own state, carried across chunks (layout

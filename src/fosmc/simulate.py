@@ -230,7 +230,7 @@ def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, inf
     """The compiled loop over chunks of CHUNK samples, keeping every log_every-th sample of the
     logs and the metric signals (t, e1, tau, tau_cmd, xi) of every sample. The numbers are those
     of a full-resolution run: the chunks continue one another's state exactly."""
-    from .engines.compiled import closed_loop
+    from .engines.compiled import loop_call
 
     ctrl, spec = sc.controller, sc.spec
     h, m, K = spec.control_dt, spec.control_every, N + 1
@@ -265,7 +265,7 @@ def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, inf
         inputs = Inputs(inp.rp, td_all[2 * m * k0 : 2 * m * k1 + 1], nq, ndq)
         chunk_logs = Logs(v["q"], v["dq"], qd, dqd, ddqd, e1[k0 : k1 + 1], tau[k0 : k1 + 1], tau_cmd[k0 : k1 + 1],
                           v["s"], v["e2"], xi[k0 : k1 + 1])
-        closed_loop((0, r if last else r - 1, k0), settings, law, chain, models, inputs, chunk_logs, work, status)
+        loop_call((0, r if last else r - 1, k0), settings, law, chain, models, inputs, chunk_logs, work, status)
         chunk = {**v, "qd": qd, "dqd": dqd}  # this chunk's rows of every thinned log
         end = k0 + int(status[1]) if status[0] else (k1 if last else k1 - 1)  # last sample written
         sel = keep[(keep >= k0) & (keep <= end)]
@@ -404,7 +404,7 @@ def _loop_bundles(sc: Scenario, hold: int, ref_kind: int) -> tuple[LoopSettings,
 
 
 def _run_compiled(sc: Scenario, a: LoopArrays, hold: int, status: np.ndarray, progress) -> None:
-    from .engines.compiled import closed_loop
+    from .engines.compiled import loop_call
 
     ctrl = sc.controller
     settings, models, work = _loop_bundles(sc, hold, a.ref_kind)
@@ -417,7 +417,7 @@ def _run_compiled(sc: Scenario, a: LoopArrays, hold: int, status: np.ndarray, pr
     for k0 in range(0, K, every):
         if progress is not None:
             progress(k0 / K)
-        closed_loop((k0, min(k0 + every, K), 0), settings, law, chain, models, inputs, logs, work, status)
+        loop_call((k0, min(k0 + every, K), 0), settings, law, chain, models, inputs, logs, work, status)
         if status[0]:
             return
 

@@ -7,7 +7,8 @@ samples ``k_start .. k_end - 1`` (``span = (k_start, k_end, k0)``) of the sample
 ``settings.hp`` per period) (the steps of :mod:`fosmc.engines.step`, inlined) and writes every
 signal into the caller's arrays; row k is sample ``k0 + k`` (``k0`` > 0 when the arrays hold one
 chunk of a longer run; the disturbance, noise and precomputed-reference arrays are then passed
-from row ``k0`` on). The bundles are the named tuples of :mod:`fosmc.engines.bundles`. All state
+from row ``k0`` on). The bundles are the named tuples of :mod:`fosmc.engines.bundles`, passed as
+plain tuples (``loop_call``). All state
 lives in arrays, so the loop can run in chunks (for progress reports) and resume. The law is
 called by address and the models by code or address (:mod:`fosmc._jit`), so this one function
 is compiled and cached once for every law and model. It releases the GIL.
@@ -25,22 +26,25 @@ from ..controllers.layout import IO_AT
 from ..models.base import TWO_LINK
 from ..models.two_link import two_link_mass_bias_terms, two_link_rk4_terms, two_link_terms
 from ..plants.kernels import plant_step
-from .bundles import LoopParam
+from .bundles import Chain, Inputs, LawArrays, Logs, LoopParam, LoopSettings, Models, Scratch
 from .step import (check_control, check_state, control, copy_row, measure, nominal, plant_inputs, reference, saturate,
                    tau_prev)
 
 
 @kernel
 def closed_loop(span, settings, law, chain, models, inputs, logs, scratch, status):
+    # the bundles arrive as plain tuples (numba resolves the types of a named tuple of arrays
+    # about 4 us more slowly per call) and are named again here, by the same classes
     k_start, k_end, k0 = span
-    c, lg = settings, logs
+    c, lg, la, ch = LoopSettings(*settings), Logs(*logs), LawArrays(*law), Chain(*chain)
+    md, inp, sc = Models(*models), Inputs(*inputs), Scratch(*scratch)
     q, dq, qd, dqd, ddqd, e1 = lg.q, lg.dq, lg.qd, lg.dqd, lg.ddqd, lg.e1
     tau, tau_cmd, s, e2, xi = lg.tau, lg.tau_cmd, lg.s, lg.e2, lg.xi
-    P, L, S, X = law.P, law.L, law.S, law.X
-    limit, lp, ls = chain.limit, chain.lp, chain.ls
-    p_true, p_nom = models.plant, models.nominal
-    rp, td_all, noise_q, noise_dq = inputs.rp, inputs.td_all, inputs.noise_q, inputs.noise_dq
-    rk_w, rk_M, held, sub = scratch.rk_w, scratch.rk_M, scratch.held, scratch.sub
+    P, L, S, X = la.P, la.L, la.S, la.X
+    limit, lp, ls = ch.limit, ch.lp, ch.ls
+    p_true, p_nom = md.plant, md.nominal
+    rp, td_all, noise_q, noise_dq = inp.rp, inp.td_all, inp.noise_q, inp.noise_dq
+    rk_w, rk_M, held, sub = sc.rk_w, sc.rk_M, sc.held, sc.sub
     N = q.shape[0] - 1
     n = q.shape[1]
     h, hp, m = lp[LoopParam.PERIOD], c.hp, c.m
@@ -87,3 +91,10 @@ def closed_loop(span, settings, law, chain, models, inputs, logs, scratch, statu
         if check_state(k + 1, k0, q, dq, lp, status, c.ref_kind, rp, qd, dqd, ddqd, e1, X):
             return
     status[0] = 0
+
+
+def loop_call(span, settings, law, chain, models, inputs, logs, scratch, status) -> None:
+    """closed_loop with the bundles (the named tuples of fosmc.engines.bundles) passed as plain
+    tuples, which numba types faster (the kernel names them again)."""
+    closed_loop(span, tuple(settings), tuple(law), tuple(chain), tuple(models), tuple(inputs), tuple(logs),
+                tuple(scratch), status)
