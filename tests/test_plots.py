@@ -10,8 +10,22 @@ def test_envelope_keeps_extremes():
     t = np.linspace(0, 1, 100_001)
     y = np.sin(2 * np.pi * 50 * t)
     tt, yy = plots.envelope(t, y, 2000)
-    assert tt.size == 2000 and np.all(np.diff(tt) >= 0)
+    assert tt.size <= 2001 and np.all(np.diff(tt) >= 0)
     assert yy.max() > 0.999 and yy.min() < -0.999
+
+
+def test_envelope_covers_the_whole_run_and_every_extreme():
+    rng = np.random.default_rng(0)
+    for n in (4001, 9901, 10_001, 100_001, 123_457):
+        t = np.arange(n) * 1e-3
+        y = rng.standard_normal(n)
+        tt, yy = plots.envelope(t, y, 4000)
+        assert tt.size <= 4001 and tt[-1] == t[-1] and np.all(np.diff(tt) >= 0)
+        # every stretch of ceil(n / 2000) samples keeps its own min and max
+        width = -(-n // 2000)
+        for k in range(0, n, width):
+            part = y[k : k + width]
+            assert part.min() in yy and part.max() in yy
 
 
 def test_all_paper_figures_build(tmp_path):

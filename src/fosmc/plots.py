@@ -18,7 +18,7 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.ticker import LogFormatter, LogLocator, MaxNLocator, NullLocator
+from matplotlib.ticker import FuncFormatter, LogFormatter, LogLocator, MaxNLocator, NullLocator
 
 from .plot_worker import can_fork, fork_call, wait
 from .result import Result
@@ -49,19 +49,22 @@ def _lean(ax, *, log: bool = False) -> None:
 
 
 def envelope(t: np.ndarray, y: np.ndarray, max_points: int = 4000) -> tuple[np.ndarray, np.ndarray]:
-    """Keep min and max of y (1-D) in each of max_points/2 bins of equal length (the last bin
-    also takes the remainder), in time order: chattering stays visible at any length."""
+    """Keep min and max of y (1-D) in each of at most max_points/2 bins of equal length (the
+    last one shorter), in time order: chattering stays visible at any length, and the line
+    reaches the end of the run (with bins of n // bins samples and the remainder left to one
+    last bin, the last 19 % of a 9,901-sample run collapsed into two points)."""
     n = t.size
     if n <= max_points:
         return t, y
-    bins = max_points // 2
-    width = n // bins
-    i_min = y[: bins * width].reshape(bins, width).argmin(axis=1)
-    i_max = y[: bins * width].reshape(bins, width).argmax(axis=1)
-    tail = y[(bins - 1) * width :]
-    i_min[-1], i_max[-1] = tail.argmin(), tail.argmax()
+    width = -(-n // (max_points // 2))  # ceil: every sample falls in a bin
+    bins = -(-n // width)
+    padded = np.concatenate([y, np.full(bins * width - n, y[-1])]).reshape(bins, width)
+    i_min, i_max = padded.argmin(axis=1), padded.argmax(axis=1)
     start = np.arange(bins) * width
     idx = np.column_stack([start + np.minimum(i_min, i_max), start + np.maximum(i_min, i_max)]).ravel()
+    idx = np.minimum(idx, n - 1)
+    if idx[-1] != n - 1:  # end the line at the last sample
+        idx = np.append(idx, n - 1)
     return t[idx], y[idx]
 
 
@@ -149,7 +152,8 @@ def fig6_torque(results: Mapping[str, Result], joint: int, steady_from: float = 
         k = int(np.searchsorted(r.t, steady_from))
         ax_s.plot(*envelope(r.t[k:], r.tau[k:, joint]), color=color, lw=0.6, label=label)
     ax_t.set_yscale("symlog", linthresh=10.0)
-    ax_t.yaxis.set_major_formatter(LogFormatter(labelOnlyBase=True, linthresh=10.0))
+    # signed labels: matplotlib's LogFormatter prints -10 on a symlog axis as "10"
+    ax_t.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}".replace("-", "\u2212")))
     ax_t.yaxis.set_minor_locator(NullLocator())
     ax_t.set_title("transient (symlog)")
     ax_s.set_title(f"t >= {steady_from:g} s")
