@@ -38,3 +38,8 @@ def test_all_paper_figures_build(tmp_path):
         assert isinstance(fig, Figure) and len(fig.axes) >= 2
         paths = plots.save_figure(fig, tmp_path / f"f{i}", ("png", "pdf"))
         assert all((tmp_path / p).stat().st_size > 1000 for p in paths)
+
+
+def test_symlog_tick_labels_keep_their_sign():
+    assert [plots._signed_tick(v) for v in (-1e5, -1e4, -1000.0, -10.0, 0.0, 10.0, 100.0, 1e4, 2e5)] == [
+        "\u22121e5", "\u22121e4", "\u22121000", "\u221210", "0", "10", "100", "1e4", "2e5"]

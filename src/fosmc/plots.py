@@ -13,6 +13,7 @@ standard figures take about a third of the time they took with the defaults.
 from __future__ import annotations
 
 import functools
+import math
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
@@ -66,6 +67,18 @@ def envelope(t: np.ndarray, y: np.ndarray, max_points: int = 4000) -> tuple[np.n
     if idx[-1] != n - 1:  # end the line at the last sample
         idx = np.append(idx, n - 1)
     return t[idx], y[idx]
+
+
+def _signed_tick(v: float, _pos=None) -> str:
+    """A symlog tick label with its sign (matplotlib's LogFormatter prints -10 as "10"), short:
+    -1000, 0, 1e4."""
+    if v == 0:
+        return "0"
+    sign, a = ("\u2212" if v < 0 else ""), abs(v)
+    if a >= 1e4:
+        e = int(round(math.log10(a)))
+        return f"{sign}{a / 10**e:g}e{e}"
+    return f"{sign}{a:g}"
 
 
 def _window(r: Result, t_max: float | None) -> slice:
@@ -152,8 +165,7 @@ def fig6_torque(results: Mapping[str, Result], joint: int, steady_from: float = 
         k = int(np.searchsorted(r.t, steady_from))
         ax_s.plot(*envelope(r.t[k:], r.tau[k:, joint]), color=color, lw=0.6, label=label)
     ax_t.set_yscale("symlog", linthresh=10.0)
-    # signed labels: matplotlib's LogFormatter prints -10 on a symlog axis as "10"
-    ax_t.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}".replace("-", "\u2212")))
+    ax_t.yaxis.set_major_formatter(FuncFormatter(_signed_tick))
     ax_t.yaxis.set_minor_locator(NullLocator())
     ax_t.set_title("transient (symlog)")
     ax_s.set_title(f"t >= {steady_from:g} s")
