@@ -21,10 +21,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._jit import at, call_law, handle_array, kernel, view1, view2
+from ._jit import at, call_law, kernel, view1, view2
 from .controllers.layout import IO, IO_AT
 from .engines.bundles import PYTHON_NOMINAL, Ids
-from .engines.step import saturate
+from .engines.step import saturate, step_ids
 from .errors import OptionError, ShapeError
 from .scenario import torque_box
 from .models.base import compiled_form_of
@@ -83,9 +83,7 @@ class RealTimeController:
         ref_kind, rp = reference.packed()
         form = compiled_form_of(controller.nominal)
         self._nominal = None if form is not None else controller.nominal
-        by_slot = {Ids.REF_KIND: ref_kind, Ids.NOMINAL_CODE: PYTHON_NOMINAL if form is None else form.code,
-                   Ids.NOMINAL: 0 if form is None else form.handle, Ids.LAW: controller.handle}
-        self._ids = handle_array([by_slot[k] for k in Ids])
+        self._ids = step_ids(ref_kind, form, controller.handle)
         self._P, self._L = controller.P, controller.L
         self._R = np.ascontiguousarray(rp, dtype=float)
         self._p_nom = np.zeros(1) if form is None else form.params

@@ -10,11 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._jit import handle_array
 from ..controllers.layout import IO
 from ..models.base import compiled_form_of
-from .bundles import PYTHON_NOMINAL, Ids
-from .step import control_step, inputs_step, sense_step, state_step
+from .step import control_step, inputs_step, sense_step, state_step, step_ids
 
 
 def run(sc, arrays, hold: int, status: np.ndarray, progress=None) -> None:
@@ -25,9 +23,7 @@ def run(sc, arrays, hold: int, status: np.ndarray, progress=None) -> None:
     m, hp = run_spec.control_every, run_spec.plant_dt
     P, L, S, X = ctrl.P, ctrl.L, a.S, a.X
     form = compiled_form_of(ctrl.nominal)
-    by_slot = {Ids.REF_KIND: a.ref_kind, Ids.NOMINAL_CODE: PYTHON_NOMINAL if form is None else form.code,
-               Ids.NOMINAL: 0 if form is None else form.handle, Ids.LAW: ctrl.handle}
-    ids = handle_array([by_slot[k] for k in Ids])
+    ids = step_ids(a.ref_kind, form, ctrl.handle)
     p_nominal = np.zeros(1) if form is None else form.params
     xq, xdq, xM0, xb0 = (IO.view(X, name, n) for name in ("q", "dq", "M0", "b0"))
     python_nominal = ctrl.nominal.mass_and_bias if form is None else None

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 
-from .._jit import at, call_law, kernel, view1, view2
+from .._jit import at, call_law, handle_array, kernel, view1, view2
 from ..controllers.layout import IO_AT
 from ..plants.kernels import mass_bias
 from ..references import PRECOMPUTED, reference_eval
@@ -231,6 +231,15 @@ def plant_inputs(hold, k, td_all, held):
 
 
 # --- the same steps called from Python, once per sample (the Python-driven engine) ----------
+def step_ids(ref_kind: int, nominal_form, law_handle):
+    """The ``ids`` vector (layout Ids) of the steps below: the reference kind, the nominal
+    model's compiled form (None: evaluated from Python, PYTHON_NOMINAL) and the law's handle."""
+    by_slot = {Ids.REF_KIND: ref_kind, Ids.NOMINAL_CODE: PYTHON_NOMINAL if nominal_form is None else nominal_form.code,
+               Ids.NOMINAL: 0 if nominal_form is None else nominal_form.handle, Ids.LAW: law_handle}
+    return handle_array([by_slot[k] for k in Ids])
+
+
+
 # Arguments stay flat arrays: numba unboxes a tuple argument more slowly than the same arrays
 # passed one by one, and these run once per sample.
 @kernel
