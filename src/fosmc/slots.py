@@ -85,10 +85,9 @@ class Slot:
 class VectorLayout:
     """An ordered list of slots (see the module docstring)."""
 
-    def __init__(self, name: str, slots: Iterable[Slot], doc: str = ""):
+    def __init__(self, name: str, slots: Iterable[Slot]):
         self.name = name
         self.slots = tuple(slots)
-        self.doc = doc
         names = [s.name for s in self.slots]
         if len(set(names)) != len(names):
             raise ValueError(f"layout {name}: slot names repeat: {names}")
@@ -159,7 +158,7 @@ class VectorLayout:
 
     def markdown(self) -> str:
         """The layout as a Markdown table (slot, offset, size, meaning)."""
-        rows = [f"| slot | offset | size | meaning |", "|---|---|---|---|"]
+        rows = ["| slot | offset | size | meaning |", "|---|---|---|---|"]
         for s in self.slots:
             o = self._offsets[s.name]
             rows.append(f"| `{s.name}` | {o} | {s.size} | {s.meaning} |")
@@ -186,11 +185,3 @@ def pack_as(cls, **values: float) -> np.ndarray:
         raise KeyError(f"{cls.__name__} layout: missing {sorted(set(names) - set(values))}, "
                        f"unknown {sorted(set(values) - set(names))}")
     return np.array([float(values[k]) for k in names])
-
-
-def enum_markdown(slots: type[enum.IntEnum], meanings: Mapping[str, str] | None = None) -> str:
-    """An IntEnum layout as a Markdown table (index, slot, meaning)."""
-    meanings = meanings or {}
-    rows = ["| index | slot | meaning |", "|---|---|---|"]
-    rows += [f"| {int(m)} | `{m.name.lower()}` | {meanings.get(m.name.lower(), '')} |" for m in slots]
-    return "\n".join(rows)

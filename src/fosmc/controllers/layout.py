@@ -105,7 +105,7 @@ IO = VectorLayout("X", (
     Slot("s", N, "written by the law: the sliding variable"),
     Slot("e2", N, "written by the law: e2 (NaN for laws without it)"),
     Slot("xi", fixed(3), "written by the law: the three robust-gain estimates used (zeros for laws without them)"),
-), doc="the input/output vector of one law step: what the loop writes before the step, then what the law writes")
+))  # the input/output vector of one law step: what the loop writes, then what the law writes
 IO_AT = IO.at  # offsets for the kernels: at(IO_AT.tau, n)
 IOViews = namedtuple("IOViews", IO.names)  # what blocks.io returns: one view per slot
 
