@@ -13,7 +13,7 @@ def test_hardware_is_what_it_says():
     sc = build_scenario(load_config("hardware"))
     spec = sc.spec
     assert spec.control_dt == 1e-3 and spec.plant_dt == 1e-4 and spec.limits(2).tolist() == [40.0, 40.0]
-    assert spec.delay == 1 and spec.q_resolution == 2 * np.pi / 2**16 and spec.velocity == "difference"
+    assert spec.delay == 1 and spec.q_resolution == 2 * np.pi / 2**16 and spec.velocity == "none"
     assert sc.controller.implicit and sc.controller.torque_limit.tolist() == [40.0, 40.0]
 
 

@@ -381,6 +381,8 @@ def test_law_step_matches_numpy(case):
     ({"sensor.delay": 1.5}, "sensor.delay"),
     ({"sensor.q_resolution": -1e-4}, "sensor.q_resolution"),
     ({"sensor.velocity": "kalman"}, "sensor.velocity"),
+    ({"sensor.velocity": "none"}, "estimator.kind"),
+    ({"sensor.velocity": "none", "sensor.noise_dq": 0.1}, "sensor.noise_dq"),
     ({"sensor.velocity_cutoff": 50.0}, "sensor.velocity_cutoff"),
     ({"sensor.velocity": "difference", "sensor.velocity_cutoff": 0.0}, "sensor.velocity_cutoff"),
     ({"sensor.velocity": "difference", "sensor.noise_dq": 0.1}, "sensor.noise_dq"),

@@ -111,7 +111,7 @@ def run_spec(cfg: Config, true_model=None) -> RunSpec:
                    disturbance_hold=cfg.disturbance.hold, log_every=s.log_every, control_dt=s.control_dt,
                    torque_limit=None if box is None else tuple(np.atleast_1d(box)),
                    rate_limit=cfg.actuator.rate_limit, delay=sensor.delay, q_resolution=sensor.q_resolution,
-                   velocity=sensor.velocity, velocity_cutoff=sensor.velocity_cutoff)
+                   velocity=sensor.velocity_signal, estimator=cfg.estimator_spec())
 
 
 def reference_of(cfg: Config, n: int | None = None):

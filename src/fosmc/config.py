@@ -27,7 +27,9 @@ from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, Strict, Validati
 
 from .controllers import registry
 from .controllers.keys import ControllerKeys
-from .errors import ConfigError, ConfigWarning
+from .errors import ConfigError, ConfigWarning, OptionError
+from .estimator import KINDS as ESTIMATOR_KINDS
+from .estimator import EstimatorSpec
 from .scenario import steps_per_period
 
 # Strict scalar types: a quoted number is not a number, true is not 1, and every number is
@@ -85,27 +87,61 @@ class ActuatorConfig(_Strict):
 
 
 class SensorConfig(_Strict):
-    """What the controller measures: the true state through delay, quantisation, differencing
-    and noise (the logs keep the true state)."""
+    """What the hardware gives the controller: the true state through delay, quantisation and
+    noise, with or without a velocity signal (the logs keep the true state)."""
 
     delay: Int = Field(0, ge=0, description="whole control periods between measurement and actuation")
     q_resolution: NonNeg = Field(0.0, description="encoder step (rad): q is rounded to a multiple of it (0: exact); "
                                  "2^16 counts per revolution is 2 pi / 65536 = 9.587e-5")
-    velocity: Literal["true", "difference"] = Field("true", description="dq measured, or the backward difference "
-                                                    "of the measured q over the control period")
-    velocity_cutoff: Pos | None = Field(None, description="first-order low-pass on the differenced velocity (Hz)")
+    velocity: Literal["measured", "none", "true", "difference"] = Field(
+        "measured", description="'measured': the sensor gives dq; 'none': q only, dq comes from the [estimator] "
+        "('true' and 'difference' are older spellings: 'measured', and 'none' with estimator.kind = 'difference')")
+    velocity_cutoff: Pos | None = Field(None, description="older spelling of estimator.cutoff (with velocity = "
+                                        "'difference')")
     noise_q: NonNeg = Field(0.0, description="std of the white noise on measured q (rad), before quantisation")
-    noise_dq: NonNeg = Field(0.0, description="std of the white noise on measured dq (rad/s; velocity = 'true')")
+    noise_dq: NonNeg = Field(0.0, description="std of the white noise on measured dq (rad/s; velocity = 'measured')")
 
     @model_validator(mode="after")
     def _cutoff_needs_difference(self) -> "SensorConfig":
         if self.velocity_cutoff is not None and self.velocity != "difference":
-            raise ConfigError("sensor.velocity_cutoff filters the differenced velocity: set sensor.velocity = "
-                              "'difference' (or drop velocity_cutoff)")
-        if self.noise_dq > 0 and self.velocity == "difference":
-            raise ConfigError("sensor.noise_dq is noise on a measured velocity; with sensor.velocity = 'difference' "
-                              "the velocity comes from q (use sensor.noise_q)")
+            raise ConfigError("sensor.velocity_cutoff is the older spelling of estimator.cutoff (the difference "
+                              "estimator's low-pass): give estimator.cutoff")
+        if self.noise_dq > 0 and self.velocity in ("difference", "none"):
+            raise ConfigError(f"sensor.noise_dq is noise on a measured velocity; with sensor.velocity = "
+                              f"{self.velocity!r} the sensor has none (use sensor.noise_q)")
         return self
+
+    @property
+    def velocity_signal(self) -> str:
+        """sensor.velocity in its current spelling ('measured' or 'none')."""
+        return {"true": "measured", "difference": "none"}.get(self.velocity, self.velocity)
+
+
+class EstimatorConfig(_Strict):
+    """The controller's state estimator (fosmc.estimator): what the law reads as q and dq."""
+
+    kind: Literal[ESTIMATOR_KINDS] = Field("none", description="none (the sensor as it is), difference, kalman, "
+                                           "eso or levant")
+    cutoff: Pos | None = Field(None, description="difference: first-order low-pass on the differenced q (Hz)")
+    accel_noise: Pos | None = Field(None, description="kalman, eso: the model's acceleration error, std per "
+                                    "control period (rad/s^2)")
+    disturbance_noise: Pos | None = Field(None, description="eso: the rate of change of the lumped acceleration "
+                                          "disturbance, std (rad/s^3)")
+    lipschitz: Pos | None = Field(None, description="levant: a bound on the third derivative of q (rad/s^3)")
+    predict_delay: Bool = Field(False, description="carry the estimate over sensor.delay with the nominal model")
+
+    @model_validator(mode="after")
+    def _keys_of_kind(self) -> "EstimatorConfig":
+        try:
+            self.spec()
+        except OptionError as err:
+            raise ConfigError(str(err)) from None
+        return self
+
+    def spec(self, cutoff: float | None = None) -> EstimatorSpec:
+        return EstimatorSpec(kind=self.kind, cutoff=self.cutoff if cutoff is None else cutoff,
+                             accel_noise=self.accel_noise, disturbance_noise=self.disturbance_noise,
+                             lipschitz=self.lipschitz, predict_delay=self.predict_delay)
 
 
 class PlantConfig(_Strict):
@@ -271,6 +307,7 @@ class Config(_Strict):
     plant: PlantConfig = PlantConfig()
     actuator: ActuatorConfig = ActuatorConfig()
     sensor: SensorConfig = SensorConfig()
+    estimator: EstimatorConfig = EstimatorConfig()
     controller: ControllerConfig = Field(default_factory=ControllerConfig)
     reference: ReferenceConfig = ReferenceConfig()
     disturbance: DisturbanceConfig = DisturbanceConfig()
@@ -286,6 +323,20 @@ class Config(_Strict):
                 raise ConfigError(f"sim.{key} = {old!r} and sensor.{key} = {new!r}: sim.{key} is the older "
                                   f"spelling of sensor.{key}; give one")
         return self
+
+    def estimator_spec(self) -> EstimatorSpec:
+        """[estimator], or what the older sensor.velocity = 'difference' (and sensor.velocity_cutoff) meant."""
+        if self.sensor.velocity != "difference":
+            return self.estimator.spec()
+        if self.estimator.kind not in ("none", "difference"):
+            raise ConfigError(f"sensor.velocity = 'difference' and estimator.kind = {self.estimator.kind!r}: "
+                              "sensor.velocity = 'difference' is the older spelling of sensor.velocity = 'none' with "
+                              "estimator.kind = 'difference'; give sensor.velocity = 'none'")
+        if self.sensor.velocity_cutoff is not None and self.estimator.cutoff is not None:
+            raise ConfigError("sensor.velocity_cutoff and estimator.cutoff: the first is the older spelling of the "
+                              "second; give one")
+        return EstimatorConfig(kind="difference", cutoff=self.estimator.cutoff or self.sensor.velocity_cutoff,
+                               predict_delay=self.estimator.predict_delay).spec()
 
     def noise(self) -> tuple[float, float]:
         """The measurement noise (std on q, on dq), from sensor.* or the older sim.* keys."""

@@ -16,6 +16,8 @@
   max_k max(0, -sign(e_0) e_k) (0 for a zero initial error);
 * ``xi_settled_after``: the last time the adaptive estimates differ from their final values
   by more than 1 % of ||xi_final|| (0 when they never do; how long the adaptation moved);
+* ``estimation_error`` (runs with an estimator): per joint, the RMS of dq_hat - dq, the
+  estimator's velocity error over the logged samples (``q_estimation_error``: the same for q);
 * ``t1_bound`` comes from the controller (eq. 23).
 """
 
@@ -135,6 +137,9 @@ def summary(result: Result, *, settle_threshold: float = 1e-3, transient: float 
         "xi_final": xi[-1].tolist(),
         "t1_bound": t1,
     }
+    if result.dq_hat is not None:
+        out["estimation_error"] = rms(result.dq_hat - result.dq).tolist()
+        out["q_estimation_error"] = rms(result.q_hat - result.q).tolist()
     return _nan_to_none(out)
 
 

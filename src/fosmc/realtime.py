@@ -1,13 +1,19 @@
 """A controller for real-time loops: ``tau = rt.step(t, q, dq)``, one compiled call per sample.
 
-The step runs the same pieces as a simulation: the law's kernel on its own P, L and S vectors
-(:mod:`fosmc.controllers.layout`) with the input/output vector X, the compiled reference, and
-the nominal model (compiled where it has a compiled form; otherwise evaluated from Python into X
-first, e.g. Pinocchio or MuJoCo with n joints). A call allocates no arrays: the returned torque
-is an internal buffer that the next call overwrites (copy it to keep it). Call ``step`` once per
-control period ``control_dt`` (the fractional memory assumes a uniform grid); ``t`` sets the reference
-sample. ``save()``/``restore()`` snapshot the state, ``reset()`` returns to t = 0. Needs a
-compiled reference.
+The step runs the same pieces as a simulation: the estimator (if any) on the measured q, the
+law's kernel on its own P, L and S vectors (:mod:`fosmc.controllers.layout`) with the
+input/output vector X, the compiled reference, the nominal model (compiled where it has a
+compiled form; otherwise evaluated from Python into X, e.g. Pinocchio or MuJoCo with n joints)
+and the actuator's box. A call allocates no arrays: the returned torque is an internal buffer
+that the next call overwrites (copy it to keep it). Call ``step`` once per control period
+``control_dt`` (the fractional memory and the estimator assume a uniform grid); ``t`` sets the
+reference sample. ``save()``/``restore()`` snapshot the state, ``reset()`` returns to t = 0.
+Needs a compiled reference.
+
+:meth:`RealTimeController.from_config` builds the controller of a config as deployed: its law,
+reference, torque box and rate limit, and its ``[estimator]`` (with the ``[sensor]`` settings
+the estimator reads: the delay of the measurement, the encoder step, the noise); then
+``step(t, q)`` takes the measured q alone.
 
 >>> import numpy as np
 >>> from fosmc.config import load_config
@@ -19,39 +25,53 @@ compiled reference.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ._jit import at, call_law, kernel, view1, view2
 from .controllers.layout import IO, IO_AT
-from .engines.bundles import PYTHON_NOMINAL, Ids
-from .engines.step import saturate, step_ids
+from .engines.bundles import PYTHON_NOMINAL, Ids, LoopParam, loop_params, loop_state
+from .engines.estimate import estimate, record_acceleration
+from .engines.step import saturate, step_ids, tau_prev
 from .errors import OptionError, ShapeError
-from .scenario import torque_box
+from .estimator import EstimatorSpec
 from .models.base import compiled_form_of
 from .plants.kernels import mass_bias
 from .references import reference_eval
-from .slots import N, REST, Slot, VectorLayout, fixed
+from .scenario import torque_box
+from .slots import REST, Slot, VectorLayout, fixed
 
-# the controller's working vector W: what save() returns and restore() takes
+# the controller's working vector W (with the loop state ls: what save() returns and restore() takes)
 RT_WORK = VectorLayout("real-time work", (
     Slot("steps", fixed(1), "steps taken"),
-    Slot("tau_prev", N, "the last returned torque (rate limit; 0 before the first step)"),
     Slot("law_state", REST, "the law's state S"),
 ))
 RT_AT = RT_WORK.at
 
 
 @kernel
-def rt_step(ids, P, L, W, X, R, p_nom, limit, rate_h, t, q, dq, tau, tau_cmd):
-    """W (layout RT_WORK); X the law's input/output vector; R the reference; the command
-    clipped to [-limit, limit] and to the last torque +- rate_h (the loops' ``saturate``;
-    rate_h = rate_limit * control_dt, inf: none) is the torque returned."""
-    n = L[0]
-    A = IO_AT
-    xq, xdq = at(A.q, n), at(A.dq, n)
+def rt_measure(W, X, lp, ls, q, dq):
+    """The measured q (and dq: zeros where there is no velocity signal) into X, then the
+    estimator's estimate in their place."""
+    n = q.shape[0]
+    xq, xdq = at(IO_AT.q, n), at(IO_AT.dq, n)
     for i in range(n):
         X[xq + i] = q[i]
         X[xdq + i] = dq[i]
+    if lp[LoopParam.ESTIMATOR] != 0.0:
+        estimate(int(W[at(RT_AT.steps, n)]), n, X, lp, ls)
+
+
+@kernel
+def rt_control(ids, P, L, W, X, R, p_nom, limit, lp, ls, t, tau, tau_cmd):
+    """Reference, nominal model (unless evaluated from Python), law and actuator box at the
+    estimate in X; W (layout RT_WORK), ls (the loop state: the rate limit's last torque, the
+    estimator). The command clipped to [-limit, limit] and to the last torque +- rate (the
+    loops' ``saturate``) is the torque returned."""
+    n = L[0]
+    A = IO_AT
+    xq, xdq = at(A.q, n), at(A.dq, n)
     reference_eval(ids[Ids.REF_KIND], R, t, view1(X, at(A.qd, n), n), view1(X, at(A.dqd, n), n),
                    view1(X, at(A.ddqd, n), n))
     if ids[Ids.NOMINAL_CODE] != PYTHON_NOMINAL:
@@ -59,24 +79,40 @@ def rt_step(ids, P, L, W, X, R, p_nom, limit, rate_h, t, q, dq, tau, tau_cmd):
                   view2(X, at(A.M0, n), n, n), view1(X, at(A.b0, n), n))
     law_state = at(RT_AT.law_state, n)
     call_law(ids[Ids.LAW], P, L, view1(W, law_state, W.shape[0] - law_state), X)
-    W[at(RT_AT.steps, n)] += 1.0
     xtau = at(A.tau, n)
     for i in range(n):
         tau[i] = X[xtau + i]
-    saturate(0, view2(tau, 0, 1, n), view2(tau_cmd, 0, 1, n), limit, rate_h, view1(W, at(RT_AT.tau_prev, n), n))
+    saturate(0, view2(tau, 0, 1, n), view2(tau_cmd, 0, 1, n), limit, lp[LoopParam.RATE], tau_prev(ls, n))
+    kg = int(W[at(RT_AT.steps, n)])
+    if lp[LoopParam.USES_MODEL] != 0.0:
+        record_acceleration(kg, tau, X, lp, ls)
+    W[at(RT_AT.steps, n)] += 1.0
+
+
+@kernel
+def rt_step(ids, P, L, W, X, R, p_nom, limit, lp, ls, t, q, dq, tau, tau_cmd):
+    """rt_measure then rt_control, in one call (a nominal model with a compiled form)."""
+    rt_measure(W, X, lp, ls, q, dq)
+    rt_control(ids, P, L, W, X, R, p_nom, limit, lp, ls, t, tau, tau_cmd)
 
 
 class RealTimeController:
-    """Allocation-free ``step(t, q, dq) -> tau`` around an existing controller and reference;
+    """Allocation-free ``step(t, q, dq) -> tau`` around an existing controller and reference.
+
     ``torque_limit`` (one value or one per joint, N m) and ``rate_limit`` (N m/s) bound the
     returned torque as the loops' actuator does (the rate from tau = 0 before the first step),
     and ``tau_cmd`` is then the law's command. A law built with the implicit discretisation
     projects onto its own box (``[actuator]`` of its config) before this.
 
-    The measurement chain of the simulations (``[sensor]``: delay, quantisation, differenced
-    velocity, noise) is not modelled here: on hardware q and dq come from the real sensors."""
+    ``estimator`` (:class:`fosmc.estimator.EstimatorSpec`; None: none) makes the q and dq the
+    law reads from the measured q; it needs the sensor's ``delay`` (whole control periods
+    between the measurement and now), ``q_resolution`` and ``noise_q`` (its measurement
+    variance). With an estimator, ``step(t, q)`` without dq is the usual call. The sensor
+    itself (quantisation, delay) is the hardware's: it is not modelled here."""
 
-    def __init__(self, controller, reference, *, torque_limit=None, rate_limit=None):
+    def __init__(self, controller, reference, *, torque_limit=None, rate_limit=None,
+                 estimator: EstimatorSpec | None = None, delay: int = 0, q_resolution: float = 0.0,
+                 noise_q: float = 0.0):
         if not hasattr(reference, "packed"):
             raise TypeError(f"RealTimeController needs a compiled reference; {type(reference).__name__} has none")
         n = controller.n
@@ -91,26 +127,62 @@ class RealTimeController:
         self._W0 = RT_WORK.pack(n, {"law_state": S0}, rest=S0.size)
         self._W = self._W0.copy()
         self._X = np.zeros(IO.size(n))
+        self._xq, self._xdq = IO.view(self._X, "q", n), IO.view(self._X, "dq", n)
         self._M0, self._b0 = IO.view(self._X, "M0", n), IO.view(self._X, "b0", n)
         self._tau = np.zeros(n)
         self._tau_cmd = np.zeros(n)
+        self._no_dq = np.zeros(n)
         self._limit = torque_box(torque_limit, n)
         if rate_limit is not None and not (isinstance(rate_limit, (int, float)) and 0 < rate_limit < np.inf):
             raise OptionError("rate_limit", rate_limit, "> 0 (N m/s), finite")
-        self._rate_h = np.inf if rate_limit is None else float(rate_limit) * controller.control_dt
+        if not (isinstance(delay, int) and not isinstance(delay, bool) and delay >= 0):
+            raise OptionError("delay", delay, "an integer >= 0 (control periods)")
+        for name, v in (("q_resolution", q_resolution), ("noise_q", noise_q)):
+            if not (isinstance(v, (int, float)) and v >= 0 and math.isfinite(v)):
+                raise OptionError(name, v, ">= 0 (rad)")
+        if estimator is not None and not isinstance(estimator, EstimatorSpec):
+            raise OptionError("estimator", estimator, "an EstimatorSpec or None")
+        self.estimator = estimator or EstimatorSpec()
+        self._lp = loop_params(controller.control_dt, delay=delay, q_resolution=q_resolution,
+                               estimator=self.estimator, measurement_variance=q_resolution ** 2 / 12.0 + noise_q ** 2,
+                               rate_limit=rate_limit)
+        self._ls0 = loop_state(n, delay)
+        self._ls = self._ls0.copy()
         self._shape = (n,)
         self.n = n
         self.control_dt = controller.control_dt
 
-    def step(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """Torque at time t for the measured (q, dq) (float64 arrays of shape (n,)); buffer reused."""
+    @classmethod
+    def from_config(cls, cfg) -> "RealTimeController":
+        """The controller of ``cfg`` (a :class:`fosmc.config.Config` or a config name/path) as
+        it would run on the arm: law, reference, torque box and rate limit, estimator."""
+        from .build import build_scenario
+        from .config import Config, load_config
+
+        cfg = cfg if isinstance(cfg, Config) else load_config(cfg)
+        sc = build_scenario(cfg)
+        spec = sc.spec
+        return cls(sc.controller, sc.reference, torque_limit=spec.torque_limit, rate_limit=spec.rate_limit,
+                   estimator=spec.estimator, delay=spec.delay, q_resolution=spec.q_resolution, noise_q=spec.noise_q)
+
+    def step(self, t: float, q: np.ndarray, dq: np.ndarray | None = None) -> np.ndarray:
+        """Torque at time t for the measured q (and dq; None: the sensor has no velocity, the
+        estimator makes it) as float64 arrays of shape (n,); the buffer is reused."""
         # the compiled step does no bounds checks, so shapes are checked here (about 0.1 us)
+        if dq is None:
+            if self.estimator.kind == "none":
+                raise OptionError("dq", None, "a measured velocity (shape (n,))",
+                                  reason="is needed without an estimator: the law reads q and dq as given")
+            dq = self._no_dq
         if q.shape != self._shape or dq.shape != self._shape:
             raise ShapeError(f"q and dq must have shape {self._shape}, got {q.shape} and {dq.shape}")
-        if self._nominal is not None:
-            self._nominal.mass_and_bias(q, dq, self._M0, self._b0)
-        rt_step(self._ids, self._P, self._L, self._W, self._X, self._R, self._p_nom, self._limit, self._rate_h, t, q, dq,
-                self._tau, self._tau_cmd)
+        args = (self._ids, self._P, self._L, self._W, self._X, self._R, self._p_nom, self._limit, self._lp, self._ls, t)
+        if self._nominal is None:
+            rt_step(*args[:11], q, dq, self._tau, self._tau_cmd)
+        else:  # the nominal model at the estimate, from Python, between the two halves
+            rt_measure(self._W, self._X, self._lp, self._ls, q, dq)
+            self._nominal.mass_and_bias(self._xq, self._xdq, self._M0, self._b0)
+            rt_control(*args, self._tau, self._tau_cmd)
         return self._tau
 
     @property
@@ -128,16 +200,29 @@ class RealTimeController:
         return IO.view(self._X, "xi", self.n).copy()
 
     @property
+    def q_hat(self) -> np.ndarray:
+        """The q the law read at the last step (the estimate; the measured q without an estimator)."""
+        return self._xq.copy()
+
+    @property
+    def dq_hat(self) -> np.ndarray:
+        return self._xdq.copy()
+
+    @property
     def steps(self) -> int:
         return int(RT_WORK.view(self._W, "steps", self.n)[0])
 
     def reset(self) -> None:
         self._W[:] = self._W0
+        self._ls[:] = self._ls0
 
     def save(self) -> np.ndarray:
-        return self._W.copy()
+        """The controller's whole state (the law's, the estimator's, the last torque) as one vector."""
+        return np.concatenate([self._W, self._ls])
 
     def restore(self, snapshot: np.ndarray) -> None:
-        if snapshot.shape != self._W.shape:
-            raise ValueError(f"snapshot must have shape {self._W.shape}, got {snapshot.shape}")
-        self._W[:] = snapshot
+        size = self._W.size + self._ls.size
+        if snapshot.shape != (size,):
+            raise ValueError(f"snapshot must have shape ({size},), got {snapshot.shape}")
+        self._W[:] = snapshot[: self._W.size]
+        self._ls[:] = snapshot[self._W.size :]

@@ -18,6 +18,7 @@ tau_d        (K, n)       disturbance at t_k (N m)
 s            (K, n)       sliding variable
 e2           (K, n)       e1' + mu1 e1^[mu11] + mu2 e1^[mu22] (NaN for laws without it)
 xi           (K, 3)       adaptive estimates used at t_k
+q_hat, dq_hat (K, n)      with an estimator (``[estimator]``): the q and dq the law read at t_k
 ===========  ===========  ===========================================
 """
 
@@ -33,6 +34,7 @@ from typing import Any
 import numpy as np
 
 SIGNALS = ("t", "q", "dq", "qd", "dqd", "e1", "tau", "tau_d", "s", "e2", "xi", "tau_cmd")
+ESTIMATES = ("q_hat", "dq_hat")  # logged only with an estimator (None otherwise)
 
 
 @dataclass(frozen=True)
@@ -112,6 +114,8 @@ class Result:
     info: RunInfo = RunInfo()
     full: MetricSignals | None = field(default=None, repr=False)
     tau_cmd: np.ndarray | None = field(default=None, repr=False)
+    q_hat: np.ndarray | None = field(default=None, repr=False)
+    dq_hat: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         if self.tau_cmd is None:  # no torque box (or a result saved before tau_cmd was logged)
@@ -142,11 +146,13 @@ class Result:
         if keep_full:
             full = self.full or MetricSignals(self.t, self.e1, self.tau, self.xi, self.tau_cmd)
         arrays = {name: getattr(self, name)[idx] for name in SIGNALS if name != "tau_cmd"}
+        estimates = {name: getattr(self, name)[idx] for name in ESTIMATES if getattr(self, name) is not None}
         boxed = self.tau_cmd is not self.tau
-        return Result(**arrays, info=self.info, full=full, tau_cmd=self.tau_cmd[idx] if boxed else None)
+        return Result(**arrays, **estimates, info=self.info, full=full, tau_cmd=self.tau_cmd[idx] if boxed else None)
 
     def signals(self) -> dict[str, np.ndarray]:
-        return {name: getattr(self, name) for name in SIGNALS}
+        """Every signal by name, the estimates only when they were logged."""
+        return {name: getattr(self, name) for name in (*SIGNALS, *ESTIMATES) if getattr(self, name) is not None}
 
     def save(self, directory: str | Path) -> Path:
         """Write result.npz and result.json into ``directory``; each file is written to a
@@ -169,7 +175,7 @@ class Result:
     def load(cls, directory: str | Path) -> "Result":
         directory = Path(directory)
         with np.load(directory / "result.npz") as data:
-            arrays = {name: data[name] for name in SIGNALS if name in data.files}
+            arrays = {name: data[name] for name in (*SIGNALS, *ESTIMATES) if name in data.files}
         info = RunInfo.from_dict(json.loads((directory / "result.json").read_text()))
         return cls(**arrays, info=info)
 

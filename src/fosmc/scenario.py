@@ -14,9 +14,14 @@ from typing import Any
 import numpy as np
 
 from .errors import OptionError
+from .estimator import EstimatorSpec
 
 HOLDS = ("auto", "stage", "step")
-VELOCITIES = ("true", "difference")
+VELOCITIES = ("measured", "none")
+# the older sensor.velocity values, and what they are now
+OLD_VELOCITIES = {"true": "sensor.velocity = 'measured'",
+                  "difference": "sensor.velocity = 'none' with estimator.kind = 'difference' (its cutoff: "
+                                "estimator.cutoff)"}
 
 
 def steps_per_period(control_dt: float, plant_dt: float) -> int | None:
@@ -59,6 +64,9 @@ class RunSpec:
     the step, what a MuJoCo plant does) or ``auto`` (the plant's first supported hold).
     log_every: keep every log_every-th sample (and the last) in the result; the metrics still
     see every sample (:attr:`fosmc.result.Result.full`).
+    delay, q_resolution, velocity: the sensor (``[sensor]``): whole control periods of delay, the
+    encoder step, and ``measured`` (the sensor gives dq) or ``none`` (q only; an estimator makes dq).
+    estimator: the controller's state estimator (:class:`fosmc.estimator.EstimatorSpec`).
     """
 
     plant_dt: float
@@ -77,8 +85,8 @@ class RunSpec:
     rate_limit: float | None = None
     delay: int = 0
     q_resolution: float = 0.0
-    velocity: str = "true"
-    velocity_cutoff: float | None = None
+    velocity: str = "measured"
+    estimator: EstimatorSpec = EstimatorSpec()
 
     def __post_init__(self) -> None:
         for name, v in (("sim.dt", self.plant_dt), ("sim.t_final", self.t_final), ("sim.max_abs_state", self.max_abs_state),
@@ -110,12 +118,19 @@ class RunSpec:
         if not (isinstance(self.q_resolution, (int, float)) and self.q_resolution >= 0
                 and math.isfinite(self.q_resolution)):
             raise OptionError("sensor.q_resolution", self.q_resolution, ">= 0 (rad)")
+        if self.velocity in OLD_VELOCITIES:
+            raise OptionError("sensor.velocity", self.velocity, f"one of {list(VELOCITIES)}",
+                              reason=f"is the older spelling of {OLD_VELOCITIES[self.velocity]}")
         if self.velocity not in VELOCITIES:
             raise OptionError("sensor.velocity", self.velocity, f"one of {list(VELOCITIES)}")
-        c = self.velocity_cutoff
-        if c is not None and not (self.velocity == "difference" and isinstance(c, (int, float)) and c > 0
-                                  and math.isfinite(c)):
-            raise OptionError("sensor.velocity_cutoff", c, "> 0 (Hz), with sensor.velocity = 'difference'")
+        if not isinstance(self.estimator, EstimatorSpec):
+            raise OptionError("estimator", self.estimator, "an EstimatorSpec")
+        if self.velocity == "none" and self.estimator.kind == "none":
+            raise OptionError("estimator.kind", "none", "one of 'difference', 'kalman', 'eso', 'levant'",
+                              reason="leaves the law without a velocity: sensor.velocity = 'none' gives q only")
+        if self.noise_dq > 0 and self.velocity == "none":
+            raise OptionError("sensor.noise_dq", self.noise_dq, "0 with sensor.velocity = 'none'",
+                              reason="is noise on a velocity signal the sensor does not have")
         if self.disturbance_hold not in HOLDS:
             raise OptionError("disturbance.hold", self.disturbance_hold, f"one of {HOLDS}")
         object.__setattr__(self, "control_dt", self.plant_dt if self.control_dt is None else float(self.control_dt))
@@ -147,33 +162,28 @@ class RunSpec:
 
     @property
     def exact_sensor(self) -> bool:
-        """The controller reads the true (q, dq), perhaps plus white noise."""
-        return self.delay == 0 and self.q_resolution == 0 and self.velocity == "true"
+        """The sensor gives the true (q, dq), perhaps plus white noise."""
+        return self.delay == 0 and self.q_resolution == 0 and self.velocity == "measured"
+
+    @property
+    def measurement_variance(self) -> float:
+        """The variance of the measured q: the encoder's step as uniform noise, plus the white noise."""
+        return self.q_resolution ** 2 / 12.0 + self.noise_q ** 2
 
     def loop_params(self) -> np.ndarray:
         """The loop's settings, the vector ``lp`` (layout :class:`fosmc.engines.bundles.LoopParam`)."""
-        from .engines.bundles import LoopParam  # not at import: reading a config imports no engine
+        from .engines.bundles import loop_params  # not at import: reading a config imports no engine
 
-        h = self.control_dt
-        alpha = 1.0 if self.velocity_cutoff is None else -math.expm1(-2 * math.pi * self.velocity_cutoff * h)
-        lp = np.empty(len(LoopParam))
-        lp[LoopParam.REAL_SENSOR] = float(not self.exact_sensor)
-        lp[LoopParam.DELAY] = self.delay
-        lp[LoopParam.Q_RESOLUTION] = self.q_resolution
-        lp[LoopParam.DIFFERENCE] = float(self.velocity == "difference")
-        lp[LoopParam.ALPHA] = alpha
-        lp[LoopParam.RATE] = math.inf if self.rate_limit is None else self.rate_limit * h
-        lp[LoopParam.PERIOD] = h
-        lp[LoopParam.MAX_STATE] = self.max_abs_state
-        lp[LoopParam.MAX_TAU] = self.max_abs_torque
-        return lp
+        return loop_params(self.control_dt, real_sensor=not self.exact_sensor, delay=self.delay,
+                           q_resolution=self.q_resolution, velocity=self.velocity, estimator=self.estimator,
+                           measurement_variance=self.measurement_variance, rate_limit=self.rate_limit,
+                           max_abs_state=self.max_abs_state, max_abs_torque=self.max_abs_torque)
 
     def loop_state(self, n: int) -> np.ndarray:
-        """The loop's own state, carried across chunks (layout
-        :data:`fosmc.engines.bundles.LOOP_STATE`; its delay line holds delay + 1 measurements)."""
-        from .engines.bundles import LOOP_STATE
+        """The loop's own state, carried across chunks (:func:`fosmc.engines.bundles.loop_state`)."""
+        from .engines.bundles import loop_state
 
-        return np.zeros(LOOP_STATE.size(n, rest=(self.delay + 1) * 2 * n))
+        return loop_state(n, self.delay)
 
 
 @dataclass(frozen=True)

@@ -67,6 +67,8 @@ class LoopArrays:
     limit: np.ndarray  # the torque box per joint (inf: none)
     lp: np.ndarray  # the sensor's and actuator's settings (RunSpec.loop_params)
     ls: np.ndarray  # their state, advanced by the loop (RunSpec.loop_state)
+    q_hat: np.ndarray  # what the law read (the estimator's output); (0, n) without an estimator
+    dq_hat: np.ndarray
 
 
 def compiled_unavailable(sc: Scenario) -> str | None:
@@ -238,7 +240,8 @@ def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, inf
     t = np.arange(K) * h
     e1, tau, xi = np.empty((K, n)), np.empty((K, n)), np.empty((K, 3))
     tau_cmd = np.empty((K, n)) if spec.actuated else tau
-    logs = {name: np.empty((keep.size, n)) for name in ("q", "dq", "qd", "dqd", "s", "e2")}
+    hat = ("q_hat", "dq_hat") if estimated(spec) else ()
+    logs = {name: np.empty((keep.size, n)) for name in ("q", "dq", "qd", "dqd", "s", "e2", *hat)}
     inp = _inputs(sc, N, n, t)
     ref, td_all, noise_q, noise_dq = inp.ref, inp.td_all, inp.noise_q, inp.noise_dq
     rows = min(CHUNK, N) + 1
@@ -264,7 +267,7 @@ def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, inf
         ndq = noise_dq[k0 : k1 + 1] if noise_dq.shape[0] else empty
         inputs = Inputs(inp.rp, td_all[2 * m * k0 : 2 * m * k1 + 1], nq, ndq)
         chunk_logs = Logs(v["q"], v["dq"], qd, dqd, ddqd, e1[k0 : k1 + 1], tau[k0 : k1 + 1], tau_cmd[k0 : k1 + 1],
-                          v["s"], v["e2"], xi[k0 : k1 + 1])
+                          v["s"], v["e2"], xi[k0 : k1 + 1], v.get("q_hat", empty), v.get("dq_hat", empty))
         loop_call((0, r if last else r - 1, k0), settings, law, chain, models, inputs, chunk_logs, work, status)
         chunk = {**v, "qd": qd, "dqd": dqd}  # this chunk's rows of every thinned log
         end = k0 + int(status[1]) if status[0] else (k1 if last else k1 - 1)  # last sample written
@@ -386,9 +389,16 @@ def _arrays(sc: Scenario, N: int, n: int, q0, dq0) -> LoopArrays:
     empty = lambda cols: np.empty((N + 1, cols))  # noqa: E731
     tau = empty(n)
     tau_cmd = empty(n) if sc.spec.actuated else tau  # without a box the command is the torque
+    hat = N + 1 if estimated(sc.spec) else 0
     return LoopArrays(t, inp.ref_kind, inp.rp, qd, dqd, ddqd, empty(n), inp.td_all, inp.noise_q, inp.noise_dq, q, dq,
                       tau, tau_cmd, empty(n), empty(n), empty(3), sc.controller.init_state().S, np.zeros(io_size(n)),
-                      sc.spec.limits(n), sc.spec.loop_params(), sc.spec.loop_state(n))
+                      sc.spec.limits(n), sc.spec.loop_params(), sc.spec.loop_state(n), np.empty((hat, n)),
+                      np.empty((hat, n)))
+
+
+def estimated(spec) -> bool:
+    """The run has an estimator, whose output (what the law read) is logged as q_hat, dq_hat."""
+    return spec.estimator.kind != "none"
 
 
 def _loop_bundles(sc: Scenario, hold: int, ref_kind: int) -> tuple[LoopSettings, Models, Scratch]:
@@ -410,7 +420,7 @@ def _run_compiled(sc: Scenario, a: LoopArrays, hold: int, status: np.ndarray, pr
     settings, models, work = _loop_bundles(sc, hold, a.ref_kind)
     law, chain = LawArrays(ctrl.P, ctrl.L, a.S, a.X), Chain(a.limit, a.lp, a.ls)
     inputs = Inputs(a.rp, a.td_all, a.noise_q, a.noise_dq)
-    logs = Logs(a.q, a.dq, a.qd, a.dqd, a.ddqd, a.e1, a.tau, a.tau_cmd, a.s, a.e2, a.xi)
+    logs = Logs(a.q, a.dq, a.qd, a.dqd, a.ddqd, a.e1, a.tau, a.tau_cmd, a.s, a.e2, a.xi, a.q_hat, a.dq_hat)
     K = a.q.shape[0]
     # without progress reports the loop runs in one call; with them, in chunks of 2 %
     every = K if progress is None else max((K - 1) // 50, 1)
@@ -426,17 +436,19 @@ def _assemble(rows, every_sample: dict, logged: dict, tau_d: np.ndarray, info: R
               full: MetricSignals | None = None) -> Result:
     """The one place a Result is made from a run: ``rows`` (an index or a slice) of the signals
     logged at every sample (t, e1, tau, xi, tau_cmd: tau itself without a box), and the signals
-    ``logged`` already at those rows (q, dq, qd, dqd, s, e2)."""
+    ``logged`` already at those rows (q, dq, qd, dqd, s, e2, and q_hat, dq_hat with an estimator)."""
     a, tau_cmd = every_sample, every_sample["tau_cmd"]
     return Result(t=a["t"][rows], q=logged["q"], dq=logged["dq"], qd=logged["qd"], dqd=logged["dqd"],
                   e1=a["e1"][rows], tau=a["tau"][rows], tau_d=tau_d, s=logged["s"], e2=logged["e2"], xi=a["xi"][rows],
-                  info=info, full=full, tau_cmd=None if tau_cmd is a["tau"] else tau_cmd[rows])
+                  info=info, full=full, tau_cmd=None if tau_cmd is a["tau"] else tau_cmd[rows],
+                  q_hat=logged.get("q_hat"), dq_hat=logged.get("dq_hat"))
 
 
 def _result(a: LoopArrays, k_end: int, info: RunInfo, m: int = 1) -> Result:
     rows = slice(0, k_end)
+    names = ("q", "dq", "qd", "dqd", "s", "e2", *(("q_hat", "dq_hat") if a.q_hat.shape[0] else ()))
     return _assemble(rows, {"t": a.t, "e1": a.e1, "tau": a.tau, "xi": a.xi, "tau_cmd": a.tau_cmd},
-                     {name: getattr(a, name)[rows] for name in ("q", "dq", "qd", "dqd", "s", "e2")},
+                     {name: getattr(a, name)[rows] for name in names},
                      a.td_all[: 2 * m * (k_end - 1) + 1 : 2 * m], info)
 
 

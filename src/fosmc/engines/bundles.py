@@ -2,10 +2,10 @@
 the layouts of its two small vectors (imports nothing heavy; the loops' kernels read these
 names as compile-time constants).
 
-* :class:`LoopParam`: the sensor's and actuator's settings vector ``lp``
-  (:meth:`fosmc.scenario.RunSpec.loop_params`);
-* ``LOOP_STATE``: the loop's own state vector ``ls``, carried across chunks
-  (:meth:`fosmc.scenario.RunSpec.loop_state`);
+* :class:`LoopParam`: the actuator's, sensor's and estimator's settings vector ``lp``
+  (:func:`loop_params`, :meth:`fosmc.scenario.RunSpec.loop_params`);
+* ``LOOP_STATE``: the loop's own state vector ``ls`` (the rate limit's last torque, the
+  estimator, the delay line), carried across chunks (:func:`loop_state`);
 * the bundles of :func:`fosmc.engines.compiled.closed_loop`: :class:`LoopSettings` (scalars),
   :class:`LawArrays`, :class:`Chain` (actuator and sensor), :class:`Models`, :class:`Inputs`,
   :class:`Logs`,
@@ -15,25 +15,33 @@ names as compile-time constants).
 from __future__ import annotations
 
 import enum
+import math
 from typing import NamedTuple
 
 import numpy as np
 
-from ..slots import N, REST, Slot, VectorLayout, fixed
+from ..slots import N, N2, REST, Size, Slot, VectorLayout
 
 
 class LoopParam(enum.IntEnum):
-    """Slots of ``lp``."""
+    """Slots of ``lp``: the actuator's, the sensor's and the estimator's settings."""
 
-    REAL_SENSOR = 0  # 1 when the measurement is not the exact state (delay, encoder, differenced velocity)
+    REAL_SENSOR = 0  # 1 when the measurement is not the exact state (delay, encoder, no velocity signal)
     DELAY = 1  # sensor.delay (control periods)
     Q_RESOLUTION = 2  # sensor.q_resolution (rad; 0: none)
-    DIFFERENCE = 3  # 1 for sensor.velocity = "difference"
-    ALPHA = 4  # the velocity low-pass coefficient (1: none)
-    RATE = 5  # actuator.rate_limit times the control period (N m; inf: none)
-    PERIOD = 6  # the control period h (s)
-    MAX_STATE = 7  # a run stops when |q| or |dq| exceeds this ...
-    MAX_TAU = 8  # ... or the law's |tau_cmd| this
+    NO_VELOCITY = 3  # 1 for sensor.velocity = "none": the sensor gives q only (dq reads 0)
+    RATE = 4  # actuator.rate_limit times the control period (N m; inf: none)
+    PERIOD = 5  # the control period h (s)
+    MAX_STATE = 6  # a run stops when |q| or |dq| exceeds this ...
+    MAX_TAU = 7  # ... or the law's |tau_cmd| this
+    ESTIMATOR = 8  # the estimator's kind (fosmc.estimator.KINDS index; 0: none)
+    ALPHA = 9  # difference: the velocity low-pass coefficient (1: none)
+    R = 10  # kalman, eso: the measurement variance of q (rad^2)
+    QA = 11  # kalman, eso: accel_noise^2
+    QW = 12  # eso: disturbance_noise^2
+    LIPSCHITZ = 13  # levant
+    PREDICT = 14  # 1: the estimate is carried over the delay with the model
+    USES_MODEL = 15  # 1: the loop records the model's acceleration from the applied torque
 
 
 class Ids(enum.IntEnum):
@@ -51,12 +59,50 @@ PYTHON_NOMINAL = -1  # Ids.NOMINAL_CODE of a nominal model evaluated from Python
 
 LOOP_STATE = VectorLayout("loop state", (
     Slot("tau_prev", N, "the torque applied at the last sample (rate limit; 0 before the first)"),
-    Slot("q_prev", N, "the last measured q (differenced velocity)"),
-    Slot("velocity", N, "the filtered differenced velocity"),
-    Slot("sensed", fixed(1), "samples sensed so far"),
-    Slot("line", REST, "the delay line: (sensor.delay + 1) measurements (q, dq), 2 n each"),
+    Slot("x_hat", Size(per_joint=3), "the estimator's state: q, dq, w (n each; fosmc.estimator)", cols="n"),
+    Slot("cov", Size(per_joint=9), "its covariance, per joint a 3 x 3 matrix (row-major)", cols=9),
+    Slot("work_M", N2, "scratch of the model's acceleration: M0", cols="n"),
+    Slot("work_r", N, "... tau - b0"),
+    Slot("line", REST, "the delay line, one entry per sample: (q, dq) as measured and the model's acceleration "
+                       "from the torque applied then, 3 n each, (sensor.delay + 1) entries"),
 ))
 LS_AT = LOOP_STATE.at
+LINE_ENTRY = 3  # an entry of the delay line is 3 n numbers: q, dq, the acceleration
+
+
+def loop_params(control_dt: float, *, real_sensor: bool = False, delay: int = 0, q_resolution: float = 0.0,
+                velocity: str = "measured", estimator=None, measurement_variance: float = 0.0,
+                rate_limit: float | None = None, max_abs_state: float = math.inf,
+                max_abs_torque: float = math.inf) -> np.ndarray:
+    """The vector ``lp`` (layout :class:`LoopParam`) of these settings (``estimator``: a
+    :class:`fosmc.estimator.EstimatorSpec`, None: none)."""
+    from ..estimator import EstimatorSpec
+
+    h, est = control_dt, estimator or EstimatorSpec()
+    lp = np.empty(len(LoopParam))
+    lp[LoopParam.REAL_SENSOR] = float(real_sensor)
+    lp[LoopParam.DELAY] = delay
+    lp[LoopParam.Q_RESOLUTION] = q_resolution
+    lp[LoopParam.NO_VELOCITY] = float(velocity == "none")
+    lp[LoopParam.ESTIMATOR] = est.code
+    lp[LoopParam.ALPHA] = est.alpha(h)
+    lp[LoopParam.R] = measurement_variance
+    lp[LoopParam.QA] = (est.accel_noise or 0.0) ** 2
+    lp[LoopParam.QW] = (est.disturbance_noise or 0.0) ** 2
+    lp[LoopParam.LIPSCHITZ] = est.lipschitz or 0.0
+    lp[LoopParam.PREDICT] = float(est.predict_delay)
+    lp[LoopParam.USES_MODEL] = float(est.uses_model)
+    lp[LoopParam.RATE] = math.inf if rate_limit is None else rate_limit * h
+    lp[LoopParam.PERIOD] = h
+    lp[LoopParam.MAX_STATE] = max_abs_state
+    lp[LoopParam.MAX_TAU] = max_abs_torque
+    return lp
+
+
+def loop_state(n: int, delay: int) -> np.ndarray:
+    """The loop's own state at the start of a run (layout ``LOOP_STATE``; the delay line holds
+    delay + 1 entries)."""
+    return np.zeros(LOOP_STATE.size(n, rest=(delay + 1) * LINE_ENTRY * n))
 
 
 class LoopSettings(NamedTuple):
@@ -119,6 +165,8 @@ class Logs(NamedTuple):
     s: np.ndarray
     e2: np.ndarray
     xi: np.ndarray
+    q_hat: np.ndarray  # what the law read as q (the estimate); (0, n) without an estimator
+    dq_hat: np.ndarray
 
 
 class Scratch(NamedTuple):

@@ -13,7 +13,7 @@ lives in arrays, so the loop can run in chunks (for progress reports) and resume
 called by address and the models by code or address (:mod:`fosmc._jit`), so this one function
 is compiled and cached once for every law and model. It releases the GIL.
 
-When plant and nominal model are both the closed-form arm and the measurement is exact, the
+When plant and nominal model are both the closed-form arm and the law reads the exact state, the
 nominal model at the measured state and the plant's first RK4 stage are evaluated at the same
 configuration q_k: its trigonometric terms are computed once for both (the values are the ones
 each would compute; this saves 6 % of the paper run).
@@ -27,8 +27,8 @@ from ..models.base import TWO_LINK
 from ..models.two_link import two_link_mass_bias_terms, two_link_rk4_terms, two_link_terms
 from ..plants.kernels import plant_step
 from .bundles import Chain, Inputs, LawArrays, Logs, LoopParam, LoopSettings, Models, Scratch
-from .step import (check_control, check_state, control, copy_row, measure, nominal, plant_inputs, reference, saturate,
-                   tau_prev)
+from .step import (after_actuator, check_control, check_state, control, copy_row, log_estimate, measure, nominal,
+                   plant_inputs, reference, saturate, tau_prev)
 
 
 @kernel
@@ -49,7 +49,7 @@ def closed_loop(span, settings, law, chain, models, inputs, logs, scratch, statu
     n = q.shape[1]
     h, hp, m = lp[LoopParam.PERIOD], c.hp, c.m
     max_tau = lp[LoopParam.MAX_TAU]
-    exact = lp[LoopParam.REAL_SENSOR] == 0.0
+    exact = lp[LoopParam.REAL_SENSOR] == 0.0 and lp[LoopParam.ESTIMATOR] == 0.0
     shared = (c.plant_code == TWO_LINK and c.nominal_code == TWO_LINK and noise_q.shape[0] == 0 and m == 1
               and exact)
     prev = tau_prev(ls, n)
@@ -57,6 +57,7 @@ def closed_loop(span, settings, law, chain, models, inputs, logs, scratch, statu
     c2 = s2 = c1 = c12 = 0.0
     for k in range(k_start, k_end):
         measure(k + k0, k, q, dq, noise_q, noise_dq, X, lp, ls)
+        log_estimate(k, X, lg.q_hat, lg.dq_hat)
         reference(c.ref_kind, rp, (k + k0) * h, k, q, qd, dqd, ddqd, e1, X)
         if shared:
             c2, s2, c1, c12 = two_link_terms(q[k, 0], q[k, 1])
@@ -68,6 +69,7 @@ def closed_loop(span, settings, law, chain, models, inputs, logs, scratch, statu
             saturate(k, tau, tau_cmd, limit, lp[LoopParam.RATE], prev)
         if check_control(k, tau_cmd, s, max_tau, status):
             return
+        after_actuator(k + k0, tau[k], X, lp, ls)
         if k == N:
             break
         if m == 1:

@@ -33,8 +33,11 @@ def run(sc, arrays, hold: int, status: np.ndarray, progress=None) -> None:
     limit, lp, ls = a.limit, a.lp, a.ls
     every = max(N // 50, 1)
     ref = (a.ref_kind, a.rp, a.qd, a.dqd, a.ddqd, a.e1)
+    hat = a.q_hat.shape[0] > 0
     for k in range(N + 1):
         sense_step(k, a.q, a.dq, a.noise_q, a.noise_dq, X, lp, ls, ids, a.rp, a.qd, a.dqd, a.ddqd, a.e1, p_nominal)
+        if hat:  # what the law reads (the compiled loop's log_estimate)
+            a.q_hat[k], a.dq_hat[k] = xq, xdq
         if python_nominal is not None:
             python_nominal(xq, xdq, xM0, xb0)
         if control_step(ids, P, L, S, X, k, a.tau, a.tau_cmd, limit, lp, ls, a.s, a.e2, a.xi, status):

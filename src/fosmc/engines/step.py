@@ -36,7 +36,8 @@ from .._jit import at, call_law, handle_array, kernel, view1, view2
 from ..controllers.layout import IO_AT
 from ..plants.kernels import mass_bias
 from ..references import PRECOMPUTED, reference_eval
-from .bundles import LS_AT, Ids, LoopParam, PYTHON_NOMINAL
+from .bundles import LINE_ENTRY, LS_AT, Ids, LoopParam, PYTHON_NOMINAL
+from .estimate import estimate, record_acceleration
 
 SIGNAL_NAMES = ("tau", "s", "q", "dq")
 _NO_BOUND = math.inf  # s is only checked for being finite
@@ -83,34 +84,26 @@ def sense(k, q, dq, noise_q, noise_dq, X):
 @kernel(inline=True)
 def sense_real(kg, k, q, dq, noise_q, noise_dq, X, lp, ls):
     """The measurement chain, for sample kg of the run (row k of the arrays): q_k (+ noise)
-    rounded to the encoder step; dq_k (+ noise), or the backward difference of the measured q
-    over the control period h (0 at the first sample: the sensor starts at rest) through the
-    first-order low-pass y += alpha (x - y); then the delay line: the law reads the measurement
-    of sample kg - delay (the first one before that exists)."""
+    rounded to the encoder step, and dq_k (+ noise) where the sensor has a velocity signal (0
+    where it has none, ``sensor.velocity = "none"``); then the delay line: the law's side reads
+    the measurement of sample kg - delay (the first one before that exists)."""
     n = q.shape[1]
-    h = lp[LoopParam.PERIOD]
     d = int(lp[LoopParam.DELAY])
-    res, diff, alpha = lp[LoopParam.Q_RESOLUTION], lp[LoopParam.DIFFERENCE] != 0.0, lp[LoopParam.ALPHA]
-    sensed, q_prev, vel = at(LS_AT.sensed, n), at(LS_AT.q_prev, n), at(LS_AT.velocity, n)
-    first = ls[sensed] == 0.0
+    res, no_velocity = lp[LoopParam.Q_RESOLUTION], lp[LoopParam.NO_VELOCITY] != 0.0
     line = at(LS_AT.line, n)
-    put = line + (kg % (d + 1)) * 2 * n
+    put = line + (kg % (d + 1)) * LINE_ENTRY * n
     noisy = noise_q.shape[0] > 0
     for i in range(n):
         x = q[k, i] + noise_q[k, i] if noisy else q[k, i]
         if res > 0.0:
             x = res * math.floor(x / res + 0.5)
-        if diff:
-            raw = 0.0 if first else (x - ls[q_prev + i]) / h
-            v = ls[vel + i] + alpha * (raw - ls[vel + i])
-            ls[vel + i] = v
-            ls[q_prev + i] = x
+        if no_velocity:
+            v = 0.0
         else:
             v = dq[k, i] + noise_dq[k, i] if noisy else dq[k, i]
         ls[put + i] = x
         ls[put + n + i] = v
-    ls[sensed] += 1.0
-    get = line + (max(kg - d, 0) % (d + 1)) * 2 * n
+    get = line + (max(kg - d, 0) % (d + 1)) * LINE_ENTRY * n
     xq, xdq = at(IO_AT.q, n), at(IO_AT.dq, n)
     for i in range(n):
         X[xq + i] = ls[get + i]
@@ -119,11 +112,33 @@ def sense_real(kg, k, q, dq, noise_q, noise_dq, X, lp, ls):
 
 @kernel(inline=True)
 def measure(kg, k, q, dq, noise_q, noise_dq, X, lp, ls):
-    """sense (the true state, perhaps with white noise) or, with a real sensor, sense_real."""
+    """sense (the true state, perhaps with white noise) or, with a real sensor, sense_real;
+    then the estimator, if any, replaces the measurement in X with its estimate."""
     if lp[LoopParam.REAL_SENSOR] != 0.0:
         sense_real(kg, k, q, dq, noise_q, noise_dq, X, lp, ls)
     else:
         sense(k, q, dq, noise_q, noise_dq, X)
+    if lp[LoopParam.ESTIMATOR] != 0.0:
+        estimate(kg, q.shape[1], X, lp, ls)
+
+
+@kernel(inline=True)
+def log_estimate(k, X, q_hat, dq_hat):
+    """What the law read at sample k (the estimate) into the logs q_hat, dq_hat (none: (0, n))."""
+    if q_hat.shape[0] > 0:
+        n = q_hat.shape[1]
+        xq, xdq = at(IO_AT.q, n), at(IO_AT.dq, n)
+        for i in range(n):
+            q_hat[k, i] = X[xq + i]
+            dq_hat[k, i] = X[xdq + i]
+
+
+@kernel(inline=True)
+def after_actuator(kg, tau_k, X, lp, ls):
+    """The estimator's record of the applied torque tau_k (the model's acceleration), when it
+    uses one."""
+    if lp[LoopParam.USES_MODEL] != 0.0:
+        record_acceleration(kg, tau_k, X, lp, ls)
 
 
 @kernel(inline=True)
@@ -254,10 +269,13 @@ def sense_step(k, q, dq, noise_q, noise_dq, X, lp, ls, ids, rp, qd, dqd, ddqd, e
 
 @kernel
 def control_step(ids, P, L, S, X, k, tau, tau_cmd, limit, lp, ls, s, e2, xi, status):
-    """control + saturate + check_control; True when the run must stop."""
+    """control + saturate + check_control, then after_actuator; True when the run must stop."""
     control(ids[Ids.LAW], P, L, S, X, k, tau, s, e2, xi)
     saturate(k, tau, tau_cmd, limit, lp[LoopParam.RATE], tau_prev(ls, tau.shape[1]))
-    return check_control(k, tau_cmd, s, lp[LoopParam.MAX_TAU], status)
+    if check_control(k, tau_cmd, s, lp[LoopParam.MAX_TAU], status):
+        return True
+    after_actuator(k, tau[k], X, lp, ls)
+    return False
 
 
 @kernel

@@ -25,7 +25,7 @@ def mass_bias(code, h, p, q, dq, M, b):
 
 
 @kernel(inline=True)
-def _cholesky_solve(A, r, out):
+def cholesky_solve(A, r, out):
     """Solve A x = r for symmetric positive definite A (overwritten by its Cholesky factor)."""
     n = r.shape[0]
     for j in range(n):
@@ -56,7 +56,7 @@ def _model_accel(h, p, q, v, tau, td, out, Mw, bw, rw):
     call_mass_bias(h, p, q, v, Mw, bw)
     for i in range(n):
         rw[i] = tau[i] + td[i] - bw[i]
-    _cholesky_solve(Mw, rw, out)
+    cholesky_solve(Mw, rw, out)
 
 
 @kernel(inline=True)
