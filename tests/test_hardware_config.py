@@ -1,6 +1,6 @@
 """The built-in `hardware` config: the paper's arm in a real loop (1 kHz control, 40 N m box,
-one period of delay, 16-bit encoders, filtered differenced velocity) with the semi-implicit law
-meets the targets it was made for."""
+one period of delay, 16-bit encoders, no velocity sensor, an extended-state observer) with the
+semi-implicit law meets the targets it was made for."""
 
 import numpy as np
 
@@ -15,13 +15,27 @@ def test_hardware_is_what_it_says():
     assert spec.control_dt == 1e-3 and spec.plant_dt == 1e-4 and spec.limits(2).tolist() == [40.0, 40.0]
     assert spec.delay == 1 and spec.q_resolution == 2 * np.pi / 2**16 and spec.velocity == "none"
     assert sc.controller.implicit and sc.controller.torque_limit.tolist() == [40.0, 40.0]
+    assert spec.estimator.kind == "eso" and spec.estimator.predict_delay
 
 
-def test_hardware_run_converges_inside_the_box():
-    for over, chatter in (({}, None), ({"sensor.q_resolution": 0.0}, 100.0)):
-        r = run(load_config("hardware", over))
-        assert r.info.status == "ok"
-        assert np.max(np.abs(r.e1[r.t >= 5.0])) <= 1e-3
-        assert np.max(np.abs(r.tau)) <= 40.0
-        if chatter is not None:  # without quantisation; with it the index is reported (docs/real-arm.md)
-            assert np.all(chattering_index(r.t, r.tau, 1.0) <= chatter)
+def _rms_after(r, t0=5.0):
+    return np.sqrt(np.mean(r.tau[r.t >= t0] ** 2, axis=0))
+
+
+def test_hardware_run_meets_its_targets():
+    """Smooth torque at the accuracy of the noise-free loop: the targets docs/real-arm.md quotes."""
+    r = run(load_config("hardware"))
+    ideal = run(load_config("hardware", {"estimator": {}, "sensor.q_resolution": 0.0, "sensor.delay": 0,
+                                         "sensor.velocity": "measured"}))
+    for res in (r, ideal):
+        assert res.info.status == "ok" and np.max(np.abs(res.tau)) <= 40.0
+    assert np.all(chattering_index(r.t, r.tau, 1.0) <= 500.0)
+    assert np.max(np.abs(r.e1[r.t >= 5.0])) <= 5e-4
+    sum_rms = np.sqrt(np.mean(r.e1 ** 2, axis=0)).sum()
+    assert abs(sum_rms / 0.0467 - 1) <= 0.03
+    np.testing.assert_allclose(_rms_after(r), _rms_after(ideal), rtol=0.2)
+
+
+def test_a_coarser_encoder_still_converges():
+    r = run(load_config("hardware", {"sensor.q_resolution": 2 * np.pi / 2**14}))
+    assert r.info.status == "ok" and np.max(np.abs(r.e1[r.t >= 5.0])) <= 2e-3
