@@ -13,6 +13,7 @@ require("pyarrow")
 
 from fosmc.config import load_config  # noqa: E402
 from fosmc.controllers.integral_surface import feedthrough_ratio, sliding_bounds  # noqa: E402
+from fosmc.experiments.hardware import ESTIMATORS  # noqa: E402
 from fosmc.experiments.claims import CLAIMS, mismatch, row_configs, run_claims  # noqa: E402
 
 
@@ -95,6 +96,23 @@ def test_hardware_claim_puts_four_laws_side_by_side(quick_claims):
         assert (step[law][r["sim.control_dt"]] is None) == (r["status"] != "ok")
     assert step["AFoIFxTSM explicit"][1e-3] is None  # the published law diverges at 1 kHz ...
     assert all(v is not None for v in step["AFoIFxTSM implicit"].values())  # ... the implicit one does not
+
+
+def test_hardware_estimator_study_reads_its_own_table(quick_claims):
+    out, res = quick_claims
+    facts = res["claims"]["hardware"]["estimator"]
+    df = pd.read_parquet(out / "hardware" / "estimator" / "results.parquet")
+    assert len(df) == len(facts["table"]) == 4 * 2 * 2  # estimators x resolutions x delays (quick)
+    assert (out / "hardware" / "estimator" / "estimator.png").is_file()
+    for _, r in df.iterrows():  # each cell of the verdict's table is the run's summary
+        bits = round(np.log2(2 * np.pi / r["sensor.q_resolution"]))
+        label = next(k for k, v in ESTIMATORS.items() if v[0] == r["estimator.kind"])
+        cell = facts["table"][f"{label}, 2^{bits}, delay {int(r['sensor.delay'])}"]
+        assert cell["chattering"] == pytest.approx(max(r["chattering_0"], r["chattering_1"]))
+    # the observer is smoother than the differenced velocity at every encoder and delay
+    ours = {k: v for k, v in facts["table"].items() if k.startswith("eso")}
+    for key, v in ours.items():
+        assert v["chattering"] < facts["table"][key.replace("eso (hardware's)", "difference, 50 Hz")]["chattering"]
 
 
 def test_hardware_report_counts_the_checks_it_prints():

@@ -23,7 +23,7 @@ from fosmc.errors import ConfigError, OutputError  # noqa: E402
 from fosmc.experiments import compare as C  # noqa: E402
 from fosmc.tune import TUNING_SEED_BASE  # noqa: E402
 
-TINY = C.Budget(trials=2, draws=2, eval_draws=2, t_tune=0.3, t_eval=0.5)
+TINY = C.Budget(trials=2, draws=2, eval_draws=2, t_tune=1.2, t_eval=1.5)  # past metrics.transient: chattering measured
 SIX = ["AFoIFxTSM implicit", "FxTSM implicit", "AFTFOSMC explicit", "computed torque",
        "super-twisting implicit", "adaptive sliding mode"]
 
@@ -62,8 +62,15 @@ def test_every_entry_got_the_same_tuning_budget_on_seeds_it_is_not_judged_on(don
     out, _ = done
     for name in SIX:
         for tuning in C.TUNING:
-            saved = json.loads((C._tuning_dir(out, name, tuning) / "tune.json").read_text())
-            assert saved["robustness"]["draws"] == TINY.draws and saved["objective"] == {"effort": 0.0, "chattering": 0.0}
+            where = C._tuning_dir(out, name, tuning)
+            if tuning == "hardware" and (where / "FAILED.txt").is_file():  # no trial within the effort budget
+                assert "within the effort budget" in (where / "FAILED.txt").read_text()
+                assert len(_trials(out, name, tuning)) == TINY.trials
+                continue
+            saved = json.loads((where / "tune.json").read_text())
+            budget = C.DEFAULT_EFFORT_BUDGET if tuning == "hardware" else None
+            assert saved["robustness"]["draws"] == TINY.draws and saved["objective"] == {
+                "effort": 0.0, "chattering": 0.0, "chattering_budget": budget}
             assert min(saved["tuning_seeds"]) >= TUNING_SEED_BASE
             assert len(_trials(out, name, tuning)) == TINY.trials
     seeds = [C.SCENARIOS[2].draw(i)["uncertainty.seed"] for i in range(TINY.eval_draws)]
@@ -187,3 +194,50 @@ def test_the_command_line_refuses_a_directory_of_other_files(tmp_path):
     res = CliRunner().invoke(main, ["compare", "--quick", "--out", str(tmp_path)])
     assert res.exit_code == 2 and "holds other files and no compare.json" in res.output
     assert "fosmc compare --quick --out" in CliRunner().invoke(main, ["compare", "--help"]).output
+
+
+def test_the_real_loop_is_ranked_within_the_effort_budget(done):
+    out, _ = done
+    assert (out / "pareto-hardware.png").is_file()
+    assert json.loads((out / "compare.json").read_text())["effort_budget"] == C.DEFAULT_EFFORT_BUDGET
+    board = pd.read_parquet(out / "leaderboard.parquet")
+    real = board[board["scenario"].isin(["hardware", "hardware-mc"])]
+    assert real["within_budget"].notna().all() and board[board["scenario"] == "paper"]["within_budget"].isna().all()
+    np.testing.assert_array_equal(real["within_budget"].astype(bool), real["chattering_max"] <= C.DEFAULT_EFFORT_BUDGET)
+    md = (out / "leaderboard.md").read_text()
+    assert "within the effort budget of 1000 N·m/s" in md and "pareto-hardware.png" in md
+    trials = C.tuning_trials(out, SIX, "hardware")
+    assert len(trials) == len(SIX) * TINY.trials and trials["chattering"].notna().any()
+    # a trial over the budget is pruned with its reason, never the best
+    for name in SIX:
+        t = _trials(out, name, "hardware")
+        over = t["user_attrs_chattering"] > C.DEFAULT_EFFORT_BUDGET
+        assert (t.loc[over, "state"] == "PRUNED").all()
+
+
+def test_pareto_front_is_the_non_dominated_set():
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(size=(200, 2))
+    front = set(C.pareto_front(pts).tolist())
+    brute = {i for i in range(len(pts))
+             if not any((pts[j] <= pts[i]).all() and (pts[j] < pts[i]).any() for j in range(len(pts)))}
+    assert front == brute
+
+
+def test_budget_verdict_names_the_best_within_and_the_distance_of_the_others():
+    board = pd.DataFrame([
+        {"entry": "a", "scenario": "hardware", "runs": 1, "diverged": 0, "median_sum_rms": 0.030, "chattering_max": 4e3,
+         "within_budget": False},
+        {"entry": "b", "scenario": "hardware", "runs": 1, "diverged": 0, "median_sum_rms": 0.033, "chattering_max": 800.0,
+         "within_budget": True},
+        {"entry": "c", "scenario": "hardware", "runs": 1, "diverged": 1, "median_sum_rms": 0.031, "chattering_max": 10.0,
+         "within_budget": True},
+    ])
+    line = C.budget_verdict("hardware", board, 1000.0)
+    assert "b tracks best" in line and "1 of 3 entries meet the budget" in line
+    assert "a -9 % Σ RMS, 4000 N·m/s (4.0× over)" in line and "diverged: c" in line
+
+
+def test_an_effort_budget_out_of_range_is_named(tmp_path):
+    with pytest.raises(ConfigError, match="--effort-budget"):
+        C.compare(tmp_path / "x", budget=TINY, entries=SIX[:1], effort_budget=0.0)

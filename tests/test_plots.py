@@ -43,3 +43,17 @@ def test_all_paper_figures_build(tmp_path):
 def test_symlog_tick_labels_keep_their_sign():
     assert [plots._signed_tick(v) for v in (-1e5, -1e4, -1000.0, -10.0, 0.0, 10.0, 100.0, 1e4, 2e5)] == [
         "\u22121e5", "\u22121e4", "\u22121000", "\u221210", "0", "10", "100", "1e4", "2e5"]
+
+
+def test_transient_torque_panel_is_linear_unless_a_kick_needs_symlog():
+    kick = run(load_config("paper", {"sim.t_final": 0.2}))  # the explicit law's t = 0 kick: 1e4 N m
+    calm = run(load_config("hardware", {"sim.t_final": 1.0}))  # inside the 40 N m box
+    assert np.abs(kick.tau[:, 0]).max() > plots.SYMLOG_ABOVE >= np.abs(calm.tau).max()
+    ax_kick = plots.fig6_torque({"a": kick}, 0).axes[0]
+    ax_calm = plots.fig6_torque({"a": calm}, 0).axes[0]
+    assert ax_kick.get_yscale() == "symlog" and ax_calm.get_yscale() == "linear"
+    # the plotted data reach the run's extremes, and the linear axis holds them with ticks between
+    y = ax_calm.lines[0].get_ydata()
+    assert y.max() == calm.tau[:, 0].max() and y.min() == calm.tau[calm.t <= 1.0, 0].min()
+    lo, hi = ax_calm.get_ylim()
+    assert lo <= y.min() and hi >= y.max() and len(ax_calm.get_yticks()) >= 4

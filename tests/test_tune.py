@@ -119,3 +119,19 @@ def test_every_law_tunes_its_own_gains(tmp_path):
     with pytest.raises(ConfigError, match=r"tune --range ntsm_k=-1.0,2.0: controller.ntsm_k = -1.0 is out of range"):
         tune(base.with_overrides({"controller.kind": "ntsm"}), tmp_path / "y", trials=1, params=["ntsm_k"],
              ranges={"ntsm_k": (-1.0, 2.0)})
+
+
+def test_effort_budget_makes_a_trial_infeasible():
+    from fosmc.tune import Objective, score
+
+    with pytest.raises(ConfigError, match="--effort-budget"):
+        Objective(chattering_budget=0.0)
+    cfg = load_config("paper", {"sim.t_final": 1.5})  # past metrics.transient (1 s): the index is measured
+    value, details = score(cfg, Objective())
+    assert value is not None and details["chattering"] > 0
+    tight = Objective(chattering_budget=details["chattering"] / 2)
+    value, over = score(cfg, tight)
+    assert value is None and "over the effort budget" in over["reason"] and over["sum_rms"] == details["sum_rms"]
+    assert score(cfg, Objective(chattering_budget=details["chattering"] * 2))[0] is not None
+    short = load_config("paper", {"sim.t_final": 0.3})  # no chattering index: not checked against the budget
+    assert score(short, Objective(chattering_budget=1e-9))[0] is not None

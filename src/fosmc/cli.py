@@ -291,7 +291,7 @@ def sweep(study: str, out: str, sets: tuple[str, ...], workers: int | None, sign
 @click.option("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler address or 'local-cluster'.")
 def claims(names: tuple[str, ...], out: str, quick: bool, workers: int | None, scheduler: str | None) -> None:
     """Test the paper's claims: NAMES among fixed_time, beta, chattering, step_map, robustness,
-    hardware (default: all). Writes OUT/<name>/results.parquet + a figure each (hardware: six
+    hardware (default: all). Writes OUT/<name>/results.parquet + a figure each (hardware: seven
     studies in OUT/hardware/<study>/), and OUT/report.md with the measured verdicts. Re-running
     resumes the studies."""
     from .experiments.claims import run_claims
@@ -335,11 +335,18 @@ def animate(run_dir: str, out: str, fps: float, every: int | None) -> None:
 @click.option("--quick", is_flag=True, help="A small budget (3 trials x 2 draws, 4 evaluation draws): minutes, not hours.")
 @click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True, help="Runs at once.")
 @click.option("--scheduler", default=None, help="Run on Dask: 'local-cluster' or a scheduler address.")
-def compare(out: str, quick: bool, workers: int, scheduler: str | None) -> None:
+@click.option("--effort-budget", type=float, default=1000.0, show_default=True, metavar="N_M_PER_S",
+              help="On hardware: the chattering index (N m/s, worst joint) a tuned law may reach; trials over it are "
+                   "infeasible, and the real-loop scenarios rank the laws within it.")
+def compare(out: str, quick: bool, workers: int, scheduler: str | None, effort_budget: float) -> None:
     """Tune every law with the same budget (trials, draws, objective, seeds, torque limit), on
     the ideal loop and on hardware, and rank them on one scenario matrix: the paper's ideal
     loop, hardware, a +-30 % mass/inertia + payload Monte Carlo on both, initial errors up to
     +-3 rad, 500 Hz control, measurement noise (hardware scenarios run the hardware-tuned gains).
+
+    On hardware every law is tuned and ranked under one control-activity budget
+    (--effort-budget), with hardware's estimator as part of the shared loop; OUT/pareto-hardware.png
+    draws every tuning trial's sum RMS against its chattering, the front marked.
 
     Writes OUT/leaderboard.{md,csv,parquet,png}, OUT/pairs.csv (paired significance tests),
     OUT/gains/<entry>.toml and <entry>-hardware.toml (the tuned gains, runnable) and
@@ -357,8 +364,9 @@ def compare(out: str, quick: bool, workers: int, scheduler: str | None) -> None:
             shown[0] = now
             click.echo(f"[{stage}] {done}/{total}  {now:6.1f} s", err=True)
 
+    click.echo(f"effort budget on hardware: chattering index <= {effort_budget:g} N m/s (worst joint)", err=True)
     res = do_compare(out, quick=quick, workers=workers, backend="dask" if scheduler else "threads",
-                     scheduler=scheduler, progress=progress)
+                     scheduler=scheduler, progress=progress, effort_budget=effort_budget)
     click.echo(f"{res['entries']} entries, {res['runs']} runs ({res['new_runs']} new) in {res['wall_time']:.0f} s")
     click.echo(f"wrote {res['leaderboard']}")
 
@@ -372,6 +380,8 @@ def compare(out: str, quick: bool, workers: int, scheduler: str | None) -> None:
 @click.option("--range", "ranges", multiple=True, metavar="GAIN=LO,HI", help="Search range of a gain (admissible values only).")
 @click.option("--effort", type=float, default=0.0, show_default=True, help="Weight of the mean RMS torque (N m).")
 @click.option("--chattering", type=float, default=0.0, show_default=True, help="Weight of the mean chattering index.")
+@click.option("--effort-budget", type=float, default=None, metavar="N_M_PER_S",
+              help="A trial whose chattering index (worst joint, mean over the draws) exceeds this is infeasible.")
 @click.option("--draws", type=click.IntRange(min=0), default=0, show_default=True,
               help="Score each trial over this many seeded [uncertainty] draws (0: the config as it is).")
 @click.option("--objective", "aggregate", type=click.Choice(["mean", "worst", "cvar"]), default="mean",
@@ -384,7 +394,7 @@ def compare(out: str, quick: bool, workers: int, scheduler: str | None) -> None:
               help="Threads: trials at once, or with --draws the draws of a trial at once.")
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="Override a key of CONFIG first.")
 def tune(config: str, out: str, trials: int, params: tuple[str, ...], ranges: tuple[str, ...], effort: float,
-         chattering: float, draws: int, aggregate: str, cvar_alpha: float, max_diverged: float, seed: int,
+         chattering: float, effort_budget: float | None, draws: int, aggregate: str, cvar_alpha: float, max_diverged: float, seed: int,
          workers: int, sets: tuple[str, ...]) -> None:
     """Tune the controller gains of CONFIG with Optuna (TPE) for
     sum RMS error + EFFORT * mean RMS torque + CHATTERING * mean chattering index,
@@ -416,7 +426,7 @@ def tune(config: str, out: str, trials: int, params: tuple[str, ...], ranges: tu
             seen[0] = done
 
         res = do_tune(cfg, out, trials=trials, params=list(params) or None, ranges=parsed,
-                      objective=Objective(effort, chattering), robust=robust, seed=seed, workers=workers,
+                      objective=Objective(effort, chattering, effort_budget), robust=robust, seed=seed, workers=workers,
                       progress=progress)
     click.echo(f"{res['trials']} trials in the study ({res['complete']} converged, {res['pruned']} pruned); "
                f"best objective {res['best_value']:.6g}")

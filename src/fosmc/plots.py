@@ -154,20 +154,32 @@ def fig5_errors(results: Mapping[str, Result], t_max: float = 2.0) -> Figure:
     return _joint_panels(results, "e1", "e1", "Fig. 5 - tracking error", t_max, log_panel=True)
 
 
+SYMLOG_LINTHRESH = 10.0  # N m: the transient panel's linear band
+SYMLOG_ABOVE = 100.0  # N m: a first second whose torque stays within this is drawn on a linear axis
+
+
 def fig6_torque(results: Mapping[str, Result], joint: int, steady_from: float = 0.1) -> Figure:
-    """Fig. 6a/6b: torque of one joint; left the first second (symlog), right from ``steady_from`` on."""
+    """Fig. 6a/6b: torque of one joint; left the first second (symlog when its peak exceeds
+    SYMLOG_ABOVE, as the explicit law's kick at t = 0 does; linear otherwise, where a symlog axis
+    with ticks only at +-10 would hide the values between them), right from ``steady_from`` on."""
     fig, axes = _figure(1, 2, (5.0, 3.6))
     ax_t, ax_s = axes[0]
+    peak = 0.0
     for c, (label, r) in enumerate(results.items()):
         color = COLORS[c % len(COLORS)]
         w = _window(r, 1.0)
         ax_t.plot(*envelope(r.t[w], r.tau[w, joint]), color=color, lw=0.9, label=label)
+        peak = max(peak, float(np.nanmax(np.abs(r.tau[w, joint]), initial=0.0)))
         k = int(np.searchsorted(r.t, steady_from))
         ax_s.plot(*envelope(r.t[k:], r.tau[k:, joint]), color=color, lw=0.6, label=label)
-    ax_t.set_yscale("symlog", linthresh=10.0)
-    ax_t.yaxis.set_major_formatter(FuncFormatter(_signed_tick))
-    ax_t.yaxis.set_minor_locator(NullLocator())
-    ax_t.set_title("transient (symlog)")
+    if peak > SYMLOG_ABOVE:
+        ax_t.set_yscale("symlog", linthresh=SYMLOG_LINTHRESH)
+        ax_t.yaxis.set_major_formatter(FuncFormatter(_signed_tick))
+        ax_t.yaxis.set_minor_locator(NullLocator())
+        ax_t.set_title("transient (symlog)")
+    else:
+        ax_t.yaxis.set_major_locator(MaxNLocator(6))
+        ax_t.set_title("transient")
     ax_s.set_title(f"t >= {steady_from:g} s")
     for ax in (ax_t, ax_s):
         ax.set_xlabel("t (s)")
@@ -202,6 +214,38 @@ def fig8_estimates(results: Mapping[str, Result]) -> Figure:
     return fig
 
 
+ZOOM = 0.2  # s: the window of the state-estimate figure's top row, at the end of the run
+
+
+def state_estimate(result: Result) -> Figure:
+    """The estimator's work (runs with ``[estimator]``): per joint, the true velocity and the
+    estimate the law read over the last ZOOM seconds (top), and the error q̂̇ − q̇ over the whole
+    run (bottom)."""
+    n = result.dq.shape[1]
+    ncol = min(n, MAX_COLUMNS)
+    fig, axes = _figure(2, ncol)
+    late = result.t >= result.t[-1] - ZOOM
+    for j in range(min(n, ncol)):
+        top, bottom = axes[0, j], axes[1, j]
+        # small late velocities in mrad/s, so the tick labels stay short
+        small = np.nanmax(np.abs(result.dq[late, j]), initial=0.0) < 0.1
+        k, unit = (1e3, "mrad/s") if small else (1.0, "rad/s")
+        top.plot(result.t[late], k * result.dq[late, j], color="black", lw=1.0, label="dq (true)")
+        top.plot(result.t[late], k * result.dq_hat[late, j], color=COLORS[0], lw=0.8, label="dq_hat (read by the law)")
+        top.set_ylabel(f"dq{j + 1} ({unit})")
+        err = result.dq_hat[:, j] - result.dq[:, j]
+        bottom.plot(*envelope(result.t, 1e3 * err), color=COLORS[1], lw=0.6)
+        bottom.set_ylabel(f"dq_hat{j + 1} - dq{j + 1} (mrad/s)")
+        bottom.set_xlabel("t (s)")
+        for ax in (top, bottom):
+            ax.grid(alpha=0.3)
+            _lean(ax)
+    axes[0, 0].legend(fontsize=8)
+    kind = ((result.info.config or {}).get("estimator") or {}).get("kind", "")
+    fig.suptitle(f"state estimate{f' ({kind})' if kind else ''}: the last {ZOOM:g} s, and the error over the run")
+    return fig
+
+
 def standard_plots(result: Result) -> dict[str, Callable[[], Figure]]:
     """The plots written for a single run by ``fosmc run``, as name -> function drawing the figure."""
     one = {result.label or "run": result}
@@ -210,6 +254,8 @@ def standard_plots(result: Result) -> dict[str, Callable[[], Figure]]:
         "surfaces": lambda: fig7_surfaces(one), "estimates": lambda: fig8_estimates(one)}
     for j in range(result.tau.shape[1]):
         plots[f"torque_{j + 1}"] = functools.partial(fig6_torque, one, j)
+    if result.dq_hat is not None:
+        plots["state_estimate"] = functools.partial(state_estimate, result)
     return plots
 
 

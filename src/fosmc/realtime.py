@@ -21,6 +21,10 @@ the estimator reads: the delay of the measurement, the encoder step, the noise);
 >>> sc = build_scenario(load_config("paper"))
 >>> rt = RealTimeController(sc.controller, sc.reference)
 >>> tau = rt.step(0.0, np.array([0.5, 2.0]), np.zeros(2))
+>>> arm = RealTimeController.from_config("hardware")  # the estimator makes dq from q
+>>> tau = arm.step(0.0, np.array([0.5, 2.0]))
+>>> bool(abs(tau).max() <= 40.0)
+True
 """
 
 from __future__ import annotations

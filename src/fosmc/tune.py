@@ -3,6 +3,11 @@ ranges of its law for a user-chosen objective, resumable through Optuna's SQLite
 
     objective = sum of per-joint RMS errors + effort * mean RMS torque + chattering * mean chattering index
 
+With an effort budget (``Objective.chattering_budget``, ``--effort-budget``, N m/s) a trial whose
+chattering index exceeds it (the largest joint's, averaged over the draws) is infeasible: it is
+recorded as pruned, with its Σ RMS and chattering kept (``trials.csv``), and never wins. Runs
+that end within ``metrics.transient`` have no chattering index and are not checked.
+
 Robust tuning (``Robustness(draws=N)``) scores each trial over N seeded uncertainty draws of
 the config's ``[uncertainty]`` half-widths (draw i sets ``uncertainty.seed`` to
 ``TUNING_SEED_BASE + i``; evaluations, ``fosmc compare``, use seeds below it, so gains are never
@@ -90,12 +95,22 @@ class Robustness:
 class Objective:
     effort: float = 0.0
     chattering: float = 0.0
+    chattering_budget: float | None = None  # N m/s; None: no budget
 
     def __post_init__(self) -> None:
         for name in ("effort", "chattering"):
             v = getattr(self, name)
             if not (v >= 0 and math.isfinite(v)):
                 raise ConfigError(f"tune --{name} = {v!r} is out of range: must be a finite weight >= 0")
+        b = self.chattering_budget
+        if b is not None and not (isinstance(b, (int, float)) and b > 0 and math.isfinite(b)):
+            raise ConfigError(f"--effort-budget = {b!r} is out of range: must be a chattering index > 0 (N m/s)")
+
+    def over_budget(self, chattering: float) -> str | None:
+        """Why a trial of this chattering index is infeasible (None: it is within the budget)."""
+        if self.chattering_budget is None or not chattering > self.chattering_budget:  # NaN: not measured
+            return None
+        return (f"chattering index {chattering:.4g} N m/s is over the effort budget {self.chattering_budget:g} N m/s")
 
     def value(self, summary: dict[str, Any]) -> float:
         chat = [c for c in summary["chattering"] if c is not None]
@@ -153,22 +168,33 @@ def score(base: Config, objective: Objective | None = None, robust: Robustness |
     robust = robust or Robustness()
     overrides = dict(overrides or {})
     if not robust.draws:
-        record = execute(Job(config=base, overrides=overrides), catch_warnings=False)
-        if record.status != "ok":
-            return None, {"reason": record.message, "diverged": 1, "draws": 1}
-        return objective.value(record.summary), {"sum_rms": record.summary["sum_rms"], "diverged": 0, "draws": 1}
-    jobs = [Job(config=base, overrides={**overrides, "uncertainty.seed": seed}) for seed in robust.seeds()]
-    records = run_many(jobs, backend="threads" if workers > 1 else "serial", workers=workers, logging="metrics")
+        records = [execute(Job(config=base, overrides=overrides), catch_warnings=False)]
+    else:
+        jobs = [Job(config=base, overrides={**overrides, "uncertainty.seed": seed}) for seed in robust.seeds()]
+        records = run_many(jobs, backend="threads" if workers > 1 else "serial", workers=workers, logging="metrics")
     ok = [r for r in records if r.status == "ok"]
     diverged = len(records) - len(ok)
     details: dict[str, Any] = {"diverged": diverged, "draws": len(records)}
+    if not robust.draws and diverged:
+        return None, {**details, "reason": records[0].message}
     if diverged > robust.max_diverged * len(records) or not ok:
         first = next(r for r in records if r.status != "ok")
         details["reason"] = (f"{diverged} of {len(records)} draws failed (allowed: {robust.max_diverged:g} of them); "
                              f"first: {first.message}")
         return None, details
     details["sum_rms"] = sum(r.summary["sum_rms"] for r in ok) / len(ok)
+    details["chattering"] = sum(_worst_joint(r.summary["chattering"]) for r in ok) / len(ok)
+    reason = objective.over_budget(details["chattering"])  # NaN (runs within metrics.transient): not measured
+    if reason is not None:
+        details["reason"] = reason
+        return None, details
     return robust.combine([objective.value(r.summary) for r in ok]), details
+
+
+def _worst_joint(values) -> float:
+    """The largest joint's chattering index (NaN when the run ended within metrics.transient)."""
+    measured = [v for v in values if v is not None]
+    return max(measured) if measured else math.nan
 
 
 def tune(base: Config, out: str | Path, *, trials: int, params: list[str] | None = None,
@@ -222,10 +248,12 @@ def tune(base: Config, out: str | Path, *, trials: int, params: list[str] | None
         if progress is not None:
             progress(done[0], trials)
         trial.set_user_attr("diverged", details["diverged"])
+        for key in ("sum_rms", "chattering"):  # kept for an infeasible trial too (the Pareto figure's points)
+            if key in details:
+                trial.set_user_attr(key, details[key])
         if value is None:
             trial.set_user_attr("failure", details["reason"])
             raise optuna.TrialPruned(details["reason"])
-        trial.set_user_attr("sum_rms", details["sum_rms"])
         return value
 
     with warnings.catch_warnings():
@@ -236,7 +264,8 @@ def tune(base: Config, out: str | Path, *, trials: int, params: list[str] | None
     complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
     _atomic_write(out / "trials.csv", study.trials_dataframe().to_csv(index=False))
     if not complete:
-        raise ConfigError(f"tune: none of the {len(study.trials)} trials converged; narrow the ranges")
+        within = "" if objective.chattering_budget is None else f" within the effort budget ({objective.chattering_budget:g} N m/s)"
+        raise ConfigError(f"tune: none of the {len(study.trials)} trials converged{within}; narrow the ranges")
     best = study.best_trial
     best_cfg = base.with_overrides({f"controller.{k}": v for k, v in best.params.items()})
     best_cfg = best_cfg.with_overrides({"name": f"{base.name}-tuned",

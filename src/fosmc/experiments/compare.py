@@ -17,6 +17,14 @@ Fairness, as built here:
 * **Disjoint seeds.** Tuning draws use uncertainty seeds from ``fosmc.tune.TUNING_SEED_BASE`` up;
   evaluation draws use seeds 0, 1, ... (and their own initial errors and noise seeds), so no law
   is judged on the draws it was tuned on.
+* **One control-activity budget on the real loop.** On ``hardware`` every entry is tuned under
+  the same effort budget (``effort_budget``, default ``DEFAULT_EFFORT_BUDGET`` N·m/s): a trial
+  whose chattering index (its worst joint's, averaged over the draws) exceeds it is infeasible.
+  The estimator is the scenario's (``hardware``'s ``[estimator]``), shared by every law. On the
+  real-loop scenarios the leaderboard ranks on accuracy among the entries whose evaluated
+  chattering (median over the draws of the worst joint's) is within the budget, and
+  ``pareto-hardware.png`` draws every tuning trial's Σ RMS against its chattering, the
+  non-dominated front marked.
 * **One scenario matrix** (``SCENARIOS``): the paper's ideal loop, the ``hardware`` loop, a
   ±30 % mass/inertia + payload Monte Carlo on both, initial errors up to ±3 rad, 500 Hz control,
   measurement noise. Every entry runs every scenario with the same draws.
@@ -42,6 +50,7 @@ from ..errors import ConfigError, ConfigWarning, OutputError, StepSizeWarning
 from .text import number
 
 TUNING_TORQUE_LIMIT = 200.0
+DEFAULT_EFFORT_BUDGET = 1000.0  # N m/s: the chattering index a real-loop trial may reach
 def all_entries() -> dict[str, dict[str, Any]]:
     """The leaderboard's entries, label -> controller overrides: every known law's
     ``compare_entries`` (declared in its module), in registry order."""
@@ -140,13 +149,20 @@ def _governed(name: str, tuning: str) -> bool:
             and "governor_acceleration" in registry.law_keys(over["controller.kind"]).keys)
 
 
-def tune_entry(name: str, tuning: str, out: Path, budget: Budget, workers: int) -> dict[str, Any]:
+def real_loop(tuning: str) -> bool:
+    """Whether a tuning (and the scenarios that run its gains) is a real loop, where the effort
+    budget holds."""
+    return tuning == "hardware"
+
+
+def tune_entry(name: str, tuning: str, out: Path, budget: Budget, workers: int,
+               effort_budget: float = DEFAULT_EFFORT_BUDGET) -> dict[str, Any]:
     """The entry's gains (controller overrides) tuned on ``TUNING[tuning]``, running only the
-    trials not yet in its study."""
+    trials not yet in its study (under ``effort_budget`` on a real loop)."""
     import optuna
 
     from ..config import load_config
-    from ..tune import Robustness, law_space, tune
+    from ..tune import Objective, Robustness, law_space, tune
 
     where = TUNING[tuning]
     with warnings.catch_warnings():
@@ -161,9 +177,10 @@ def tune_entry(name: str, tuning: str, out: Path, budget: Budget, workers: int) 
         study = optuna.load_study(study_name=f"fosmc-{base.name}", storage=f"sqlite:///{target / 'tune.db'}")
         done = len(study.trials)
     robust = Robustness(draws=budget.draws)
+    objective = Objective(chattering_budget=effort_budget if real_loop(tuning) else None)
     if done < budget.trials:
-        best = tune(base, target, trials=budget.trials - done, params=params, robust=robust, seed=0,
-                    workers=workers)["best_params"]
+        best = tune(base, target, trials=budget.trials - done, params=params, objective=objective, robust=robust,
+                    seed=0, workers=workers)["best_params"]
     elif (target / "tune.json").is_file():
         best = json.loads((target / "tune.json").read_text())["best_params"]
     else:  # every trial ran but none converged (or the files were not written): as tune says it
@@ -209,14 +226,17 @@ def _row(run_id, entry, scenario, i, rec) -> dict[str, Any]:
             "message": rec.message or "", "sum_rms": float(s.get("sum_rms", math.nan)) if rec.status == "ok" else math.nan,
             "settling_time": (max(settle) if settle and all(x is not None for x in settle) else math.nan),
             "tau_peak": float(max(s.get("tau_peak") or [math.nan])), "tau_rms": mean_of("tau_rms"),
-            "chattering": mean_of("chattering"), "saturation_fraction": mean_of("saturation_fraction")}
+            "chattering": mean_of("chattering"), "saturation_fraction": mean_of("saturation_fraction"),
+            "chattering_max": max([x for x in s.get("chattering") or [] if x is not None] or [math.nan])}
 
 
 def compare(out: str | Path, *, quick: bool = False, workers: int = 2, backend: str = "threads",
             scheduler: str | None = None, progress: Callable[[str, int, int], None] | None = None,
-            budget: Budget | None = None, entries: list[str] | None = None) -> dict[str, Any]:
+            budget: Budget | None = None, entries: list[str] | None = None,
+            effort_budget: float = DEFAULT_EFFORT_BUDGET) -> dict[str, Any]:
     """Tune every entry (or those named in ``entries``), run the matrix, write the leaderboard
-    (module docstring). ``budget`` replaces QUICK / FULL."""
+    (module docstring). ``budget`` replaces QUICK / FULL; ``effort_budget`` (N·m/s) bounds the
+    chattering index on the real loop."""
     import pandas as pd
 
     from ..many import drain_after_interrupt, iter_runs
@@ -225,6 +245,9 @@ def compare(out: str | Path, *, quick: bool = False, workers: int = 2, backend: 
 
     t0 = time.perf_counter()
     budget = budget or (QUICK if quick else FULL)
+    if not (isinstance(effort_budget, (int, float)) and 0 < effort_budget < math.inf):
+        raise ConfigError(f"compare --effort-budget = {effort_budget!r} is out of range: must be a chattering index "
+                          "> 0 (N m/s)")
     known = all_entries()
     names = list(entries or known)
     unknown = [e for e in names if e not in known]
@@ -234,7 +257,7 @@ def compare(out: str | Path, *, quick: bool = False, workers: int = 2, backend: 
     marker = out / "compare.json"
     settings = {"budget": budget.__dict__, "entries": {e: known[e] for e in names},
                 "scenarios": {s.name: s.tuned_on for s in SCENARIOS},
-                "tuning": {k: v.__dict__ for k, v in TUNING.items()}}
+                "tuning": {k: v.__dict__ for k, v in TUNING.items()}, "effort_budget": float(effort_budget)}
     if marker.is_file():
         if json.loads(marker.read_text()) != json.loads(json.dumps(settings)):
             raise OutputError(f"{out} holds a comparison with other settings ({marker}); use another --out")
@@ -251,7 +274,7 @@ def compare(out: str | Path, *, quick: bool = False, workers: int = 2, backend: 
             if progress is not None:
                 progress("tuning", k, len(tasks))
             try:
-                gains[name][tuning] = tune_entry(name, tuning, out, budget, workers)
+                gains[name][tuning] = tune_entry(name, tuning, out, budget, workers, effort_budget)
             except ConfigError as e:  # no trial converged: the law runs with its defaults, and says so
                 gains[name][tuning] = {}
                 _tuning_dir(out, name, tuning).mkdir(parents=True, exist_ok=True)
@@ -282,14 +305,17 @@ def compare(out: str | Path, *, quick: bool = False, workers: int = 2, backend: 
         finally:  # an interrupt or an error: every finished run is kept
             _write_table(rows, table_path)
     runs = pd.read_parquet(table_path)
-    board = leaderboard(runs)
+    board = leaderboard(runs, effort_budget)
     board.to_csv(out / "leaderboard.csv", index=False)
     board.to_parquet(out / "leaderboard.parquet", index=False)
     pairs = pair_tests(runs)
     pairs.to_csv(out / "pairs.csv", index=False)
     figure(board, out / "leaderboard.png")
+    for tuning in TUNING:
+        if real_loop(tuning):
+            pareto_figure(tuning_trials(out, names, tuning), board, tuning, effort_budget, out / f"pareto-{tuning}.png")
     wall = time.perf_counter() - t0
-    (out / "leaderboard.md").write_text(report(board, pairs, budget, wall, quick))
+    (out / "leaderboard.md").write_text(report(board, pairs, budget, wall, quick, effort_budget))
     return {"leaderboard": str(out / "leaderboard.md"), "runs": len(runs), "new_runs": total, "wall_time": wall,
             "entries": len(names)}
 
@@ -328,20 +354,103 @@ def _write_gains(out: Path, gains: dict[str, dict[str, dict]], budget: Budget) -
             _atomic_write(gains_file(out, name, tuning), cfg.to_toml())
 
 
-def leaderboard(runs) -> Any:
+def leaderboard(runs, effort_budget: float = DEFAULT_EFFORT_BUDGET) -> Any:
     """One row per entry and scenario: median and worst Σ RMS, median settling time, peak and
-    RMS torque, chattering and saturation (medians over the draws that converged), divergences."""
+    RMS torque, chattering (mean over the joints; ``chattering_max``: the worst joint's) and
+    saturation (medians over the draws that converged), divergences, and on the real-loop
+    scenarios whether the entry is within the effort budget (``within_budget``; None elsewhere)."""
     import pandas as pd
 
+    real = {s.name for s in SCENARIOS if real_loop(s.tuned_on)}
     out = []
     for (entry, scenario), g in runs.groupby(["entry", "scenario"], sort=False):
         ok = g[g["status"] == "ok"]
+        worst = ok["chattering_max"].median() if "chattering_max" in ok else math.nan
         out.append({"entry": entry, "scenario": scenario, "runs": len(g), "diverged": int((g["status"] != "ok").sum()),
                     "median_sum_rms": ok["sum_rms"].median(), "worst_sum_rms": ok["sum_rms"].max(),
                     "median_settling_time": ok["settling_time"].median(), "tau_peak": ok["tau_peak"].median(),
                     "tau_rms": ok["tau_rms"].median(), "chattering": ok["chattering"].median(),
-                    "saturation_fraction": ok["saturation_fraction"].median()})
+                    "saturation_fraction": ok["saturation_fraction"].median(), "chattering_max": worst,
+                    "within_budget": (bool(worst <= effort_budget) if scenario in real else None)})
     return pd.DataFrame(out)
+
+
+def tuning_trials(out: Path, names: list[str], tuning: str) -> Any:
+    """Every trial of the entries' tuning on ``tuning``: entry, Σ RMS, chattering (worst joint,
+    mean over the draws), state (COMPLETE, or PRUNED: diverged or over the budget), read from
+    each study's trials.csv."""
+    import pandas as pd
+
+    frames = []
+    for name in names:
+        path = _tuning_dir(out, name, tuning) / "trials.csv"
+        if not path.is_file():
+            continue
+        t = pd.read_csv(path)
+        frames.append(pd.DataFrame({"entry": name, "state": t["state"],
+                                    "sum_rms": t.get("user_attrs_sum_rms", pd.Series(math.nan, index=t.index)),
+                                    "chattering": t.get("user_attrs_chattering", pd.Series(math.nan, index=t.index))}))
+    cols = ["entry", "state", "sum_rms", "chattering"]
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=cols)
+
+
+def pareto_front(points: np.ndarray) -> np.ndarray:
+    """Indices of the non-dominated rows of ``points`` (k, 2), both columns minimised, sorted by
+    the first column."""
+    order = np.lexsort((points[:, 1], points[:, 0]))
+    front, best = [], math.inf
+    for i in order:
+        if points[i, 1] < best:
+            front.append(i)
+            best = points[i, 1]
+    return np.array(front, dtype=int)
+
+
+def pareto_figure(trials, board, tuning: str, effort_budget: float, path: Path) -> None:
+    """Σ RMS against chattering for every tuning trial (hollow: infeasible or diverged-free but
+    over the budget), the non-dominated front over all trials, the budget, and each entry's
+    evaluated result on the real-loop scenario (stars)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import matplotlib.ticker
+
+    fig, ax = plt.subplots(figsize=(8.5, 5.5))
+    entries = list(dict.fromkeys(board["entry"]))
+    colours = plt.cm.tab20(np.linspace(0, 1, max(len(entries), 1)))
+    t = trials[np.isfinite(trials["sum_rms"].astype(float)) & np.isfinite(trials["chattering"].astype(float))]
+    for k, entry in enumerate(entries):
+        mine = t[t["entry"] == entry]
+        feasible = mine["chattering"] <= effort_budget
+        ax.scatter(mine["chattering"][feasible], mine["sum_rms"][feasible], s=14, color=colours[k], alpha=0.7,
+                   label=entry)
+        ax.scatter(mine["chattering"][~feasible], mine["sum_rms"][~feasible], s=14, facecolors="none",
+                   edgecolors=colours[k], alpha=0.7)
+    if len(t):
+        pts = t[["chattering", "sum_rms"]].to_numpy(dtype=float)
+        front = pts[pareto_front(pts)]
+        ax.step(front[:, 0], front[:, 1], where="post", color="black", lw=1.2, label="non-dominated front")
+    scenario = next(s.name for s in SCENARIOS if s.tuned_on == tuning)
+    done = board[board["scenario"] == scenario]
+    for k, entry in enumerate(entries):
+        row = done[done["entry"] == entry]
+        if len(row) and np.isfinite(row.iloc[0]["chattering_max"]):
+            ax.scatter(row.iloc[0]["chattering_max"], row.iloc[0]["median_sum_rms"], marker="*", s=140,
+                       color=colours[k], edgecolors="black", linewidths=0.6, zorder=5)
+    ax.axvline(effort_budget, color="red", ls="--", lw=1, label=f"effort budget {effort_budget:g} N·m/s")
+    ax.set_xscale("log")
+    ax.xaxis.set_major_locator(matplotlib.ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+    ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    ax.set_xlabel("chattering index, worst joint (N·m/s)")
+    ax.set_ylabel("Σ RMS (rad)")
+    ax.set_title(f"fosmc compare, tuned on {tuning}: every trial (hollow: over the budget)\n"
+                 f"★ the tuned gains evaluated on {scenario}", fontsize=10)
+    ax.legend(fontsize=6.5, ncol=2, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 def pair_tests(runs) -> Any:
@@ -407,11 +516,37 @@ def figure(board, path: Path) -> None:
     plt.close(fig)
 
 
-def verdict(board) -> str:
-    """A paragraph from the numbers: per scenario the best entry that never diverged, and where
-    the two AFoIFxTSM entries rank."""
+def budget_verdict(scenario: str, g, effort_budget: float) -> str:
+    """The real-loop line: the best entry within the effort budget and how far each other is,
+    in accuracy from it and in chattering from the budget."""
+    clean = g[g["diverged"] == 0]
+    inside = clean[clean["within_budget"] == True].sort_values("median_sum_rms")  # noqa: E712 - an object column
+    if inside.empty:
+        return (f"{scenario}: no entry meets the effort budget of {effort_budget:g} N·m/s without diverging (least "
+                f"chattering: {number(clean['chattering_max'].min())} N·m/s).")
+    best = inside.iloc[0]
+    others = []
+    for r in clean.sort_values("median_sum_rms").itertuples():
+        if r.entry == best["entry"]:
+            continue
+        gap = f"{100 * (r.median_sum_rms / best['median_sum_rms'] - 1):+.0f} % Σ RMS"
+        where = "within" if r.within_budget else f"{r.chattering_max / effort_budget:.1f}× over"
+        others.append(f"{r.entry} {gap}, {number(r.chattering_max)} N·m/s ({where})")
+    dropped = g[g["diverged"] > 0]["entry"].tolist()
+    tail = f"; diverged: {', '.join(dropped)}" if dropped else ""
+    return (f"{scenario}: within the effort budget of {effort_budget:g} N·m/s, {best['entry']} tracks best (median "
+            f"Σ RMS {number(best['median_sum_rms'])} rad, chattering {number(best['chattering_max'])} N·m/s on its worst "
+            f"joint); {len(inside)} of {len(g)} entries meet the budget. The others: " + "; ".join(others) + tail + ".")
+
+
+def verdict(board, effort_budget: float = DEFAULT_EFFORT_BUDGET) -> str:
+    """A paragraph from the numbers: per scenario the best entry that never diverged (on a
+    real loop: within the effort budget), and where the two AFoIFxTSM entries rank."""
     lines = []
     for scenario, g in board.groupby("scenario", sort=False):
+        if "within_budget" in g and g["within_budget"].notna().any():
+            lines.append(budget_verdict(scenario, g, effort_budget))
+            continue
         clean = g[g["diverged"] == 0].sort_values("median_sum_rms")
         if clean.empty:
             lines.append(f"{scenario}: every entry diverged at least once.")
@@ -432,24 +567,33 @@ def verdict(board) -> str:
     return "\n".join(f"- {x}" for x in lines)
 
 
-def report(board, pairs, budget: Budget, wall: float, quick: bool) -> str:
+def report(board, pairs, budget: Budget, wall: float, quick: bool, effort_budget: float = DEFAULT_EFFORT_BUDGET) -> str:
     head = (f"# fosmc compare{' --quick' if quick else ''}\n\n"
             f"{len(set(board['entry']))} entries, {len(set(board['scenario']))} scenarios; each entry tuned with "
             f"{budget.trials} trials × {budget.draws} uncertainty draws ({budget.t_tune:g} s runs, Σ RMS, no "
             f"divergence allowed; tuning seeds disjoint from the evaluation seeds) twice: on the ideal loop with "
             f"|τ| ≤ {TUNING_TORQUE_LIMIT:g} N·m (gains for the scenarios built on `paper`) and on `hardware` "
             f"(its 40 N·m; gains for `hardware` and `hardware-mc`; the governed laws also tune "
-            f"`governor_acceleration`), evaluated over {budget.eval_draws} draws where a scenario has draws "
-            f"({budget.t_eval:g} s runs). Wall time {wall:.0f} s.\n\n![leaderboard](leaderboard.png)\n\n"
-            "## Verdict\n\n" + verdict(board) + "\n")
+            f"`governor_acceleration`; a trial whose chattering index exceeds the effort budget of {effort_budget:g} N·m/s "
+            f"is infeasible there, and the real-loop scenarios rank only the entries within it), evaluated over "
+            f"{budget.eval_draws} draws where a scenario has draws ({budget.t_eval:g} s runs). Wall time {wall:.0f} s."
+            "\n\n![leaderboard](leaderboard.png)\n\n![Σ RMS against chattering on hardware](pareto-hardware.png)\n\n"
+            "## Verdict\n\n" + verdict(board, effort_budget) + "\n")
     parts = [head]
     cols = ["median_sum_rms", "worst_sum_rms", "median_settling_time", "tau_peak", "tau_rms", "chattering",
             "saturation_fraction"]
     for scenario, g in board.groupby("scenario", sort=False):
+        real = g["within_budget"].notna().any()
+        extra = " worst-joint chattering | within budget |" if real else ""
         parts.append(f"\n## {scenario}\n\n| entry | diverged | median Σ RMS | worst Σ RMS | settling (s) | peak τ | "
-                     "RMS τ | chattering | saturated |\n|---|---|---|---|---|---|---|---|---|\n")
-        for r in g.sort_values("median_sum_rms").itertuples():
-            parts.append(f"| {r.entry} | {r.diverged}/{r.runs} | " + " | ".join(number(getattr(r, c)) for c in cols) + " |\n")
+                     f"RMS τ | chattering | saturated |{extra}\n|---|---|---|---|---|---|---|---|---|{'---|---|' if real else ''}\n")
+        order = g.assign(_out=g["within_budget"] != True).sort_values(["_out", "median_sum_rms"]) if real else (  # noqa: E712
+            g.sort_values("median_sum_rms"))
+        for r in order.itertuples():
+            row = f"| {r.entry} | {r.diverged}/{r.runs} | " + " | ".join(number(getattr(r, c)) for c in cols) + " |"
+            if real:
+                row += f" {number(r.chattering_max)} | {'yes' if r.within_budget else 'no'} |"
+            parts.append(row + "\n")
     if len(pairs):
         sig = pairs[(pairs["wilcoxon_p"] < 0.05) | (pairs["fisher_p"] < 0.05)]
         parts.append("\n## Paired tests\n\nWilcoxon signed-rank on Σ RMS paired by draw, Fisher's exact test on the "

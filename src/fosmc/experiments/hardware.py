@@ -1,7 +1,7 @@
 """``fosmc claims hardware``: which law survives a real loop, measured side by side.
 
 Four laws: AFoIFxTSM as published (explicit), AFoIFxTSM semi-implicit, the AFTFOSMC
-reconstruction R-B as it is (explicit), and R-B with the same semi-implicit treatment. Six
+reconstruction R-B as it is (explicit), and R-B with the same semi-implicit treatment. Seven
 studies, each a resumable :mod:`fosmc.sweep` study in ``<out>/hardware/<name>/``:
 
 * ``step``        the control period h in {1e-4 ... 5e-3} s (plant at 1e-4 s), no limits;
@@ -14,7 +14,10 @@ studies, each a resumable :mod:`fosmc.sweep` study in ``<out>/hardware/<name>/``
                   and under 40 N m, 30 s at h = 1e-4 s;
 * ``switching``   sign switching with eta_bar in {0.1, 20}: chattering index and the adaptive
                   estimates over 100 s, with and without a 5 N m disturbance step at 50 s;
-* ``montecarlo``  +-30 % mass/inertia and a 0-0.5 kg payload on the ``hardware`` config.
+* ``montecarlo``  +-30 % mass/inertia and a 0-0.5 kg payload on the ``hardware`` config;
+* ``estimator``   the ``hardware`` config's law with each estimator (``ESTIMATORS``) x encoder
+                  resolution (2^12 ... 2^20 counts per revolution) x delay (0, 1, 2 periods):
+                  chattering, max |e| over the second half, RMS torque.
 
 The implicit laws run with ``startup = "ramp"`` and ``adapt_dead_zone = 0.05`` (``hardware``'s:
 above the steady ||s|| of these loops, so the estimates adapt only to errors the gain cannot
@@ -55,6 +58,17 @@ LIMITS = [None, 40.0, 30.0, 20.0]
 SCALES = [0.45, 0.5, 0.55, 0.7, 0.85, 1.0, 1.5, 2.0]
 OFFSETS = [(a * x, b * x) for x in (3.0, 10.0) for a in (1, -1) for b in (1, -1)]
 QD0 = (0.65, 1.75)  # the paper reference at t = 0
+EST_KEY = ("estimator.kind,estimator.cutoff,estimator.accel_noise,estimator.disturbance_noise,estimator.lipschitz,"
+           "estimator.predict_delay")
+ESTIMATORS = {  # label -> the linked values of EST_KEY (each tuned by hand on hardware; docs/real-arm.md)
+    "difference, 50 Hz": ["difference", 50.0, None, None, None, False],
+    "levant, L = 1000": ["levant", None, None, None, 1000.0, False],
+    "kalman, 0.3 rad/s²": ["kalman", None, 0.3, None, None, True],
+    "eso (hardware's)": ["eso", None, 0.02, 1.0, None, True],
+}
+EST_COLORS = dict(zip(ESTIMATORS, ("tab:gray", "tab:purple", "tab:blue", "tab:green")))
+COUNTS = [12, 14, 16, 20]  # encoder bits: 2^bits counts per revolution
+DELAYS = [0, 1, 2]
 
 
 def _spec(name: str, description: str, base: str = "paper", **kw) -> StudySpec:
@@ -91,6 +105,12 @@ def studies(quick: bool) -> dict[str, StudySpec]:
                             grid={"controller.kind,controller.discretization": [v[:2] for v in laws]},
                             random={"uncertainty.seed": {"integers": [0, 1_000_000_000]},
                                     "uncertainty.payload_mass": {"uniform": [0.0, 0.5]}}),
+        "estimator": _spec("estimator", "estimator x encoder resolution x delay on hardware", base="hardware",
+                           set={"sim.t_final": t(10.0, 4.0)},
+                           grid={"controller.kind,controller.discretization": [LAWS["AFoIFxTSM implicit"][:2]],
+                                 EST_KEY: list(ESTIMATORS.values()),
+                                 "sensor.q_resolution": [2 * math.pi / 2**b for b in t(COUNTS, [14, 16])],
+                                 "sensor.delay": t(DELAYS, [0, 1])}),
     }
 
 
@@ -144,6 +164,10 @@ OVERSHOOT_MAX = 0.1  # rad, under the box
 CHATTERING_RATIO = 0.01  # its chattering index at most this share of the explicit law's
 XI_DRIFT_MAX = 0.01  # its estimates change less than this share over the last half of 100 s
 RESETTLE_MAX = 5.0  # s after a disturbance step, its estimates within 1 % of their final value
+SMOOTH_CHATTERING = 500.0  # N m/s per joint: hardware's estimator at 2^16 counts, one period of delay ...
+SMOOTH_LATE = 5e-4  # rad: ... at this accuracy over the second half
+COARSE_BITS, COARSE_LATE = 14, 2e-3  # every delay at 2^14 counts still within this
+ESTIMATOR_GAIN = 10.0  # hardware's estimator chatters at least this many times less than the differenced velocity
 
 
 @dataclass(frozen=True)
@@ -473,13 +497,87 @@ def _montecarlo_figure(d) -> Figure:
     return fig
 
 
+def _estimator_frame(d):
+    d = d.copy()
+    names = {v[0]: k for k, v in ESTIMATORS.items()}  # one entry per kind
+    d["estimator"] = [names[k] for k in d["estimator.kind"]]
+    d["bits"] = np.round(np.log2(2 * math.pi / d["sensor.q_resolution"].astype(float))).astype(int)
+    d["delay"] = d["sensor.delay"].astype(int)
+    d["chat"] = _max(d, "chattering")
+    d["tau"] = _max(d, "tau_rms")
+    return d
+
+
+def _estimator_facts(d) -> StudyFacts:
+    d = _estimator_frame(d)
+    facts: dict[str, Any] = {}
+    rows = []
+    for est in ESTIMATORS:
+        for (bits, delay), k in d[d["estimator"] == est].groupby(["bits", "delay"]):
+            r = k.iloc[0]
+            f = {"ok": bool(r["ok"]), "chattering": float(r["chat"]) if r["ok"] else None,
+                 "late_max": float(r["late"]) if r["ok"] else None, "tau_rms": float(r["tau"]) if r["ok"] else None}
+            facts[f"{est}, 2^{bits}, delay {delay}"] = f
+            rows.append([est, f"2^{bits}", str(delay), number(f["chattering"], ".3g"), number(f["late_max"], ".2g"),
+                         number(f["tau_rms"], ".3g")])
+    checks = []
+    ours, diff = "eso (hardware's)", "difference, 50 Hz"
+    f = facts.get(f"{ours}, 2^16, delay 1")
+    if f is not None:
+        met = f["ok"] and f["chattering"] <= SMOOTH_CHATTERING and f["late_max"] <= SMOOTH_LATE
+        checks.append(Check(f"hardware's estimator at 2^16 counts, one period of delay: chattering "
+                            f"{number(f['chattering'], '.3g')} N m/s (≤ {SMOOTH_CHATTERING:g}), max |e| "
+                            f"{number(f['late_max'], '.2g')} rad (≤ {SMOOTH_LATE:g}): {_mark(met)}", met))
+    coarse = {k: v for k, v in facts.items() if k.startswith(f"{ours}, 2^{COARSE_BITS},")}
+    if coarse:
+        worst = max((v["late_max"] if v["ok"] else math.inf) for v in coarse.values())
+        met = worst <= COARSE_LATE
+        checks.append(Check(f"at 2^{COARSE_BITS} counts it converges for every delay: worst max |e| "
+                            f"{number(worst, '.2g')} rad (≤ {COARSE_LATE:g}): {_mark(met)}", met))
+    ratios = []
+    for key, v in facts.items():
+        if key.startswith(ours) and v["ok"]:
+            other = facts.get(key.replace(ours, diff))
+            if other and other["ok"] and other["chattering"]:
+                ratios.append(other["chattering"] / v["chattering"])
+    if ratios:
+        met = min(ratios) >= ESTIMATOR_GAIN
+        checks.append(Check(f"it chatters {min(ratios):.3g}–{max(ratios):.3g} times less than the differenced velocity "
+                            f"at the same encoder and delay (≥ {ESTIMATOR_GAIN:g}): {_mark(met)}", met))
+    header = ["estimator", "counts/rev", "delay", "chattering (N m/s)", "max |e|, 2nd half (rad)", "RMS τ (N m)"]
+    return StudyFacts(facts, header, rows, checks)
+
+
+def _estimator_figure(d) -> Figure:
+    d = _estimator_frame(d)
+    delays = sorted(set(d["delay"]))
+    fig = Figure(figsize=(3.2 * len(delays) + 1, 5.6), layout="constrained")
+    axes = fig.subplots(2, len(delays), squeeze=False, sharex=True)
+    for j, delay in enumerate(delays):
+        for est in ESTIMATORS:
+            k = d[(d["estimator"] == est) & (d["delay"] == delay)].sort_values("bits")
+            ok = k[k["ok"]]
+            axes[0, j].semilogy(ok["bits"], ok["chat"], "o-", color=EST_COLORS[est], label=est)
+            axes[1, j].semilogy(ok["bits"], ok["late"], "o-", color=EST_COLORS[est], label=est)
+        axes[0, j].axhline(SMOOTH_CHATTERING, color="red", ls=":", lw=1)
+        axes[0, j].set_title(f"delay {delay} period{'s' if delay != 1 else ''}", fontsize=9)
+        axes[1, j].set_xlabel("encoder bits (2^bits counts/rev)")
+    axes[0, 0].set_ylabel("chattering index, worst joint (N m/s)")
+    axes[1, 0].set_ylabel("max |e|, second half (rad)")
+    for ax in axes.flat:
+        ax.grid(alpha=0.3, which="both")
+    axes[0, -1].legend(fontsize=7)
+    return fig
+
+
 FACTS = {"step": _step_facts, "limit": _limit_facts, "mass": _mass_facts, "initial": _initial_facts,
-         "switching": _switching_facts, "montecarlo": _montecarlo_facts}
+         "switching": _switching_facts, "montecarlo": _montecarlo_facts, "estimator": _estimator_facts}
 FIGURES = {"step": _step_figure, "limit": _limit_figure, "mass": _mass_figure, "initial": _initial_figure,
-           "switching": _switching_figure, "montecarlo": _montecarlo_figure}
+           "switching": _switching_figure, "montecarlo": _montecarlo_figure, "estimator": _estimator_figure}
 TITLES = {"step": "Control period (plant at 1e-4 s, no limits)", "limit": "Torque box (h = 1e-4 s)",
           "mass": "Plant lighter or heavier than the model", "initial": "Large initial errors (h = 1e-4 s)",
-          "switching": "Sign switching and the adaptive estimates", "montecarlo": "Monte Carlo on `hardware`"}
+          "switching": "Sign switching and the adaptive estimates", "montecarlo": "Monte Carlo on `hardware`",
+          "estimator": "Estimators, encoders and delay on `hardware`"}
 
 
 def report(facts: dict[str, StudyFacts]) -> str:
