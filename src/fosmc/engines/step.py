@@ -5,7 +5,8 @@ One sample k, in order:
 1. ``measure``: the controller's measurement of the state into the law's input vector X (layout
    :data:`fosmc.controllers.layout.IO`): the
    true (q_k, dq_k) plus this sample's noise (``sense``), or through the sensor model
-   (``sense_real``: encoder quantisation, differenced and filtered velocity, delay line);
+   (``sense_real``: encoder quantisation, a velocity signal or none, delay line); then the
+   estimator (:mod:`fosmc.engines.estimate`), if any, puts its estimate in their place;
 2. ``reference``: q_d, q_d', q_d'' at t_k into X (evaluated there when the reference has a
    compiled form, else copied from samples taken beforehand), and the logs q_d, q_d', e1 at k;
 3. the nominal model at the measured state into X (``nominal``; engines with a Python-evaluated
@@ -14,7 +15,8 @@ One sample k, in order:
 5. ``saturate``: the actuator's torque box (``actuator.torque_limit``) and slew limit
    (``actuator.rate_limit``): the law's command is logged as tau_cmd_k, the applied torque as
    tau_k;
-6. ``check_control``: the command within bounds and s_k finite;
+6. ``check_control``: the command within bounds and s_k finite; ``after_actuator``: the
+   estimator's record of the applied torque;
 7. the plant over the control period [t_k, t_k + h_c] with tau_k held, in ``m = h_c / h_p``
    integration steps of h_p (``plant_inputs`` gives each step's disturbance rows: the RK4 stage
    samples, or tau_d held over the step), then ``check_state`` on (q_{k+1}, dq_{k+1}) (which, on

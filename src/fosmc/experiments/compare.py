@@ -440,9 +440,13 @@ def pareto_figure(trials, board, tuning: str, effort_budget: float, path: Path) 
                        color=colours[k], edgecolors="black", linewidths=0.6, zorder=5)
     ax.axvline(effort_budget, color="red", ls="--", lw=1, label=f"effort budget {effort_budget:g} N·m/s")
     ax.set_xscale("log")
-    ax.xaxis.set_major_locator(matplotlib.ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
-    ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
-    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    ax.set_yscale("log")  # a diverging-but-bounded trial is 1000 times worse than the front
+    lo, hi = ax.get_xlim()
+    subs = (1.0, 2.0, 5.0) if hi / lo <= 1e3 else (1.0,)
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_locator(matplotlib.ticker.LogLocator(base=10, subs=subs if axis is ax.xaxis else (1.0, 2.0, 5.0)))
+        axis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+        axis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.set_xlabel("chattering index, worst joint (N·m/s)")
     ax.set_ylabel("Σ RMS (rad)")
     ax.set_title(f"fosmc compare, tuned on {tuning}: every trial (hollow: over the budget)\n"
