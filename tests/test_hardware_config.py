@@ -39,3 +39,18 @@ def test_hardware_run_meets_its_targets():
 def test_a_coarser_encoder_still_converges():
     r = run(load_config("hardware", {"sensor.q_resolution": 2 * np.pi / 2**14}))
     assert r.info.status == "ok" and np.max(np.abs(r.e1[r.t >= 5.0])) <= 2e-3
+
+
+def test_hardware_monte_carlo_keeps_the_torque_smooth():
+    """100 draws of +-30 % mass and inertia and a 0-0.5 kg payload: none diverges, every draw
+    chatters at most 2,000 N m/s and tracks within 1e-3 rad after 5 s."""
+    rng = np.random.default_rng(12345)
+    worst_chatter, worst_late = 0.0, 0.0
+    for i in range(100):
+        r = run(load_config("hardware", {"uncertainty.mass": 0.3, "uncertainty.inertia": 0.3,
+                                         "uncertainty.payload_com": [1.0, 0.0, 0.0], "uncertainty.seed": 1000 + i,
+                                         "uncertainty.payload_mass": float(rng.uniform(0.0, 0.5))}))
+        assert r.info.status == "ok"
+        worst_chatter = max(worst_chatter, float(chattering_index(r.t, r.tau, 1.0).max()))
+        worst_late = max(worst_late, float(np.abs(r.e1[r.t >= 5.0]).max()))
+    assert worst_chatter <= 2000.0 and worst_late <= 1e-3
