@@ -31,10 +31,10 @@ def _config(kind, t_final=0.5, **over):
 def _numpy_estimate(cfg, r):
     sc = build_scenario(cfg)
     spec, est = sc.spec, sc.spec.estimator
-    h, d = spec.control_dt, spec.delay
-    z = ref.sensor_output(r.q, d, spec.q_resolution)
+    h, d = spec.control_dt, spec.sensor.delay
+    z = ref.sensor_output(r.q, d, spec.sensor.q_resolution)
     a = ref.model_acceleration(sc.controller.nominal, r.q_hat, r.dq_hat, r.tau)
-    variance = spec.q_resolution ** 2 / 12
+    variance = spec.sensor.q_resolution ** 2 / 12
     if est.kind == "difference":
         return ref.difference(z, a, h, d, est.alpha(h), est.predict_delay)
     if est.kind in ("kalman", "eso"):
@@ -64,11 +64,11 @@ def test_eso_without_quantisation_or_delay_also_matches(delay):
     # with noise the sensor output is not reproducible from q alone: read it from the estimator's
     # own first step (kg = 0 starts from the measurement) is not enough, so compare the kalman
     # recursion on the noisy measurements drawn with the run's seed
-    rng = np.random.default_rng(spec.noise_seed)
-    noise = spec.noise_q * rng.standard_normal(r.q.shape)
+    rng = np.random.default_rng(spec.sensor.noise_seed)
+    noise = spec.sensor.noise_q * rng.standard_normal(r.q.shape)
     z = ref.sensor_output(r.q + noise, delay, 0.0)
     a = ref.model_acceleration(sc.controller.nominal, r.q_hat, r.dq_hat, r.tau)
-    q_hat, dq_hat = ref.kalman(z, a, spec.control_dt, delay, spec.noise_q ** 2, 0.02, 1.0, delay > 0)
+    q_hat, dq_hat = ref.kalman(z, a, spec.control_dt, delay, spec.sensor.noise_q ** 2, 0.02, 1.0, delay > 0)
     np.testing.assert_allclose(r.q_hat, q_hat, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(r.dq_hat, dq_hat, rtol=1e-9, atol=1e-9)
 
@@ -122,13 +122,13 @@ def _drive(rt, cfg, steps):
     q one control period old (sensor.delay = 1), rounded to the encoder step."""
     sc = build_scenario(cfg)
     spec = sc.spec
-    h, hp, m, res = spec.control_dt, spec.plant_dt, spec.control_every, spec.q_resolution
+    h, hp, m, res = spec.control_dt, spec.plant_dt, spec.control_every, spec.sensor.q_resolution
     q, dq = np.array(spec.q0), np.array(spec.dq0)
     td = sc.disturbance.evaluate(np.arange(2 * steps * m + 1) * (hp / 2))
     history = [q.copy()]
     taus = []
     for k in range(steps):
-        measured = history[max(k - spec.delay, 0)]
+        measured = history[max(k - spec.sensor.delay, 0)]
         tau = rt.step(k * h, res * np.floor(measured / res + 0.5)).copy()
         taus.append(tau)
         for j in range(m):

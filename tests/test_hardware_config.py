@@ -12,8 +12,9 @@ from fosmc.metrics import chattering_index
 def test_hardware_is_what_it_says():
     sc = build_scenario(load_config("hardware"))
     spec = sc.spec
-    assert spec.control_dt == 1e-3 and spec.plant_dt == 1e-4 and spec.limits(2).tolist() == [40.0, 40.0]
-    assert spec.delay == 1 and spec.q_resolution == 2 * np.pi / 2**16 and spec.velocity == "none"
+    assert spec.control_dt == 1e-3 and spec.plant_dt == 1e-4 and spec.actuator.limits(2).tolist() == [40.0, 40.0]
+    s = spec.sensor
+    assert s.delay == 1 and s.q_resolution == 2 * np.pi / 2**16 and s.velocity == "none"
     assert sc.controller.implicit and sc.controller.torque_limit.tolist() == [40.0, 40.0]
     assert spec.estimator.kind == "eso" and spec.estimator.predict_delay
 

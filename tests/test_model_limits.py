@@ -43,7 +43,7 @@ def test_urdf_effort_limits_are_the_box(tmp_path):
     over = {**SHORT, "plant.kind": "pinocchio", "plant.model": str(path), "actuator.torque_limit": "model",
             "controller.discretization": "implicit"}
     sc = build_scenario(load_config(ARM3 / "config.toml", over))
-    assert sc.spec.torque_limit == (30.0, 25.0, 12.0)
+    assert sc.spec.actuator.torque_limit == (30.0, 25.0, 12.0)
     np.testing.assert_array_equal(sc.controller.torque_limit, [30.0, 25.0, 12.0])  # the implicit law projects onto it
     r = run(load_config(ARM3 / "config.toml", over))
     assert np.all(np.abs(r.tau) <= [30.0, 25.0, 12.0])
@@ -63,7 +63,7 @@ def test_mjcf_with_every_joint_limited(tmp_path):
                             'ctrlrange="-5 7" ctrllimited="true"'], joint_attr='actuatorfrcrange="-9 9"')
     base = {**SHORT, "plant.model": str(path)}
     cfg = load_config(ARM3 / "config.toml", {**base, "actuator.torque_limit": "model"})
-    assert build_scenario(cfg).spec.torque_limit == (20.0, 9.0, 5.0)
+    assert build_scenario(cfg).spec.actuator.torque_limit == (20.0, 9.0, 5.0)
     r = run(cfg)
     assert np.all(np.abs(r.tau) <= [20.0, 9.0, 5.0])
     # without a box, or with one wider than the MJCF's, MuJoCo would clamp what fosmc logs as applied

@@ -119,7 +119,7 @@ def test_sensor_state_continues_across_chunks_of_a_thinned_run():
 
 def test_exact_sensor_defaults_leave_the_loop_as_it_was():
     sc = build_scenario(load_config("paper"))
-    assert sc.spec.exact_sensor and sc.spec.loop_params()[LoopParam.REAL_SENSOR] == 0.0
+    assert sc.spec.sensor.exact and sc.spec.loop_params()[LoopParam.REAL_SENSOR] == 0.0
 
 
 @pytest.mark.parametrize("engine", ["compiled", "python"])

@@ -14,7 +14,7 @@ from fosmc.controllers.integral_surface import AblationGains, FixedTimeGains, Su
 from fosmc.controllers.layout import IO, IO_AT
 from fosmc.engines.bundles import LOOP_STATE, LoopParam
 from fosmc.estimator import EstimatorSpec
-from fosmc.scenario import RunSpec
+from fosmc.scenario import ActuatorSpec, RunSpec, SensorSpec
 from fosmc.slots import N, N2, REST, Slot, VectorLayout, field_slots, fixed, pack_as, pack_fields
 
 
@@ -108,10 +108,10 @@ def test_the_implicit_parameters_are_packed_by_name():
 
 
 def test_loop_parameters_are_packed_by_name():
-    spec = RunSpec(plant_dt=1e-4, control_dt=1e-3, t_final=1.0, q0=(0.0,), dq0=(0.0,), delay=2, q_resolution=1e-3,
-                   velocity="none", estimator=EstimatorSpec(kind="eso", accel_noise=0.5, disturbance_noise=2.0,
-                                                            predict_delay=True),
-                   rate_limit=100.0, max_abs_state=5.0, max_abs_torque=7.0)
+    spec = RunSpec(plant_dt=1e-4, control_dt=1e-3, t_final=1.0, q0=(0.0,), dq0=(0.0,),
+                   sensor=SensorSpec(delay=2, q_resolution=1e-3, velocity="none"),
+                   estimator=EstimatorSpec(kind="eso", accel_noise=0.5, disturbance_noise=2.0, predict_delay=True),
+                   actuator=ActuatorSpec(rate_limit=100.0), max_abs_state=5.0, max_abs_torque=7.0)
     lp = spec.loop_params()
     assert lp.size == len(LoopParam)
     assert lp[LoopParam.REAL_SENSOR] == 1.0 and lp[LoopParam.DELAY] == 2.0 and lp[LoopParam.Q_RESOLUTION] == 1e-3

@@ -18,7 +18,7 @@ from .models.uncertainty import Uncertainty
 from .plants import make_plant
 from .references import make_reference
 from .result import Result
-from .scenario import RunSpec, Scenario
+from .scenario import ActuatorSpec, RunSpec, Scenario, SensorSpec
 
 
 def uncertainty(cfg: Config) -> Uncertainty:
@@ -78,7 +78,7 @@ def build_controller(cfg: Config, nominal, spec: RunSpec | None = None) -> Any:
     kwargs = law.from_config(ControllerKeys(table))
     spec = run_spec(cfg) if spec is None else spec
     if getattr(law, "reads_actuator", False):  # a law that projects onto the actuator's box itself
-        kwargs.update(torque_limit=spec.torque_limit, rate_limit=cfg.actuator.rate_limit)
+        kwargs.update(torque_limit=spec.actuator.torque_limit, rate_limit=cfg.actuator.rate_limit)
     return law(nominal, **kwargs, control_dt=spec.control_dt, horizon=cfg.sim.t_final)
 
 
@@ -106,12 +106,14 @@ def run_spec(cfg: Config, true_model=None) -> RunSpec:
         box = model_torque_limits(cfg, true_model)
     noise_q, noise_dq = cfg.noise()
     return RunSpec(plant_dt=s.dt, t_final=s.t_final, q0=tuple(cfg.initial.q0), dq0=tuple(cfg.initial.dq0),
-                   max_abs_state=s.max_abs_state, max_abs_torque=s.max_abs_torque, noise_q=noise_q,
-                   noise_dq=noise_dq, noise_seed=cfg.seed if s.noise_seed is None else s.noise_seed,
+                   max_abs_state=s.max_abs_state, max_abs_torque=s.max_abs_torque,
                    disturbance_hold=cfg.disturbance.hold, log_every=s.log_every, control_dt=s.control_dt,
-                   torque_limit=None if box is None else tuple(np.atleast_1d(box)),
-                   rate_limit=cfg.actuator.rate_limit, delay=sensor.delay, q_resolution=sensor.q_resolution,
-                   velocity=sensor.velocity_signal, estimator=cfg.estimator_spec())
+                   actuator=ActuatorSpec(torque_limit=None if box is None else tuple(np.atleast_1d(box)),
+                                         rate_limit=cfg.actuator.rate_limit),
+                   sensor=SensorSpec(delay=sensor.delay, q_resolution=sensor.q_resolution,
+                                     velocity=sensor.velocity_signal, noise_q=noise_q, noise_dq=noise_dq,
+                                     noise_seed=cfg.seed if s.noise_seed is None else s.noise_seed),
+                   estimator=cfg.estimator_spec())
 
 
 def reference_of(cfg: Config, n: int | None = None):
@@ -131,7 +133,7 @@ def build_scenario(cfg: Config) -> Scenario:
     d = cfg.disturbance
     disturbance = make_disturbance(d.kind, n, **d.model_dump(exclude={"kind", "hold"}))
     if hasattr(plant, "check_torque_box"):  # a plant that would clamp the torque itself (MuJoCo)
-        plant.check_torque_box(spec.limits(n))
+        plant.check_torque_box(spec.actuator.limits(n))
     return Scenario(plant, controller, reference_of(cfg, n), disturbance, spec, cfg)
 
 
@@ -158,7 +160,7 @@ def check_physics(cfg: Config, true_model, nominal, spec: RunSpec) -> None:
         if big:
             raise ConfigError(f"{key}[{big[0]}] = {v[big[0]]!r} exceeds sim.max_abs_state = {cfg.sim.max_abs_state:g} "
                               "(the run would stop as diverged at its first sample)")
-    spec.limits(n)  # one torque limit, or one per joint
+    spec.actuator.limits(n)  # one torque limit, or one per joint
     q0, dq0 = np.array(cfg.initial.q0, float), np.array(cfg.initial.dq0, float)
     for role, model, key in (("plant", true_model, "plant.model"), ("nominal", nominal, "plant.nominal_model")):
         M, b = np.empty((n, n)), np.empty(n)

@@ -166,8 +166,10 @@ class RealTimeController:
         cfg = cfg if isinstance(cfg, Config) else load_config(cfg)
         sc = build_scenario(cfg)
         spec = sc.spec
-        return cls(sc.controller, sc.reference, torque_limit=spec.torque_limit, rate_limit=spec.rate_limit,
-                   estimator=spec.estimator, delay=spec.delay, q_resolution=spec.q_resolution, noise_q=spec.noise_q)
+        act, sensor = spec.actuator, spec.sensor
+        return cls(sc.controller, sc.reference, torque_limit=act.torque_limit, rate_limit=act.rate_limit,
+                   estimator=spec.estimator, delay=sensor.delay, q_resolution=sensor.q_resolution,
+                   noise_q=sensor.noise_q)
 
     def step(self, t: float, q: np.ndarray, dq: np.ndarray | None = None) -> np.ndarray:
         """Torque at time t for the measured q (and dq; None: the sensor has no velocity, the

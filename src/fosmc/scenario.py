@@ -47,26 +47,102 @@ def torque_box(limit, n: int) -> np.ndarray:
     return values
 
 
+def _whole(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+@dataclass(frozen=True)
+class ActuatorSpec:
+    """Between the law and the plant (``[actuator]``): the torque box |tau_i| <= torque_limit[i]
+    (None: unlimited) and the slew limit |tau_k - tau_(k-1)| <= rate_limit * control_dt (N m/s;
+    None: none). The law's command is logged as ``tau_cmd``, the applied torque as ``tau``."""
+
+    torque_limit: tuple[float, ...] | None = None
+    rate_limit: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.torque_limit is not None:
+            values = tuple(float(v) for v in np.atleast_1d(self.torque_limit))
+            torque_box(values, len(values))  # every value > 0
+            object.__setattr__(self, "torque_limit", values)
+        r = self.rate_limit
+        if r is not None and not (isinstance(r, (int, float)) and r > 0 and math.isfinite(r)):
+            raise OptionError("actuator.rate_limit", r, "> 0 (N m/s)")
+
+    def limits(self, n: int) -> np.ndarray:
+        """The torque box as n per-joint limits (infinite when there is none)."""
+        return torque_box(self.torque_limit, n)
+
+    @property
+    def acts(self) -> bool:
+        """A torque box or a rate limit stands between the law's command and the plant."""
+        return self.torque_limit is not None or self.rate_limit is not None
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    """What the hardware gives the controller (``[sensor]``): q (and dq where ``velocity`` is
+    ``measured``; ``none``: q only, an estimator makes dq) ``delay`` whole control periods late,
+    q rounded to the encoder step ``q_resolution`` (0: exact), with white noise of standard
+    deviations ``noise_q``, ``noise_dq`` drawn from ``noise_seed`` (the logs keep the true state)."""
+
+    delay: int = 0
+    q_resolution: float = 0.0
+    velocity: str = "measured"
+    noise_q: float = 0.0
+    noise_dq: float = 0.0
+    noise_seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not (_whole(self.delay) and self.delay >= 0):
+            raise OptionError("sensor.delay", self.delay, "an integer >= 0 (control periods)")
+        if not (isinstance(self.q_resolution, (int, float)) and self.q_resolution >= 0
+                and math.isfinite(self.q_resolution)):
+            raise OptionError("sensor.q_resolution", self.q_resolution, ">= 0 (rad)")
+        for name, v in (("sensor.noise_q", self.noise_q), ("sensor.noise_dq", self.noise_dq)):
+            if not (isinstance(v, (int, float)) and v >= 0 and math.isfinite(v)):
+                raise OptionError(name, v, ">= 0 (a standard deviation)")
+        if not (_whole(self.noise_seed) and self.noise_seed >= 0):
+            raise OptionError("sim.noise_seed", self.noise_seed, "an integer >= 0")
+        if self.velocity in OLD_VELOCITIES:
+            raise OptionError("sensor.velocity", self.velocity, f"one of {list(VELOCITIES)}",
+                              reason=f"is the older spelling of {OLD_VELOCITIES[self.velocity]}")
+        if self.velocity not in VELOCITIES:
+            raise OptionError("sensor.velocity", self.velocity, f"one of {list(VELOCITIES)}")
+        if self.noise_dq > 0 and self.velocity == "none":
+            raise OptionError("sensor.noise_dq", self.noise_dq, "0 with sensor.velocity = 'none'",
+                              reason="is noise on a velocity signal the sensor does not have")
+
+    @property
+    def noisy(self) -> bool:
+        return self.noise_q > 0 or self.noise_dq > 0
+
+    @property
+    def exact(self) -> bool:
+        """The sensor gives the true (q, dq), perhaps plus white noise."""
+        return self.delay == 0 and self.q_resolution == 0 and self.velocity == "measured"
+
+    @property
+    def measurement_variance(self) -> float:
+        """The variance of the measured q: the encoder's step as uniform noise, plus the white noise."""
+        return self.q_resolution ** 2 / 12.0 + self.noise_q ** 2
+
+
 @dataclass(frozen=True)
 class RunSpec:
-    """The settings of one run.
+    """The settings of one run, by concern: the simulation's (below), the ``actuator``
+    (:class:`ActuatorSpec`), the ``sensor`` (:class:`SensorSpec`) and the controller's state
+    ``estimator`` (:class:`fosmc.estimator.EstimatorSpec`).
 
     plant_dt: the plant's integration step (s, config key ``sim.dt``); control_dt: the
     controller's period (``sim.control_dt``), an integer multiple of plant_dt (None: plant_dt;
     always a number once built); t_final: horizon (s); q0, dq0: initial state.
-    torque_limit: the actuator's box |tau_i| <= torque_limit[i] (None: unlimited); the law's
-    command is logged as ``tau_cmd``, the applied torque as ``tau``.
     max_abs_state, max_abs_torque: a run whose |q|, |dq| or |tau| exceed these (or turn
     non-finite) stops with :class:`~fosmc.errors.DivergenceError`.
-    noise_q, noise_dq: standard deviations of the white noise on the measured q and dq, drawn
-    from ``noise_seed`` (the controller reads the noisy state; the logs keep the true one).
     disturbance_hold: ``stage`` (tau_d at the RK4 stage times), ``step`` (tau_d(t_k) held over
     the step, what a MuJoCo plant does) or ``auto`` (the plant's first supported hold).
     log_every: keep every log_every-th sample (and the last) in the result; the metrics still
     see every sample (:attr:`fosmc.result.Result.full`).
-    delay, q_resolution, velocity: the sensor (``[sensor]``): whole control periods of delay, the
-    encoder step, and ``measured`` (the sensor gives dq) or ``none`` (q only; an estimator makes dq).
-    estimator: the controller's state estimator (:class:`fosmc.estimator.EstimatorSpec`).
     """
 
     plant_dt: float
@@ -75,17 +151,11 @@ class RunSpec:
     dq0: tuple[float, ...]
     max_abs_state: float = 1e4
     max_abs_torque: float = 1e9
-    noise_q: float = 0.0
-    noise_dq: float = 0.0
-    noise_seed: int = 0
     disturbance_hold: str = "auto"
     log_every: int = 1
     control_dt: float | None = None
-    torque_limit: tuple[float, ...] | None = None
-    rate_limit: float | None = None
-    delay: int = 0
-    q_resolution: float = 0.0
-    velocity: str = "measured"
+    actuator: ActuatorSpec = ActuatorSpec()
+    sensor: SensorSpec = SensorSpec()
     estimator: EstimatorSpec = EstimatorSpec()
 
     def __post_init__(self) -> None:
@@ -93,44 +163,21 @@ class RunSpec:
                         ("sim.max_abs_torque", self.max_abs_torque)):
             if not (isinstance(v, (int, float)) and v > 0 and (math.isfinite(v) or name.startswith("sim.max"))):
                 raise OptionError(name, v, "> 0")
-        for name, v in (("sim.noise_q", self.noise_q), ("sim.noise_dq", self.noise_dq)):
-            if not (isinstance(v, (int, float)) and v >= 0 and math.isfinite(v)):
-                raise OptionError(name, v, ">= 0 (a standard deviation)")
-        if not (isinstance(self.log_every, int) and not isinstance(self.log_every, bool) and self.log_every >= 1):
+        if not (_whole(self.log_every) and self.log_every >= 1):
             raise OptionError("sim.log_every", self.log_every, "an integer >= 1")
-        if not (isinstance(self.noise_seed, int) and not isinstance(self.noise_seed, bool) and self.noise_seed >= 0):
-            raise OptionError("sim.noise_seed", self.noise_seed, "an integer >= 0")
         if self.control_dt is not None:
             c = self.control_dt
             if not (isinstance(c, (int, float)) and math.isfinite(c) and steps_per_period(c, self.plant_dt)):
                 raise OptionError("sim.control_dt", c, f"an integer multiple of sim.dt = {self.plant_dt:g} s",
                                   reason=f"is not an integer multiple (>= 1) of sim.dt = {self.plant_dt:g} s: the "
                                          "plant integrates whole steps per control period")
-        if self.torque_limit is not None:
-            values = tuple(float(v) for v in self.torque_limit)
-            torque_box(values, len(values))  # every value > 0
-            object.__setattr__(self, "torque_limit", values)
-        if self.rate_limit is not None and not (isinstance(self.rate_limit, (int, float)) and self.rate_limit > 0
-                                                and math.isfinite(self.rate_limit)):
-            raise OptionError("actuator.rate_limit", self.rate_limit, "> 0 (N m/s)")
-        if not (isinstance(self.delay, int) and not isinstance(self.delay, bool) and self.delay >= 0):
-            raise OptionError("sensor.delay", self.delay, "an integer >= 0 (control periods)")
-        if not (isinstance(self.q_resolution, (int, float)) and self.q_resolution >= 0
-                and math.isfinite(self.q_resolution)):
-            raise OptionError("sensor.q_resolution", self.q_resolution, ">= 0 (rad)")
-        if self.velocity in OLD_VELOCITIES:
-            raise OptionError("sensor.velocity", self.velocity, f"one of {list(VELOCITIES)}",
-                              reason=f"is the older spelling of {OLD_VELOCITIES[self.velocity]}")
-        if self.velocity not in VELOCITIES:
-            raise OptionError("sensor.velocity", self.velocity, f"one of {list(VELOCITIES)}")
-        if not isinstance(self.estimator, EstimatorSpec):
-            raise OptionError("estimator", self.estimator, "an EstimatorSpec")
-        if self.velocity == "none" and self.estimator.kind == "none":
+        for name, value, kind in (("actuator", self.actuator, ActuatorSpec), ("sensor", self.sensor, SensorSpec),
+                                  ("estimator", self.estimator, EstimatorSpec)):
+            if not isinstance(value, kind):
+                raise OptionError(name, value, f"a {kind.__name__}")
+        if self.sensor.velocity == "none" and self.estimator.kind == "none":
             raise OptionError("estimator.kind", "none", "one of 'difference', 'kalman', 'eso', 'levant'",
                               reason="leaves the law without a velocity: sensor.velocity = 'none' gives q only")
-        if self.noise_dq > 0 and self.velocity == "none":
-            raise OptionError("sensor.noise_dq", self.noise_dq, "0 with sensor.velocity = 'none'",
-                              reason="is noise on a velocity signal the sensor does not have")
         if self.disturbance_hold not in HOLDS:
             raise OptionError("disturbance.hold", self.disturbance_hold, f"one of {HOLDS}")
         object.__setattr__(self, "control_dt", self.plant_dt if self.control_dt is None else float(self.control_dt))
@@ -147,43 +194,21 @@ class RunSpec:
         """N: the run has control samples t_k = k control_dt for k = 0 .. N."""
         return int(round(self.t_final / self.control_dt))
 
-    def limits(self, n: int) -> np.ndarray:
-        """The torque box as n per-joint limits (infinite when there is none)."""
-        return torque_box(self.torque_limit, n)
-
-    @property
-    def noisy(self) -> bool:
-        return self.noise_q > 0 or self.noise_dq > 0
-
-    @property
-    def actuated(self) -> bool:
-        """A torque box or a rate limit stands between the law's command and the plant."""
-        return self.torque_limit is not None or self.rate_limit is not None
-
-    @property
-    def exact_sensor(self) -> bool:
-        """The sensor gives the true (q, dq), perhaps plus white noise."""
-        return self.delay == 0 and self.q_resolution == 0 and self.velocity == "measured"
-
-    @property
-    def measurement_variance(self) -> float:
-        """The variance of the measured q: the encoder's step as uniform noise, plus the white noise."""
-        return self.q_resolution ** 2 / 12.0 + self.noise_q ** 2
-
     def loop_params(self) -> np.ndarray:
         """The loop's settings, the vector ``lp`` (layout :class:`fosmc.engines.bundles.LoopParam`)."""
         from .engines.bundles import loop_params  # not at import: reading a config imports no engine
 
-        return loop_params(self.control_dt, real_sensor=not self.exact_sensor, delay=self.delay,
-                           q_resolution=self.q_resolution, velocity=self.velocity, estimator=self.estimator,
-                           measurement_variance=self.measurement_variance, rate_limit=self.rate_limit,
-                           max_abs_state=self.max_abs_state, max_abs_torque=self.max_abs_torque)
+        s = self.sensor
+        return loop_params(self.control_dt, real_sensor=not s.exact, delay=s.delay, q_resolution=s.q_resolution,
+                           velocity=s.velocity, estimator=self.estimator, measurement_variance=s.measurement_variance,
+                           rate_limit=self.actuator.rate_limit, max_abs_state=self.max_abs_state,
+                           max_abs_torque=self.max_abs_torque)
 
     def loop_state(self, n: int) -> np.ndarray:
         """The loop's own state, carried across chunks (:func:`fosmc.engines.bundles.loop_state`)."""
         from .engines.bundles import loop_state
 
-        return loop_state(n, self.delay)
+        return loop_state(n, self.sensor.delay)
 
 
 @dataclass(frozen=True)

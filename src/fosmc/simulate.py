@@ -147,8 +147,8 @@ def simulate(scenario: Scenario, *, engine: str = "auto", progress: Callable[[fl
     cfg = sc.config
     info = RunInfo(
         status="ok", label=ctrl.label, engine="compiled" if use_compiled else "python",
-        plant_dt=spec.plant_dt, control_dt=control_dt, t_final=N * control_dt, torque_limit=None if spec.torque_limit is None else tuple(spec.limits(n)),
-        n_joints=n, disturbance_hold=hold, noise_q=spec.noise_q, noise_dq=spec.noise_dq,
+        plant_dt=spec.plant_dt, control_dt=control_dt, t_final=N * control_dt, torque_limit=None if spec.actuator.torque_limit is None else tuple(spec.actuator.limits(n)),
+        n_joints=n, disturbance_hold=hold, noise_q=spec.sensor.noise_q, noise_dq=spec.sensor.noise_dq,
         seed=None if cfg is None else cfg.seed, t1_bound=ctrl.t1_bound(),
         joint_names=_joint_names(sc),
         config=None if cfg is None else cfg.to_dict(), versions=versions(), warnings=tuple(notes),
@@ -188,7 +188,7 @@ def memory_estimate(spec, n: int, *, thinned: bool = False) -> int:
     metric = 8 * (1 + 3 * n + 3)  # t, e1, tau, tau_cmd, xi
     per_sample = (metric + logged / spec.log_every) if thinned else logged
     per_sample += 2 * n * 8 * spec.control_every  # tau_d at every plant step's start and middle
-    per_sample += 2 * n * 8 if spec.noisy else 0
+    per_sample += 2 * n * 8 if spec.sensor.noisy else 0
     per_sample += 2 * n * 8  # temporaries of the summary (e^2, |diff tau|)
     return int(K * per_sample)
 
@@ -239,7 +239,7 @@ def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, inf
     keep = thin_index(K, spec.log_every)
     t = np.arange(K) * h
     e1, tau, xi = np.empty((K, n)), np.empty((K, n)), np.empty((K, 3))
-    tau_cmd = np.empty((K, n)) if spec.actuated else tau
+    tau_cmd = np.empty((K, n)) if spec.actuator.acts else tau
     hat = ("q_hat", "dq_hat") if estimated(spec) else ()
     logs = {name: np.empty((keep.size, n)) for name in ("q", "dq", "qd", "dqd", "s", "e2", *hat)}
     inp = _inputs(sc, N, n, t)
@@ -249,7 +249,7 @@ def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, inf
     buf["q"][0], buf["dq"][0] = q0, dq0
     settings, models, work = _loop_bundles(sc, hold, inp.ref_kind)
     law = LawArrays(ctrl.P, ctrl.L, ctrl.init_state().S, np.zeros(io_size(n)))
-    chain = Chain(spec.limits(n), spec.loop_params(), spec.loop_state(n))
+    chain = Chain(spec.actuator.limits(n), spec.loop_params(), spec.loop_state(n))
     status = np.zeros(4, dtype=np.int64)
     empty = np.empty((0, n))
     k0 = 0
@@ -367,10 +367,11 @@ def _inputs(sc: Scenario, N: int, n: int, t: np.ndarray) -> LoopInputs:
     td_all = disturbance_samples(sc.disturbance, steps, spec.plant_dt)
     if ref_n != n or td_all.shape != (2 * steps + 1, n):
         raise ShapeError(f"reference and disturbance must have {n} joints, like the controller")
-    if spec.noisy:
-        rng = np.random.default_rng(spec.noise_seed)
-        noise_q = spec.noise_q * rng.standard_normal((N + 1, n))
-        noise_dq = spec.noise_dq * rng.standard_normal((N + 1, n))
+    sensor = spec.sensor
+    if sensor.noisy:
+        rng = np.random.default_rng(sensor.noise_seed)
+        noise_q = sensor.noise_q * rng.standard_normal((N + 1, n))
+        noise_dq = sensor.noise_dq * rng.standard_normal((N + 1, n))
     else:
         noise_q = noise_dq = np.zeros((0, n))
     return LoopInputs(int(ref_kind), rp, ref, td_all, noise_q, noise_dq)
@@ -388,11 +389,11 @@ def _arrays(sc: Scenario, N: int, n: int, q0, dq0) -> LoopArrays:
     # every row up to a stop is written by the loop (a result never shows the rows after it)
     empty = lambda cols: np.empty((N + 1, cols))  # noqa: E731
     tau = empty(n)
-    tau_cmd = empty(n) if sc.spec.actuated else tau  # without a box the command is the torque
+    tau_cmd = empty(n) if sc.spec.actuator.acts else tau  # without a box the command is the torque
     hat = N + 1 if estimated(sc.spec) else 0
     return LoopArrays(t, inp.ref_kind, inp.rp, qd, dqd, ddqd, empty(n), inp.td_all, inp.noise_q, inp.noise_dq, q, dq,
                       tau, tau_cmd, empty(n), empty(n), empty(3), sc.controller.init_state().S, np.zeros(io_size(n)),
-                      sc.spec.limits(n), sc.spec.loop_params(), sc.spec.loop_state(n), np.empty((hat, n)),
+                      sc.spec.actuator.limits(n), sc.spec.loop_params(), sc.spec.loop_state(n), np.empty((hat, n)),
                       np.empty((hat, n)))
 
 
@@ -408,7 +409,7 @@ def _loop_bundles(sc: Scenario, hold: int, ref_kind: int) -> tuple[LoopSettings,
     plant, nominal = compiled_form_of(sc.plant), compiled_form_of(ctrl.nominal)
     settings = LoopSettings(hp=float(spec.plant_dt), m=int(spec.control_every), plant_code=int(plant.code),
                             nominal_code=int(nominal.code), hold=int(hold), ref_kind=int(ref_kind),
-                            boxed=bool(spec.actuated), law=ctrl.handle, plant_mass_bias=plant.handle,
+                            boxed=bool(spec.actuator.acts), law=ctrl.handle, plant_mass_bias=plant.handle,
                             nominal_mass_bias=nominal.handle)
     return settings, Models(plant.params, nominal.params), scratch(n)
 
