@@ -49,6 +49,15 @@ for name, (cfg, over, engine) in cases.items():
     sc = build_scenario(load_config(cfg, over))
     simulate(sc, engine=engine)
     built[name] = (sc, engine)
+# the same loop in both checkouts: hardware with the differenced velocity (its setting before the
+# estimator existed; where [estimator] is a key, the older sensor spelling says it)
+try:
+    diff = load_config("hardware", {"sim.t_final": 2.0, "estimator": {}, "sensor.velocity": "difference",
+                                    "sensor.velocity_cutoff": 50.0})
+except Exception:  # a checkout without [estimator]: its hardware is the differenced velocity
+    diff = load_config("hardware", {"sim.t_final": 2.0})
+built["hardware 2 s, differenced velocity"] = (build_scenario(diff), "auto")
+simulate(built["hardware 2 s, differenced velocity"][0])
 sc = build_scenario(load_config("hardware"))
 rt = RealTimeController(sc.controller, sc.reference)
 q, dq = np.array([0.5, 2.0]), np.zeros(2)

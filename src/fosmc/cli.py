@@ -459,8 +459,9 @@ def model() -> None:
 @click.option("--q", "q", multiple=True, metavar="Q", help="Joint positions: repeat, or give a list like 0.1,0.2 (default 0).")
 @click.option("--dq", "dq", multiple=True, metavar="DQ", help="Joint velocities, like --q (default 0).")
 @click.option("--gravity", default=None, metavar="GX,GY,GZ", help="World gravity (default: Pinocchio's -9.81 z / the MJCF's).")
-@click.option("--lock", "lock", multiple=True, metavar="JOINT=VALUE",
-              help="Freeze a joint at a position (rad or m), as plant.locked_joints does; repeat for several.")
+@click.option("--lock", "lock", multiple=True, metavar="JOINT[=VALUE]",
+              help="Freeze a joint at a position (rad or m; without one: 0, or its nearer limit), as "
+                   "plant.locked_joints does; repeat for several. Naming either joint of a <mimic> pair freezes both.")
 @click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
 def model_inspect(path: str, q: tuple[str, ...], dq: tuple[str, ...], gravity: str | None, lock: tuple[str, ...],
                   as_json: bool) -> None:
@@ -474,12 +475,12 @@ def model_inspect(path: str, q: tuple[str, ...], dq: tuple[str, ...], gravity: s
     g = _numbers((gravity,), "--gravity") if gravity else None
     if g is not None and len(g) != 3:
         _fail("--gravity needs 3 values, e.g. 0,0,-9.81")
-    locked = {}
+    locked: dict[str, float | None] = {}
     for item in lock:
         name, sep, value = item.partition("=")
-        if not sep or not name:
-            _fail(f"--lock {item!r}: expected JOINT=VALUE, e.g. --lock finger_left=0.02")
-        locked[name] = _numbers((value,), f"--lock {name}")[0]
+        if not name:
+            _fail(f"--lock {item!r}: expected JOINT or JOINT=VALUE, e.g. --lock finger_left=0.02")
+        locked[name] = _numbers((value,), f"--lock {name}")[0] if sep else None
     info = inspect_model(path, _numbers(q, "--q"), _numbers(dq, "--dq"), gravity=g, locked=locked)
     click.echo(json.dumps(info, indent=2) if as_json else format_report(info))
 

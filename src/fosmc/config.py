@@ -151,9 +151,11 @@ class PlantConfig(_Strict):
     gravity: tuple[Num, Num, Num] | None = Field(None, description="world gravity (m/s^2, 3 numbers); default: "
                                                  "Pinocchio's / the MJCF's (two_link uses plant.g)")
     contacts: Bool = Field(False, description="keep MuJoCo contacts enabled")
-    locked_joints: dict[str, float] = Field(
-        default_factory=dict, description="URDF/MJCF joints frozen at a position (name = rad or m), in the plant and "
-                                          "the nominal model; the other joints are the ones configs and results list")
+    locked_joints: dict[str, float] | list[Str] = Field(
+        default_factory=dict, description="URDF/MJCF joints frozen at a position, in the plant and the nominal model: "
+                                          "{ name = rad or m }, or a list of names (each at 0, or at its nearer limit "
+                                          "when 0 is outside them); naming either joint of a URDF <mimic> pair freezes "
+                                          "both; the other joints are the ones configs and results list")
     dynamics: Literal["compiled", "engine"] = Field(
         "compiled", description="URDF/MJCF models: 'compiled' runs fosmc's compiled tree dynamics (the compiled loop "
                                 "for a URDF plant), 'engine' calls Pinocchio/MuJoCo from Python")

@@ -37,7 +37,7 @@ def inspect_model(path: str | Path, q=None, dq=None, gravity=None, locked: dict[
         "n_joints": n,
         "joint_names": list(model.joint_names),
         "joint_types": list(model.joint_types),
-        "locked_joints": dict(locked or {}),
+        "locked_joints": dict(model.locked),
         "position_limits": [finite(lo), finite(hi)],
         "velocity_limits": finite(velocity),
         "effort_limits": finite(model.torque_limits()),

@@ -31,6 +31,7 @@ import numpy as np
 from ..errors import ConfigError
 from .base import check_vector, gravity_vector
 from .pinocchio_model import check_dynamics
+from .locking import resolve
 from .uncertainty import Friction, Inertial, Uncertainty
 
 MUJOCO_RANGE = ">=4.0,<5"
@@ -53,8 +54,10 @@ def _quat_to_mat(mujoco, quat) -> np.ndarray:
 class MujocoModel:
     """A :class:`~fosmc.models.base.RigidBodyModel` backed by a ``mujoco.MjModel``."""
 
-    def __init__(self, model: Any, *, source: str = "", friction: Friction | None = None, dynamics: str = "compiled"):
+    def __init__(self, model: Any, *, source: str = "", friction: Friction | None = None, dynamics: str = "compiled",
+                 locked: dict[str, float] | None = None):
         mj = import_mujoco()
+        self.locked = dict(locked or {})  # the joints frozen out of the file's model, at these positions
         check_dynamics(dynamics)
         self.dynamics = dynamics
         self._mj = mj
@@ -64,6 +67,8 @@ class MujocoModel:
                 name = mj.mj_id2name(model, mj.mjtObj.mjOBJ_JOINT, j) or f"#{j}"
                 raise ConfigError(f"{source or 'model'}: joint {name!r} is of type "
                                   f"{mj.mjtJoint(int(model.jnt_type[j])).name}; fosmc supports hinge and slide joints")
+        if model.nv == 0:
+            raise ConfigError(f"{source or 'model'}: has no joint that moves: fosmc controls joints")
         if model.nq != model.nv or model.njnt != model.nv:
             raise ConfigError(f"{source or 'model'}: needs one coordinate per joint (nq = {model.nq}, nv = {model.nv})")
         self._model = model
@@ -95,8 +100,12 @@ class MujocoModel:
         path = Path(path)
         if not path.is_file():
             raise ConfigError(f"plant.model = {str(path)!r}: no such MJCF file")
+        positions: dict[str, float] = {}
         try:
-            model = mj.MjModel.from_xml_path(str(path)) if not locked else _locked(mj, path, dict(locked))
+            if locked:
+                model, positions = _locked(mj, path, locked)
+            else:
+                model = mj.MjModel.from_xml_path(str(path))
         except ConfigError:
             raise
         except Exception as e:  # MuJoCo raises ValueError with the compiler's message
@@ -105,7 +114,7 @@ class MujocoModel:
             model.opt.gravity[:] = gravity_vector(gravity)
         if not contacts:
             model.opt.disableflags |= int(mj.mjtDisableBit.mjDSBL_CONTACT)
-        return cls(model, source=str(path), dynamics=dynamics)
+        return cls(model, source=str(path), dynamics=dynamics, locked=positions)
 
     @property
     def mj_model(self) -> Any:
@@ -188,7 +197,7 @@ class MujocoModel:
         f = friction or Friction.none(self.n)
         m.dof_damping[:] += np.asarray(f.viscous)
         m.dof_frictionloss[:] += np.asarray(f.coulomb)
-        return MujocoModel(m, source=self.source, friction=f, dynamics=self.dynamics)
+        return MujocoModel(m, source=self.source, friction=f, dynamics=self.dynamics, locked=self.locked)
 
     def perturbed(self, u: Uncertainty) -> "MujocoModel":
         return self.with_links(u.true_links(self.links()), u.friction(self.n))
@@ -233,12 +242,17 @@ class MujocoModel:
         return sym @ dq
 
 
-def _locked(mj, path: Path, locked: dict[str, float]):
-    """The compiled MJCF with the joints in ``locked`` removed and their bodies posed at the given
-    positions (through MjSpec)."""
+def _locked(mj, path: Path, locked):
+    """(the compiled MJCF with the joints in ``locked`` removed and their bodies posed at the
+    given positions, through MjSpec; those positions, defaults filled in: fosmc.models.locking)."""
     spec = mj.MjSpec.from_file(str(path))
     ref = spec.compile()  # the resolved body poses and joint frames
     hinge, slide = mj.mjtJoint.mjJNT_HINGE, mj.mjtJoint.mjJNT_SLIDE
+    limits = {}
+    for j in range(ref.njnt):
+        lo, hi = (float(v) for v in ref.jnt_range[j]) if ref.jnt_limited[j] else (-np.inf, np.inf)
+        limits[mj.mj_id2name(ref, mj.mjtObj.mjOBJ_JOINT, j)] = (lo, hi)
+    locked = resolve(locked, limits)
     for name, value in locked.items():
         joint = spec.joint(name)
         if joint is None:
@@ -270,4 +284,4 @@ def _locked(mj, path: Path, locked: dict[str, float]):
         spec.delete(joint)
     if len(locked) >= ref.njnt:
         raise ConfigError("plant.locked_joints locks every joint of the model; at least one must move")
-    return spec.compile()
+    return spec.compile(), locked

@@ -3,8 +3,8 @@
 M comes from ``crba``, the Coriolis matrix from ``computeCoriolisMatrix``, G from
 ``computeGeneralizedGravity`` and the bias C dq + G from ``nonLinearEffects``; forward dynamics
 (for the plant) from ``aba``. Fixed joints are merged by Pinocchio's URDF parser; revolute,
-prismatic and continuous joints are supported, anything else (floating, planar, spherical,
-mimic joints) is rejected by name.
+prismatic and continuous joints are supported, anything else (floating, planar, spherical) is
+rejected by name; a ``<mimic>`` pair is frozen (:mod:`fosmc.models.locking`).
 
 A ``continuous`` joint is an unbounded revolute joint, which Pinocchio represents by two
 coordinates (cos, sin) for its one velocity. fosmc uses the joint angle as the coordinate
@@ -38,6 +38,7 @@ import numpy as np
 
 from ..errors import ConfigError, OptionError
 from .base import check_vector, gravity_vector
+from .locking import Mimic, resolve
 from .uncertainty import Friction, Inertial, Uncertainty
 
 SUPPORTED_JOINTS = {
@@ -69,7 +70,8 @@ def import_pinocchio() -> Any:
 class PinocchioModel:
     """A :class:`~fosmc.models.base.RigidBodyModel` backed by a ``pinocchio.Model``."""
 
-    def __init__(self, model: Any, *, source: str = "", friction: Friction | None = None, dynamics: str = "compiled"):
+    def __init__(self, model: Any, *, source: str = "", friction: Friction | None = None, dynamics: str = "compiled",
+                 locked: dict[str, float] | None = None):
         pin = import_pinocchio()
         check_dynamics(dynamics)
         self.dynamics = dynamics
@@ -83,12 +85,16 @@ class PinocchioModel:
                 f"prismatic joints (a floating base, planar or spherical joint is not supported: fix it in the file, "
                 f"or lock it with plant.locked_joints if it is a 1-DOF joint)"
             )
+        if model.nv == 0:
+            raise ConfigError(f"{source or 'model'}: has no joint that moves (a fixed-base model of fixed joints only, "
+                              "or every joint locked): fosmc controls joints")
         self._model = model
         # where each joint's coordinates sit in Pinocchio's configuration vector
         self._idx_q = np.array([j.idx_q for j in model.joints[1:]], dtype=int)
         self._unbounded = np.array([j.nq == 2 for j in model.joints[1:]], dtype=bool)
         self._data = model.createData()
         self.source = source
+        self.locked = dict(locked or {})  # the joints frozen out of the file's model, at these positions
         self.n = int(model.nv)
         self.joint_names = tuple(str(s) for s in model.names[1:])
         self.joint_types = tuple(SUPPORTED_JOINTS[j.shortname()] for j in model.joints[1:])
@@ -116,20 +122,21 @@ class PinocchioModel:
         path = Path(path)
         if not path.is_file():
             raise ConfigError(f"plant.model = {str(path)!r}: no such URDF file")
-        mimic = _mimic_joints(path)
-        if mimic:
-            raise ConfigError(f"plant.model = {str(path)!r}: joint {mimic[0]!r} is a mimic joint, which fosmc does not "
-                              "support (its motion is tied to another joint's; lock it with plant.locked_joints or "
-                              "remove its <mimic> tag)")
         try:
-            model = pin.buildModelFromUrdf(str(path))
+            model = pin.buildModelFromUrdf(str(path))  # a <mimic> joint comes out as a joint of its own
         except Exception as e:  # Pinocchio raises ValueError/RuntimeError with the parser's message
             raise ConfigError(f"plant.model = {str(path)!r}: Pinocchio could not read it: {e}") from None
-        if locked:
-            model = _reduced(pin, model, dict(locked), str(path))
+        try:
+            names = set(model.names)  # a <mimic> joint the parser did not keep (a fixed one) couples nothing
+            mimics = [m for m in _mimic_joints(path) if m.joint in names and m.leader in names]
+            positions = resolve(locked, _limits(model), mimics)
+        except ConfigError as e:
+            raise ConfigError(f"plant.model = {str(path)!r}: {e}") from None
+        if positions:
+            model = _reduced(pin, model, positions, str(path))
         if gravity is not None:
             model.gravity.linear = gravity_vector(gravity)
-        return cls(model, source=str(path), dynamics=dynamics)
+        return cls(model, source=str(path), dynamics=dynamics, locked=positions)
 
     def configuration(self, q) -> np.ndarray:
         """Pinocchio's configuration vector for the joint positions ``q`` (angles for
@@ -161,10 +168,12 @@ class PinocchioModel:
 
     def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) joint position limits from the URDF (infinite where it gives none, and
-        for continuous joints)."""
+        for continuous joints; a revolute joint without a <limit> reads as [0, 0] in Pinocchio,
+        which is taken as none)."""
         lo = np.array(self._model.lowerPositionLimit, float)[self._idx_q]
         hi = np.array(self._model.upperPositionLimit, float)[self._idx_q]
-        return np.where(self._unbounded, -np.inf, lo), np.where(self._unbounded, np.inf, hi)
+        none = self._unbounded | (lo == hi)
+        return np.where(none, -np.inf, lo), np.where(none, np.inf, hi)
 
     def velocity_limits(self) -> np.ndarray:
         """Per-joint velocity limits from the URDF's <limit velocity> (inf where it gives none or 0)."""
@@ -185,7 +194,8 @@ class PinocchioModel:
         model = self._pin.Model(self._model)
         for j, b in enumerate(links, start=1):
             model.inertias[j] = self._pin.Inertia(float(b.mass), np.asarray(b.com, float), np.asarray(b.inertia, float))
-        return PinocchioModel(model, source=self.source, friction=friction or self.friction, dynamics=self.dynamics)
+        return PinocchioModel(model, source=self.source, friction=friction or self.friction, dynamics=self.dynamics,
+                              locked=self.locked)
 
     def perturbed(self, u: Uncertainty) -> "PinocchioModel":
         return self.with_links(u.true_links(self.links()), u.friction(self.n))
@@ -246,12 +256,29 @@ def _reduced(pin, model, locked: dict[str, float], source: str):
     return pin.buildReducedModel(model, ids, q_ref)
 
 
-def _mimic_joints(path: Path) -> list[str]:
-    """Names of the URDF's joints with a <mimic> tag (Pinocchio would model them as free)."""
+def _limits(model) -> dict[str, tuple[float, float]]:
+    """Each 1-DOF joint's position limits (-inf, inf for a continuous joint)."""
+    out = {}
+    for j in range(1, model.njoints):
+        jm = model.joints[j]
+        if jm.nv == 1:
+            lo, hi = model.lowerPositionLimit[jm.idx_q], model.upperPositionLimit[jm.idx_q]
+            out[model.names[j]] = (-np.inf, np.inf) if jm.nq == 2 or lo == hi else (float(lo), float(hi))
+    return out
+
+
+def _mimic_joints(path: Path) -> list[Mimic]:
+    """The URDF's <mimic> joints (Pinocchio's parser makes each a joint of its own)."""
     import xml.etree.ElementTree as ET
 
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError:
         return []  # Pinocchio's parser reports the file's error
-    return [j.get("name", "?") for j in root.iter("joint") if j.find("mimic") is not None]
+    out = []
+    for j in root.iter("joint"):
+        tag = j.find("mimic")
+        if tag is not None:
+            out.append(Mimic(j.get("name", "?"), tag.get("joint", "?"), float(tag.get("multiplier", 1.0)),
+                             float(tag.get("offset", 0.0))))
+    return out
