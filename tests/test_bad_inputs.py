@@ -38,6 +38,11 @@ FILES = {
     "study_bad_table.toml": b'[study]\nname = "x"\n[other]\na = 1\n',
     "study_unknown.toml": b'[study]\nname = "x"\nbogus = 1\n',
     "study_base.toml": b'[study]\nname = "x"\nbase = "no_such_config"\n',
+    "study_grid_value.toml": b'[study]\nname = "x"\n[study.set]\n"sim.t_final" = 0.01\n[study.grid]\n'
+                             b'"controller.beta" = [0.9, 1.5]\n',
+    "study_huge.toml": b'[study]\nname = "huge"\nn = 100000000\n[study.random]\n'
+                       b'"uncertainty.seed" = { integers = [0, 1000000000] }\n',
+    "study_small.toml": b'[study]\nname = "small"\n[study.set]\n"sim.t_final" = 0.01\n',
 }
 
 
@@ -78,6 +83,7 @@ KEY_CASES = [
     ("plant.gravity=[0, 0]", "plant.gravity"), ('plant.contacts="yes"', "plant.contacts"),
     ('controller.kind="nope"', "controller.kind"), ("controller.kind=3", "controller.kind"),
     ("controller.beta=1.5", "controller.beta"), ("controller.beta=0", "controller.beta"),
+    ("metrics.transient=20", "metrics.transient"), ("metrics.transient=10", "sim.t_final"),
     ('controller.beta="0.9"', "controller.beta"), ('controller.alpha1="0.9"', "controller.alpha1"),
     ("controller.alpha1=nan", "controller.alpha1"), ("controller.sigma1=-1", "controller.sigma1"),
     ("controller.sigma9=1", "controller.sigma9"), ("controller.nominal_masses=[0, 1]", "controller.nominal_masses"),
@@ -201,6 +207,10 @@ OTHER_CASES = [
     (["model", "inspect", "{tmp}/zero_mass.urdf", "--q", "0,0,0"], 2, "--q"),
     (["model", "inspect", "{tmp}/zero_mass.urdf", "--gravity", "1,2"], 2, "--gravity"),
     (["model", "inspect", "{tmp}/zero_mass.urdf", "--dq", "nan"], 2, "--dq"),
+    (["sweep", "{tmp}/study_grid_value.toml", "--out", "{tmp}/out"], 2, "study.grid.controller.beta = 1.5"),
+    (["sweep", "{tmp}/study_huge.toml", "--out", "{tmp}/out"], 2, "--yes"),
+    (["sweep", "beta", "--set", "controller.beta=1.5", "--out", "{tmp}/out"], 2, "controller.beta = 1.5"),
+    (["sweep", "{tmp}/study_small.toml", "--out", "{tmp}/out", "--scheduler", "tcp://127.0.0.1:1"], 2, "--scheduler"),
 ]
 
 
@@ -240,3 +250,15 @@ def test_bad_input_is_one_line_naming_the_key(tmp, tmp_path, args, code, key):
     assert key in text, text
     errors = [line for line in text.splitlines() if line.startswith(("error:", "Error:"))]
     assert errors, text
+
+
+def test_model_inspect_names_what_fosmc_run_would_refuse(tmp):
+    res = CliRunner().invoke(main, ["model", "inspect", str(tmp / "zero_mass.urdf")])
+    assert res.exit_code == 0, res.output
+    assert "warning: the link moved by joint 'j1' has no mass" in res.output
+    assert "warning: M(q) at this q is not positive definite" in res.output
+    (tmp / "servo.xml").write_text('<mujoco><worldbody><body><joint name="j" type="hinge"/><geom size="0.1" mass="1"/>'
+                                   '</body></worldbody><actuator><position name="servo" joint="j"/></actuator></mujoco>')
+    res = CliRunner().invoke(main, ["model", "inspect", str(tmp / "servo.xml")])
+    assert res.exit_code == 0, res.output
+    assert "warning:" in res.output and "'servo'" in res.output and "position or velocity servo" in res.output

@@ -241,3 +241,12 @@ def test_budget_verdict_names_the_best_within_and_the_distance_of_the_others():
 def test_an_effort_budget_out_of_range_is_named(tmp_path):
     with pytest.raises(ConfigError, match="--effort-budget"):
         C.compare(tmp_path / "x", budget=TINY, entries=SIX[:1], effort_budget=0.0)
+
+
+def test_leaderboard_rows_do_not_depend_on_the_order_runs_finished(done):
+    out, _ = done
+    runs = pd.read_parquet(out / "runs.parquet")
+    a = C.leaderboard(runs)
+    b = C.leaderboard(runs.sample(frac=1.0, random_state=3))
+    pd.testing.assert_frame_equal(a, b)
+    assert list(dict.fromkeys(a["scenario"])) == [s.name for s in C.SCENARIOS]

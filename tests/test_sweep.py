@@ -118,3 +118,11 @@ def test_unreachable_scheduler_is_a_clear_error(tmp_path):
     require("distributed")
     with pytest.raises(Exception, match="tcp://127.0.0.1:1"):
         sweep(StudySpec(set={"sim.t_final": 0.05}), tmp_path, scheduler="tcp://127.0.0.1:1")
+
+
+def test_a_base_config_key_on_the_command_line_applies_to_every_run():
+    from fosmc.sweep import load_study, plan, spec_hash
+
+    plain, short = load_study("beta"), load_study("beta", {"sim.t_final": 1.0})
+    assert short.set["sim.t_final"] == 1.0 and spec_hash(short) != spec_hash(plain)
+    assert all(p.overrides["sim.t_final"] == 1.0 for p in plan(short))

@@ -245,8 +245,9 @@ def config_list() -> None:
               help="Run on a Dask cluster: a scheduler address, or 'local-cluster' (needs fosmc[distributed]).")
 @click.option("--rebuild", is_flag=True,
               help="The table cannot be read: move it aside, keep the rows that can be recovered, run the rest.")
+@click.option("--yes", is_flag=True, help="Start a study of a million runs or more (it is refused without this).")
 def sweep(study: str, out: str, sets: tuple[str, ...], workers: int | None, signals: bool, scheduler: str | None,
-          rebuild: bool) -> None:
+          rebuild: bool, yes: bool) -> None:
     """Run STUDY (a study TOML, or a built-in: beta, chattering, fixed_time, robustness, step_map)
     into OUT/results.parquet.
 
@@ -258,12 +259,19 @@ def sweep(study: str, out: str, sets: tuple[str, ...], workers: int | None, sign
     hold this study (or none).
     """
     from .outdir import check_target
-    from .sweep import count, load_study
+    from .sweep import LARGE_STUDY, count, estimate_seconds, load_study
     from .sweep import sweep as do_sweep
 
     check_target(out)
     spec = load_study(study, _overrides(sets))
     total = count(spec)
+    n_workers = workers or spec.workers or os.cpu_count() or 1
+    eta = _duration(estimate_seconds(spec, total, n_workers))
+    click.echo(f"study {spec.name}: {total:,} runs, about {eta} on {n_workers} worker(s) (rough: the grid may change "
+               "a run's length)", err=True)
+    if total >= LARGE_STUDY and not yes:
+        _fail(f"study {spec.name} plans {total:,} runs (about {eta}): add --yes to start it, or shrink study.n / "
+              "study.grid")
     with click.progressbar(length=total, label=f"study {spec.name}", file=sys.stderr, show_eta=True,
                            show_pos=True) as bar:
         seen = [0]
@@ -432,6 +440,14 @@ def tune(config: str, out: str, trials: int, params: tuple[str, ...], ranges: tu
                f"best objective {res['best_value']:.6g}")
     click.echo(json.dumps(res["best_params"]))
     click.echo(f"wrote {res['best_config']}")
+
+
+def _duration(seconds: float) -> str:
+    """A rough duration in the unit a person reads it in."""
+    for unit, size in (("days", 86400.0), ("h", 3600.0), ("min", 60.0)):
+        if seconds >= 2 * size:
+            return f"{seconds / size:.0f} {unit}"
+    return f"{seconds:.0f} s"
 
 
 def _numbers(items: tuple[str, ...], name: str) -> list[float]:

@@ -318,6 +318,14 @@ class Config(_Strict):
     metrics: MetricsConfig = MetricsConfig()
 
     @model_validator(mode="after")
+    def _transient_inside_the_run(self) -> "Config":
+        # the default (1 s) is left alone for short runs: their after-transient metrics are None
+        if "transient" in self.metrics.model_fields_set and self.metrics.transient >= self.sim.t_final:
+            raise ConfigError(f"metrics.transient = {self.metrics.transient!r} is not shorter than sim.t_final = "
+                              f"{self.sim.t_final!r}: the metrics after the transient would have no samples")
+        return self
+
+    @model_validator(mode="after")
     def _one_noise_spelling(self) -> "Config":
         for key in ("noise_q", "noise_dq"):
             old, new = getattr(self.sim, key), getattr(self.sensor, key)

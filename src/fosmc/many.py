@@ -40,6 +40,7 @@ from .errors import ConfigError, DivergenceError, OptionError
 
 BACKENDS = ("serial", "threads", "processes", "dask")
 LOGGING = ("full", "decimated", "metrics")
+SCHEDULER_TIMEOUT = 5.0  # s: how long a Dask scheduler address may take to answer
 
 
 @dataclass(frozen=True)
@@ -164,7 +165,13 @@ def executor(backend: str, workers: int, scheduler: str | None = None):
                               dashboard_address=None) as cluster, Client(cluster) as client:
                 yield client.get_executor()
         else:
-            with Client(address) as client:
+            try:
+                client = Client(address, timeout=SCHEDULER_TIMEOUT)
+            except (OSError, TimeoutError) as e:
+                raise OptionError("--scheduler", address, "the address of a running Dask scheduler",
+                                  reason=f"could not be reached within {SCHEDULER_TIMEOUT:g} s ({type(e).__name__}); "
+                                         "start one (dask scheduler) or use --scheduler local-cluster") from None
+            with client:
                 yield client.get_executor()
 
 

@@ -156,6 +156,51 @@ def _points(spec: StudySpec) -> list[dict[str, Any]]:
     return points
 
 
+def check_values(spec: StudySpec) -> None:
+    """Every value the grid and ``set`` give, each on its own over the base config, through the
+    checks a run makes before its first step: a value no run can take (a gain outside its law's
+    range, an unknown key) is refused before the study starts, naming the key and the value."""
+    import warnings
+
+    from .build import build_scenario
+    from .config import load_config
+    from .errors import FosmcError
+
+    cases = [("study.set", dict(spec.set))]
+    for point_key, values in spec.grid.items():
+        names = [k.strip() for k in point_key.split(",")]
+        for value in values:
+            fields = {names[0]: value} if len(names) == 1 else (dict(zip(names, value)) if isinstance(value, list) else {})
+            cases.append((f"study.grid.{point_key} = {json.dumps(value)}", {**spec.set, **fields}))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a run's warnings are the run's, not the plan's
+        for where, overrides in cases:
+            try:
+                build_scenario(load_config(spec.base, overrides))
+            except FosmcError as e:
+                raise ConfigError(f"{where}: {e}") from None
+
+
+# a rough cost model of one run for the estimate printed before a study starts: the compiled
+# loop's cost per plant step (the paper arm: 1.6 us) and the per-run overhead of a worker (~5 ms)
+PLANT_STEP_SECONDS = 1.6e-6
+RUN_OVERHEAD_SECONDS = 5e-3
+LARGE_STUDY = 1_000_000  # runs: a study this large starts only when asked twice (fosmc sweep --yes)
+
+
+def estimate_seconds(spec: StudySpec, runs: int, workers: int) -> float:
+    """About how long ``runs`` runs of the study take on ``workers`` processes (from the base
+    config's horizon and step, with study.set applied; the grid may change them)."""
+    from .config import load_config
+
+    try:
+        cfg = load_config(spec.base, dict(spec.set))
+    except ConfigError as e:
+        raise ConfigError(f"study.base = {spec.base!r} with study.set: {e}") from None
+    per_run = cfg.sim.t_final / cfg.sim.dt * PLANT_STEP_SECONDS + RUN_OVERHEAD_SECONDS
+    return runs * per_run / max(workers, 1)
+
+
 def count(spec: StudySpec) -> int:
     """How many runs the study plans (without drawing them)."""
     return len(_points(spec)) * (spec.n if spec.random else 1)
@@ -234,9 +279,15 @@ def load_study(source: str | Path, overrides: dict[str, Any] | None = None) -> S
         raise ConfigError(f"a study file holds one [study] table, found {sorted(data)}")
     table = dict(data["study"])
     for key, value in (overrides or {}).items():
-        if not key.startswith("study."):
-            raise ConfigError(f"--set {key}: study keys start with 'study.' (e.g. study.n=200)")
-        table[key[len("study."):]] = value
+        if key.startswith("study."):
+            table[key[len("study."):]] = value
+        else:  # a key of the base config: set for every run (part of the study's identity, like study.set)
+            from .config import Config
+
+            if key.split(".")[0] not in Config.model_fields:
+                raise ConfigError(f"--set {key}: neither a study key (they start with 'study.', e.g. study.n=200) nor "
+                                  f"a key of the base config (e.g. sim.t_final=1, applied to every run)")
+            table["set"] = {**table.get("set", {}), key: value}
     if base_dir is not None and not Path(table.get("base", "paper")).is_absolute():
         candidate = base_dir / table.get("base", "paper")
         if candidate.is_file():
@@ -392,6 +443,8 @@ def sweep(spec: StudySpec, out: str | Path, *, workers: int | None = None, signa
     from .outdir import check_target
 
     out = check_target(out)
+    count(spec)  # the grid's shape first (its messages name the grid)
+    check_values(spec)
     out.mkdir(parents=True, exist_ok=True)
     path = out / RESULTS
     with study_lock(out):

@@ -372,7 +372,18 @@ def leaderboard(runs, effort_budget: float = DEFAULT_EFFORT_BUDGET) -> Any:
                     "tau_rms": ok["tau_rms"].median(), "chattering": ok["chattering"].median(),
                     "saturation_fraction": ok["saturation_fraction"].median(), "chattering_max": worst,
                     "within_budget": (bool(worst <= effort_budget) if scenario in real else None)})
-    return pd.DataFrame(out)
+    # a fixed row order (scenarios as in SCENARIOS, entries as registered; others after, by name),
+    # whatever order the runs finished in, so that tied rows come out the same every time
+    scenarios = [s.name for s in SCENARIOS]
+    entries = list(all_entries())
+    rank = {e: i for i, e in enumerate(entries)}
+    board = pd.DataFrame(out)
+    if board.empty:
+        return board
+    key = board.assign(_s=[scenarios.index(s) if s in scenarios else len(scenarios) for s in board["scenario"]],
+                       _e=[rank.get(e, len(rank)) for e in board["entry"]])
+    return key.sort_values(["_s", "_e", "scenario", "entry"], kind="stable").drop(columns=["_s", "_e"]).reset_index(
+        drop=True)
 
 
 def tuning_trials(out: Path, names: list[str], tuning: str) -> Any:
@@ -524,13 +535,13 @@ def budget_verdict(scenario: str, g, effort_budget: float) -> str:
     """The real-loop line: the best entry within the effort budget and how far each other is,
     in accuracy from it and in chattering from the budget."""
     clean = g[g["diverged"] == 0]
-    inside = clean[clean["within_budget"] == True].sort_values("median_sum_rms")  # noqa: E712 - an object column
+    inside = clean[clean["within_budget"] == True].sort_values("median_sum_rms", kind="stable")  # noqa: E712 - an object column
     if inside.empty:
         return (f"{scenario}: no entry meets the effort budget of {effort_budget:g} N·m/s without diverging (least "
                 f"chattering: {number(clean['chattering_max'].min())} N·m/s).")
     best = inside.iloc[0]
     others = []
-    for r in clean.sort_values("median_sum_rms").itertuples():
+    for r in clean.sort_values("median_sum_rms", kind="stable").itertuples():
         if r.entry == best["entry"]:
             continue
         gap = f"{100 * (r.median_sum_rms / best['median_sum_rms'] - 1):+.0f} % Σ RMS"
@@ -551,7 +562,7 @@ def verdict(board, effort_budget: float = DEFAULT_EFFORT_BUDGET) -> str:
         if "within_budget" in g and g["within_budget"].notna().any():
             lines.append(budget_verdict(scenario, g, effort_budget))
             continue
-        clean = g[g["diverged"] == 0].sort_values("median_sum_rms")
+        clean = g[g["diverged"] == 0].sort_values("median_sum_rms", kind="stable")
         if clean.empty:
             lines.append(f"{scenario}: every entry diverged at least once.")
             continue
@@ -591,8 +602,8 @@ def report(board, pairs, budget: Budget, wall: float, quick: bool, effort_budget
         extra = " worst-joint chattering | within budget |" if real else ""
         parts.append(f"\n## {scenario}\n\n| entry | diverged | median Σ RMS | worst Σ RMS | settling (s) | peak τ | "
                      f"RMS τ | chattering | saturated |{extra}\n|---|---|---|---|---|---|---|---|---|{'---|---|' if real else ''}\n")
-        order = g.assign(_out=g["within_budget"] != True).sort_values(["_out", "median_sum_rms"]) if real else (  # noqa: E712
-            g.sort_values("median_sum_rms"))
+        order = (g.assign(_out=g["within_budget"] != True).sort_values(["_out", "median_sum_rms"], kind="stable")  # noqa: E712
+                 if real else g.sort_values("median_sum_rms", kind="stable"))
         for r in order.itertuples():
             row = f"| {r.entry} | {r.diverged}/{r.runs} | " + " | ".join(number(getattr(r, c)) for c in cols) + " |"
             if real:

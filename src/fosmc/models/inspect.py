@@ -31,7 +31,9 @@ def inspect_model(path: str | Path, q=None, dq=None, gravity=None, locked: dict[
     def finite(v):
         return [float(x) if np.isfinite(x) else None for x in v]
 
+    M = model.mass_matrix(q)
     return {
+        "warnings": findings(model, str(path), q, M),
         "path": str(path),
         "backend": model_backend(str(path)),
         "n_joints": n,
@@ -45,11 +47,44 @@ def inspect_model(path: str | Path, q=None, dq=None, gravity=None, locked: dict[
         "link_masses": [b.mass for b in links],
         "q": q.tolist(),
         "dq": dq.tolist(),
-        "M": model.mass_matrix(q).tolist(),
+        "M": M.tolist(),
         "C": model.coriolis_matrix(q, dq).tolist(),
         "G": model.gravity(q).tolist(),
         "bias": model.bias(q, dq).tolist(),
     }
+
+
+def findings(model, path: str, q: np.ndarray, M: np.ndarray) -> list[str]:
+    """What ``fosmc run`` would refuse or warn about in this model, each naming the element: a
+    link without mass or rotational inertia, an M(q) that is not positive definite, q outside the
+    file's limits, and (an MJCF) an actuator the MuJoCo plant cannot drive."""
+    out = []
+    names = model.joint_names
+    for i, link in enumerate(model.links()):
+        if link.mass <= 0 or not np.any(np.asarray(link.inertia) != 0):
+            what = "no mass" if link.mass <= 0 else "no rotational inertia"
+            out.append(f"the link moved by joint {names[i]!r} has {what}: fosmc run needs a positive-definite M(q)")
+    lam = np.linalg.eigvalsh(0.5 * (M + M.T))
+    if not lam[0] > 1e-12 * max(abs(lam[-1]), 1.0):
+        out.append(f"M(q) at this q is not positive definite (smallest eigenvalue {lam[0]:.3g}): fosmc run refuses it")
+    lo, hi = model.position_limits()
+    for i in range(model.n):
+        if not lo[i] <= q[i] <= hi[i]:
+            out.append(f"q[{i}] = {q[i]:g} is outside joint {names[i]!r}'s limits [{lo[i]:g}, {hi[i]:g}]")
+    if model_backend_of(path) == "mujoco":
+        from ..plants.mujoco_plant import MujocoPlant
+
+        try:
+            MujocoPlant(model, 1e-4)
+        except ConfigError as e:
+            out.append(f"{e} (fosmc run with plant.kind = 'mujoco' refuses it)")
+    return out
+
+
+def model_backend_of(path: str) -> str:
+    from ..build import model_backend
+
+    return model_backend(path)
 
 
 def format_report(info: dict[str, Any]) -> str:
@@ -66,6 +101,7 @@ def format_report(info: dict[str, Any]) -> str:
     locked = ", ".join(f"{k} = {v:g}" for k, v in info["locked_joints"].items())
     lines = [
         f"{info['path']}  [{info['backend']}]",
+        *(f"warning: {w}" for w in info["warnings"]),
         f"joints ({info['n_joints']}{', locked: ' + locked if locked else ''}):", *joints,
         f"link masses (kg): {mat(info['link_masses'])}   gravity: {mat(info['gravity'])}",
         f"at q = {mat(info['q'])}, dq = {mat(info['dq'])}:",
