@@ -182,13 +182,14 @@ class RealTimeController:
             dq = self._no_dq
         if q.shape != self._shape or dq.shape != self._shape:
             raise ShapeError(f"q and dq must have shape {self._shape}, got {q.shape} and {dq.shape}")
-        args = (self._ids, self._P, self._L, self._W, self._X, self._R, self._p_nom, self._limit, self._lp, self._ls, t)
-        if self._nominal is None:
-            rt_step(*args[:11], q, dq, self._tau, self._tau_cmd)
+        if self._nominal is None:  # (no tuple of the arguments: building one costs more than the step's law)
+            rt_step(self._ids, self._P, self._L, self._W, self._X, self._R, self._p_nom, self._limit, self._lp, self._ls,
+                    t, q, dq, self._tau, self._tau_cmd)
         else:  # the nominal model at the estimate, from Python, between the two halves
             rt_measure(self._W, self._X, self._lp, self._ls, q, dq)
             self._nominal.mass_and_bias(self._xq, self._xdq, self._M0, self._b0)
-            rt_control(*args, self._tau, self._tau_cmd)
+            rt_control(self._ids, self._P, self._L, self._W, self._X, self._R, self._p_nom, self._limit, self._lp,
+                       self._ls, t, self._tau, self._tau_cmd)
         return self._tau
 
     @property
