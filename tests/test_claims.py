@@ -108,7 +108,7 @@ def test_hardware_estimator_study_reads_its_own_table(quick_claims):
         bits = round(np.log2(2 * np.pi / r["sensor.q_resolution"]))
         label = next(k for k, v in ESTIMATORS.items() if v[0] == r["estimator.kind"])
         cell = facts["table"][f"{label}, 2^{bits}, delay {int(r['sensor.delay'])}"]
-        assert cell["chattering"] == pytest.approx(max(r["chattering_0"], r["chattering_1"]))
+        assert cell["chattering"] == pytest.approx(max(r["chattering_1"], r["chattering_2"]))
     # the observer is smoother than the differenced velocity at every encoder and delay
     ours = {k: v for k, v in facts["table"].items() if k.startswith("eso")}
     for key, v in ours.items():

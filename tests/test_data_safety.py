@@ -139,7 +139,11 @@ def test_sigterm_flushes_the_table_too(tmp_path):
 
 
 def test_a_study_with_failed_runs_exits_1_with_the_counts(tmp_path):
-    study = _study_file(tmp_path / "s.toml", runs=2, t_final=0.1, extra='"controller.sigma9" = 1.0\n')
+    # sim.dt = 3e-4 with sim.control_dt = 1e-3 or 2e-3: each value fine alone (the study starts),
+    # together not a whole number of plant steps (the runs fail)
+    study = tmp_path / "s.toml"
+    study.write_text('[study]\nname = "safety"\nbase = "paper"\nworkers = 1\n[study.set]\n"sim.t_final" = 0.1\n'
+                     '[study.grid]\n"sim.dt" = [3e-4]\n"sim.control_dt" = [1e-3, 2e-3]\n')
     res = subprocess.run([*CLI, "sweep", str(study), "--out", str(tmp_path / "o")], capture_output=True, text=True)
     assert res.returncode == 1, res.stderr
     assert "table: 0 ok, 0 diverged, 2 error" in res.stdout

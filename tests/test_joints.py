@@ -123,8 +123,10 @@ def test_what_stays_unsupported_is_named(tmp_path):
     text = (EXAMPLES / "paper-arm" / "arm.urdf").read_text()
     (tmp_path / "mimic.urdf").write_text(text.replace('<axis xyz="0 0 1"/>\n    <limit', '<axis xyz="0 0 1"/>\n    '
                                                       '<mimic joint="joint2"/>\n    <limit', 1))
-    with pytest.raises(ConfigError, match="joint 'joint1' is a mimic joint"):
+    with pytest.raises(ConfigError, match="joint 'joint1' mimics 'joint2'"):
         load_model(str(tmp_path / "mimic.urdf"))
+    with pytest.raises(ConfigError, match="locks every joint"):  # naming one of the pair freezes both
+        load_model(str(tmp_path / "mimic.urdf"), locked=["joint1"])
     (tmp_path / "planar.urdf").write_text(text.replace('name="joint2" type="revolute"', 'name="joint2" type="planar"'))
     with pytest.raises(ConfigError, match="joint 'joint2' is of type JointModelPlanar"):
         load_model(str(tmp_path / "planar.urdf"))

@@ -5,6 +5,7 @@ import signal
 import subprocess
 import sys
 import time
+import warnings
 
 import numpy as np
 import pytest
@@ -46,27 +47,38 @@ def test_bad_studies_are_refused(table, match):
 def test_study_files_and_overrides(tmp_path):
     assert load_study("robustness").n == 500
     assert load_study("robustness", {"study.n": 20}).n == 20
-    with pytest.raises(ConfigError, match="study keys start with 'study.'"):
+    with pytest.raises(ConfigError, match=r"neither a study key \(they start with 'study.'"):
         load_study("beta", {"n": 3})
     with pytest.raises(ConfigError, match="study.nn"):
         load_study("beta", {"study.nn": 3})
 
 
 def test_failing_runs_are_rows_and_the_study_goes_on(tmp_path):
-    spec = StudySpec(set={"sim.t_final": 0.2}, grid={"sim.dt": [1e-4, 1e-3], "controller.beta": [0.99, 1.5]})
+    # each value is fine on its own (so the study starts); sim.dt = 3e-4 with sim.control_dt = 1e-3
+    # is not a whole number of plant steps: that run fails, the others go on
+    spec = StudySpec(set={"sim.t_final": 0.2}, grid={"sim.dt": [1e-4, 3e-4], "sim.control_dt": [6e-4, 1e-3]})
     info = sweep(spec, tmp_path, workers=2)
     df = pd.read_parquet(tmp_path / "results.parquet")
-    assert len(df) == 4 and df["run_id"].is_unique and info["status"] == {"error": 2, "ok": 1, "diverged": 1}
-    bad = df[df["controller.beta"] == 1.5]
-    assert (bad["status"] == "error").all() and bad["message"].str.contains("controller.beta = 1.5").all()
-    div = df[(df["sim.dt"] == 1e-3) & (df["controller.beta"] == 0.99)].iloc[0]
-    assert div["status"] == "diverged" and "diverged at t = 0.06" in div["message"]
+    assert len(df) == 4 and df["run_id"].is_unique and info["status"].get("error") == 1
+    bad = df[(df["sim.dt"] == 3e-4) & (df["sim.control_dt"] == 1e-3)].iloc[0]
+    assert bad["status"] == "error" and "sim.control_dt = 0.001 must be an integer multiple" in bad["message"]
+    div = df[(df["sim.dt"] == 1e-4) & (df["sim.control_dt"] == 1e-3)].iloc[0]
+    assert div["status"] == "diverged" and "diverged at t = 0.064" in div["message"]
     assert "likely to make the sampled loop diverge" in div["warnings"]  # StepSizeWarning, kept in the row
-    ok = df[(df["sim.dt"] == 1e-4) & (df["controller.beta"] == 0.99)].iloc[0]
-    direct = run(load_config("paper", {"sim.t_final": 0.2, "sim.dt": 1e-4, "controller.beta": 0.99}))
+    ok = df[(df["sim.dt"] == 1e-4) & (df["sim.control_dt"] == 6e-4)].iloc[0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the step-size warning of 6e-4 s (the row keeps it)
+        direct = run(load_config("paper", {"sim.t_final": 0.2, "sim.dt": 1e-4, "sim.control_dt": 6e-4}))
     np.testing.assert_allclose([ok["e_rms_1"], ok["e_rms_2"]], rms(direct.e1), rtol=1e-12)
     again = sweep(spec, tmp_path, workers=2)
     assert again["ran"] == 0 and again["skipped"] == 4 and len(pd.read_parquet(tmp_path / "results.parquet")) == 4
+
+
+def test_a_value_no_run_can_take_is_refused_before_the_study_starts(tmp_path):
+    spec = StudySpec(set={"sim.t_final": 0.2}, grid={"sim.dt": [1e-4, 1e-3], "controller.beta": [0.99, 1.5]})
+    with pytest.raises(ConfigError, match=r"study.grid.controller.beta = 1.5: controller.beta = 1.5 is out of range"):
+        sweep(spec, tmp_path / "s", workers=2)
+    assert not (tmp_path / "s" / "results.parquet").exists()
 
 
 def test_resume_after_a_kill_loses_nothing_and_duplicates_nothing(tmp_path):

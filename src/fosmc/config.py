@@ -296,9 +296,13 @@ class InitialConfig(_Strict):
     dq0: list[Num] = Field([0.0, 0.0], min_length=1)
 
 
+DEFAULT_TRANSIENT = 1.0  # s
+
+
 class MetricsConfig(_Strict):
     settle_threshold: Pos = 1e-3
-    transient: NonNeg = 1.0
+    transient: NonNeg = Field(DEFAULT_TRANSIENT, description="seconds left out of the after-transient metrics "
+                              "(chattering, steady peak torque); one chosen must be shorter than sim.t_final")
 
 
 class Config(_Strict):
@@ -319,8 +323,9 @@ class Config(_Strict):
 
     @model_validator(mode="after")
     def _transient_inside_the_run(self) -> "Config":
-        # the default (1 s) is left alone for short runs: their after-transient metrics are None
-        if "transient" in self.metrics.model_fields_set and self.metrics.transient >= self.sim.t_final:
+        # only a transient someone chose: with the default (1 s) a short run (a test, a saved
+        # config replayed shorter) just has no after-transient metrics (None)
+        if self.metrics.transient != DEFAULT_TRANSIENT and self.metrics.transient >= self.sim.t_final:
             raise ConfigError(f"metrics.transient = {self.metrics.transient!r} is not shorter than sim.t_final = "
                               f"{self.sim.t_final!r}: the metrics after the transient would have no samples")
         return self
