@@ -98,3 +98,20 @@ def test_help_states_the_exit_codes():
     res = CliRunner().invoke(main, ["--help"])
     for line in ("1  a run diverged", "2  bad input", "3  an internal error", "130 interrupted"):
         assert line in res.output
+
+
+def test_run_draws_its_plots_when_it_cannot_fork(tmp_path):
+    """Another thread running (as a Dask client leaves one): no plot worker is forked, and the
+    plots are drawn in the process instead of silently missing."""
+    import threading
+
+    stop = threading.Event()
+    other = threading.Thread(target=stop.wait, daemon=True)
+    other.start()
+    try:
+        res = CliRunner().invoke(main, ["run", "paper", "--set", "sim.t_final=0.2", "--out", str(tmp_path / "run")])
+    finally:
+        stop.set()
+        other.join()
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "run" / "errors.png").stat().st_size > 10_000 and (tmp_path / "run" / "torque_2.png").exists()

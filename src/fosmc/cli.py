@@ -152,8 +152,11 @@ def _run_and_write(cfg, out: Path, plots: bool, worker, animation: bool = False)
                 write_run(e.result, cfg, tmp, with_plots=False)
             _fail(f"{e}\npartial result saved in {out}", 1)
     with staged(out) as tmp:
-        summary = write_run(result, cfg, tmp, with_plots=plots and worker is None, plot_processes=2)
-        if plots and worker is not None:
+        # without a forked worker (no fork, or other threads running: after a Dask client in this
+        # process, say) the plots are drawn here
+        by_worker = worker is not None and worker.forked
+        summary = write_run(result, cfg, tmp, with_plots=plots and not by_worker, plot_processes=2)
+        if plots and by_worker:
             worker.draw(tmp)
         if animation:
             from .animate import animate_result

@@ -64,6 +64,11 @@ class PlotWorker:
         os.close(read_end)
         self._write_end = write_end
 
+    @property
+    def forked(self) -> bool:
+        """A worker process exists (no fork was possible otherwise: the caller draws itself)."""
+        return self._pid is not None
+
     def draw(self, directory: str | Path) -> bool:
         """Draw the standard plots of the run saved in ``directory`` and wait; False when there is
         no worker (then nothing was drawn)."""
