@@ -473,6 +473,27 @@ def model() -> None:
     """Check robot models (URDF through Pinocchio, MJCF through MuJoCo)."""
 
 
+@main.group()
+def export() -> None:
+    """Take results out of fosmc: `fosmc export data RUN_DIR --format csv|mat|parquet`."""
+
+
+@export.command("data", epilog="\b\nExamples:\n  fosmc export data runs/hardware --format mat\n  fosmc export data runs/hardware --format csv --out hardware.csv\n  fosmc export data studies/beta --format mat --out beta.mat")
+@click.argument("source", type=click.Path(exists=True, file_okay=False))
+@click.option("--format", "fmt", required=True, type=click.Choice(["csv", "mat", "parquet"]),
+              help="csv (one column per signal and joint, units in the header), mat (a struct MATLAB loads), parquet.")
+@click.option("--out", "out", default=None, type=click.Path(), help="The file to write (default: beside SOURCE, SOURCE.<format>).")
+@click.option("--overwrite", is_flag=True, help="Replace an existing --out file.")
+def export_data_cmd(source: str, fmt: str, out: str | None, overwrite: bool) -> None:
+    """Write the run in SOURCE (a `fosmc run` directory) or the study in SOURCE (a `fosmc sweep`
+    directory) as CSV, MATLAB .mat or Parquet: every logged signal with its units and joint names
+    (a run's .mat also holds its RunInfo, summary and config)."""
+    from .export import export_data
+
+    path = export_data(source, fmt, out, overwrite=overwrite)
+    click.echo(f"wrote {path}")
+
+
 @model.command("inspect", epilog="\b\nExamples:\n  fosmc model inspect examples/paper-arm/arm.urdf --gravity 0,-9.8,0 --q 0.5,2\n  fosmc model inspect examples/arm3/arm3.xml --q 0.1 --q 0.2 --q 0.3 --dq 1,0,0 --json\n  fosmc model inspect examples/arm7-gripper/arm7.urdf --lock finger_left=0.02 --lock finger_right=0.02")
 @click.argument("path", type=click.Path(exists=True, dir_okay=False))
 @click.option("--q", "q", multiple=True, metavar="Q", help="Joint positions: repeat, or give a list like 0.1,0.2 (default 0).")

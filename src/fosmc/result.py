@@ -150,6 +150,19 @@ class Result:
         boxed = self.tau_cmd is not self.tau
         return Result(**arrays, **estimates, info=self.info, full=full, tau_cmd=self.tau_cmd[idx] if boxed else None)
 
+    def to_pandas(self):
+        """Every logged signal as a DataFrame, one column per signal and joint
+        (:mod:`fosmc.export`; needs pandas, ``fosmc[studies]``)."""
+        from .export import to_pandas
+
+        return to_pandas(self)
+
+    def to_mat(self, path: str | Path, **extra) -> Path:
+        """Write a MATLAB ``.mat`` file holding the struct ``fosmc`` (:func:`fosmc.export.to_mat`)."""
+        from .export import to_mat
+
+        return to_mat(self, path, **extra)
+
     def signals(self) -> dict[str, np.ndarray]:
         """Every signal by name, the estimates only when they were logged."""
         return {name: getattr(self, name) for name in (*SIGNALS, *ESTIMATES) if getattr(self, name) is not None}
