@@ -251,7 +251,11 @@ def _same(value: Any, default: Any) -> bool:
 
 
 class ReferenceConfig(_Strict):
-    kind: Literal["paper", "constant", "sinusoid", "quintic"] = "paper"
+    kind: Literal["paper", "constant", "sinusoid", "quintic", "waypoints", "file"] = "paper"
+    times: list[Num] | None = Field(None, description="waypoints: their times (s), increasing")
+    positions: list[list[Num]] | None = Field(None, description="waypoints: one row of joint positions per time")
+    path: Str | None = Field(None, description="file: a CSV (t, q1..qn[, dq1..dqn[, ddq1..ddqn]]) or a result.npz, "
+                             "relative to the config file")
     value: list[Num] | None = None
     offset: list[Num] | None = None
     amplitude: list[Num] | None = None
@@ -517,6 +521,10 @@ MODEL_KEYS = ("model", "nominal_model")
 def _resolve_model_paths(data: dict[str, Any], base: Path) -> None:
     """Model paths written in a config file are relative to that file; store them absolute so
     the saved copy of the config (config.toml of a run) still finds them."""
+    reference = data.get("reference")
+    if isinstance(reference, dict) and isinstance(reference.get("path"), str) and reference["path"] \
+            and not Path(reference["path"]).is_absolute():  # a trajectory file, likewise
+        reference["path"] = str((base / reference["path"]).resolve())
     plant = data.get("plant")
     if not isinstance(plant, dict):
         return

@@ -13,7 +13,7 @@ from ._jit import kernel
 
 from .errors import ConfigError
 
-EXPONENTIAL, CONSTANT, SINUSOID, QUINTIC = 0, 1, 2, 3
+EXPONENTIAL, CONSTANT, SINUSOID, QUINTIC, SPLINE = 0, 1, 2, 3, 4
 
 
 def _vec(name: str, x, n: int | None = None) -> np.ndarray:
@@ -129,7 +129,172 @@ class QuinticReference:
         return self.start + d * p, d * dp, d * ddp
 
 
+@dataclass(frozen=True, eq=False)
+class SplineReference:
+    """A piecewise polynomial q_d(t): on [b_j, b_(j+1)], q_d,i = sum_k c[k, j, i] (t - b_j)^(K - k)
+    (scipy's PPoly layout: ``breaks`` (m + 1,), ``coefs`` (K + 1, m, n)); before b_0 and after
+    b_m it is held at its end values (zero rate and acceleration)."""
+
+    breaks: np.ndarray
+    coefs: np.ndarray
+
+    @classmethod
+    def from_ppoly(cls, pp) -> "SplineReference":
+        c = np.asarray(pp.c, dtype=float)
+        return cls(np.ascontiguousarray(pp.x, dtype=float), np.ascontiguousarray(c if c.ndim == 3 else c[:, :, None]))
+
+    @property
+    def n(self) -> int:
+        return self.coefs.shape[2]
+
+    def packed(self) -> tuple[int, np.ndarray]:
+        K1, m, n = self.coefs.shape
+        return SPLINE, np.concatenate([[n, m, K1 - 1], self.breaks, self.coefs.ravel()])
+
+    def evaluate(self, t):
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        b, c = self.breaks, self.coefs
+        m = c.shape[1]
+        j = np.clip(np.searchsorted(b, t, side="right") - 1, 0, m - 1)
+        x = np.clip(t, b[0], b[-1]) - b[j]
+        inside = ((t > b[0]) & (t < b[-1]))[:, None]
+        p, dp, ddp = c[0, j], np.zeros((t.size, self.n)), np.zeros((t.size, self.n))
+        for k in range(1, c.shape[0]):  # Horner, with the first and (half the) second derivative
+            ddp = ddp * x[:, None] + dp
+            dp = dp * x[:, None] + p
+            p = p * x[:, None] + c[k, j]
+        return p, dp * inside, 2.0 * ddp * inside
+
+
+def waypoint_reference(times, positions) -> SplineReference:
+    """Through every waypoint at its time, a quintic spline (continuous jerk) starting and ending
+    at rest (zero rate and acceleration)."""
+    from scipy.interpolate import PPoly, make_interp_spline
+
+    t, q = _profile_points("reference.times", times, "reference.positions", positions)
+    rest = [(1, 0.0), (2, 0.0)]
+    pieces = [PPoly.from_spline(make_interp_spline(t, q[:, i], k=5, bc_type=(rest, rest))) for i in range(q.shape[1])]
+    x = pieces[0].x
+    keep = np.flatnonzero(np.diff(x) > 0)  # the spline's repeated end knots give intervals of length 0
+    coefs = np.stack([p.c[:, keep] for p in pieces], axis=2)
+    return SplineReference(np.ascontiguousarray(np.r_[x[keep], x[keep[-1] + 1]]), np.ascontiguousarray(coefs))
+
+
+def _profile_points(tname: str, times, qname: str, positions) -> tuple[np.ndarray, np.ndarray]:
+    t = np.asarray(times, dtype=float)
+    q = np.asarray(positions, dtype=float)
+    if t.ndim != 1 or t.size < 2:
+        raise ConfigError(f"{tname} needs at least two times, got {np.shape(times)}")
+    if q.ndim != 2 or q.shape[0] != t.size:
+        raise ConfigError(f"{qname} needs one row of joint positions per time ({t.size}), got shape {np.shape(positions)}")
+    bad = np.flatnonzero(~np.isfinite(t)).tolist() + np.flatnonzero(~np.isfinite(q).all(axis=1)).tolist()
+    if bad:
+        raise ConfigError(f"{tname}/{qname}: row {bad[0]} is not finite")
+    step = np.flatnonzero(np.diff(t) <= 0)
+    if step.size:
+        raise ConfigError(f"{tname}: times must increase; row {step[0] + 1} ({t[step[0] + 1]!r}) is not after row "
+                          f"{step[0]} ({t[step[0]]!r})")
+    return t, q
+
+
+def file_reference(path) -> SplineReference:
+    """A recorded trajectory: a CSV with a header naming ``t, q1 .. qn`` and optionally ``dq1 ..
+    dqn`` and ``ddq1 .. ddqn`` (spaces around the commas ignored; times increasing, not
+    necessarily uniform), or a run's ``result.npz`` (its t, q, dq). Derivatives the file gives
+    are used as given (a quintic Hermite with q, dq, ddq; a cubic Hermite with q, dq); without
+    them an interpolating cubic spline."""
+    from pathlib import Path
+
+    from scipy.interpolate import BPoly, CubicHermiteSpline, CubicSpline, PPoly
+
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"reference.path = {str(path)!r}: no such file")
+    if path.suffix == ".npz":
+        with np.load(path) as data:
+            missing = [k for k in ("t", "q", "dq") if k not in data.files]
+            if missing:
+                raise ConfigError(f"reference.path = {str(path)!r}: not a fosmc result.npz (no {missing})")
+            cols = {"t": data["t"], "q": data["q"], "dq": data["dq"], "ddq": None}
+    else:
+        cols = _read_csv(path)
+    t, q = _profile_points(f"reference.path {path.name}: t", cols["t"], "q columns", cols["q"])
+    dq, ddq = cols["dq"], cols["ddq"]
+    if dq is not None and ddq is not None:
+        pieces = [PPoly.from_bernstein_basis(BPoly.from_derivatives(t, np.stack([q[:, i], dq[:, i], ddq[:, i]], axis=1)))
+                  for i in range(q.shape[1])]
+        return SplineReference(np.ascontiguousarray(t), np.ascontiguousarray(np.stack([p.c for p in pieces], axis=2)))
+    spline = CubicHermiteSpline(t, q, dq, axis=0) if dq is not None else CubicSpline(t, q, axis=0)
+    return SplineReference.from_ppoly(spline)
+
+
+def _read_csv(path) -> dict:
+    import csv
+
+    with open(path, newline="") as fh:
+        rows = [[cell.strip() for cell in row] for row in csv.reader(fh) if row and any(c.strip() for c in row)]
+    if not rows:
+        raise ConfigError(f"reference.path = {str(path)!r}: empty")
+    header, body = rows[0], rows[1:]
+    if not header or header[0] != "t":
+        raise ConfigError(f"reference.path = {str(path)!r}: the header must start with t, then q1 .. qn (got {header[:4]})")
+    try:
+        data = np.array([[float(c) for c in row] for row in body], dtype=float).reshape(len(body), len(header))
+    except ValueError:
+        raise ConfigError(f"reference.path = {str(path)!r}: every row needs {len(header)} numbers") from None
+
+    def block(prefix):
+        names = [h for h in header if h.startswith(prefix) and h[len(prefix):].isdigit()]
+        if not names:
+            return None
+        order = sorted(names, key=lambda h: int(h[len(prefix):]))
+        if [int(h[len(prefix):]) for h in order] != list(range(1, len(order) + 1)):
+            raise ConfigError(f"reference.path = {str(path)!r}: columns {prefix}1 .. {prefix}{len(order)} expected")
+        return data[:, [header.index(h) for h in order]]
+
+    q, dq, ddq = block("q"), block("dq"), block("ddq")
+    if q is None:
+        raise ConfigError(f"reference.path = {str(path)!r}: no q1 .. qn columns")
+    for name, b in (("dq", dq), ("ddq", ddq)):
+        if b is not None and b.shape != q.shape:
+            raise ConfigError(f"reference.path = {str(path)!r}: {name} columns must match the q columns ({q.shape[1]})")
+    if ddq is not None and dq is None:
+        raise ConfigError(f"reference.path = {str(path)!r}: ddq columns need dq columns")
+    return {"t": data[:, 0], "q": q, "dq": dq, "ddq": ddq}
+
+
 PRECOMPUTED = -1  # for the loops: a reference without a compiled form, sampled beforehand
+
+
+@kernel
+def spline_eval(rp, t, qd, dqd, ddqd):
+    """SplineReference.packed's q_d, q_d', q_d'' at t (an ordinary call, not inlined: the loop's
+    compile time does not grow with it)."""
+    n, m, K = int(rp[0]), int(rp[1]), int(rp[2])
+    b, c = 3, 3 + m + 1
+    if t <= rp[b]:
+        j, x, inside = 0, 0.0, False
+    elif t >= rp[b + m]:
+        j, x, inside = m - 1, rp[b + m] - rp[b + m - 1], False
+    else:
+        lo, hi = 0, m - 1  # the interval j with b_j <= t < b_(j+1)
+        while lo < hi:
+            mid = (lo + hi + 1) // 2
+            if rp[b + mid] <= t:
+                lo = mid
+            else:
+                hi = mid - 1
+        j, x, inside = lo, t - rp[b + lo], True
+    for i in range(n):
+        p = rp[c + j * n + i]
+        dp = ddp = 0.0
+        for k in range(1, K + 1):
+            ddp = ddp * x + dp
+            dp = dp * x + p
+            p = p * x + rp[c + (k * m + j) * n + i]
+        qd[i] = p
+        dqd[i] = dp if inside else 0.0
+        ddqd[i] = 2.0 * ddp if inside else 0.0
 
 
 @kernel(inline=True)
@@ -164,6 +329,8 @@ def reference_eval(kind, rp, t, qd, dqd, ddqd):
             qd[i] = rp[1 + i] + A * sn
             dqd[i] = A * w * cs
             ddqd[i] = -A * w * w * sn
+    elif kind == SPLINE:
+        spline_eval(rp, t, qd, dqd, ddqd)
     else:
         t0, dur = rp[1], rp[2]
         tau = min(max((t - t0) / dur, 0.0), 1.0)
@@ -217,8 +384,15 @@ def make_reference(kind: str, n: int, **params) -> object:
             float(params["t0"]),
             float(params["duration"]),
         )
+    elif kind == "waypoints":
+        ref = waypoint_reference(params.get("times"), params.get("positions"))
+    elif kind == "file":
+        if not params.get("path"):
+            raise ConfigError("reference.path is required for reference.kind = 'file'")
+        ref = file_reference(params["path"])
     else:
-        raise ConfigError(f"reference.kind = {kind!r} is not one of ['constant', 'paper', 'quintic', 'sinusoid']")
+        raise ConfigError(f"reference.kind = {kind!r} is not one of ['constant', 'file', 'paper', 'quintic', 'sinusoid', "
+                          "'waypoints']")
     if ref.n != n:
         raise ConfigError(f"reference.kind = {kind!r} has {ref.n} joints but the plant has {n}")
     return ref
