@@ -58,23 +58,20 @@ def _kalman(first, z, z_dq, a, h, r, qa, qw, m, x, i, n, P):
     x[i + n] = x[i + n] + h * acc
     # P <- F P F^T + Q, F = [[1, h, h^2/2], [0, 1, h], [0, 0, 1]] (m = 2: the top-left block)
     f01, f02, f12 = h, (hh if m == 3 else 0.0), (h if m == 3 else 0.0)
-    # FP = F P
+    # the upper triangle of F P (rows 0 and 1; row 2 of F is [0, 0, 1]), then of (F P) F^T + Q:
+    # Q is the acceleration error G = [h^2/2, h, 0] times qa, and w's step (h^2 qw)
     a00 = P[0] + f01 * P[3] + f02 * P[6]
     a01 = P[1] + f01 * P[4] + f02 * P[7]
     a02 = P[2] + f01 * P[5] + f02 * P[8]
-    a10 = P[3] + f12 * P[6]
     a11 = P[4] + f12 * P[7]
     a12 = P[5] + f12 * P[8]
-    a20, a21, a22 = P[6], P[7], P[8]
-    # (F P) F^T, plus Q: the acceleration error G = [h^2/2, h, 0] times qa, and w's step (h^2 qw)
     P[0] = a00 + a01 * f01 + a02 * f02 + qa * hh * hh
     P[1] = a01 + a02 * f12 + qa * hh * h
     P[2] = a02
     P[4] = a11 + a12 * f12 + qa * h * h
     P[5] = a12
-    P[8] = a22 + (qw * h * h if m == 3 else 0.0)
-    P[3], P[6], P[7] = P[1], P[2], P[5]
-    _ = a10, a20, a21  # the symmetric half, copied from the upper triangle
+    P[8] = P[8] + (qw * h * h if m == 3 else 0.0)
+    P[3], P[6], P[7] = P[1], P[2], P[5]  # the lower triangle: P stays symmetric
     s = P[0] + r
     if not s > 0.0:
         return

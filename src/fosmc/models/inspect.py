@@ -71,7 +71,9 @@ def findings(model, path: str, q: np.ndarray, M: np.ndarray) -> list[str]:
     for i in range(model.n):
         if not lo[i] <= q[i] <= hi[i]:
             out.append(f"q[{i}] = {q[i]:g} is outside joint {names[i]!r}'s limits [{lo[i]:g}, {hi[i]:g}]")
-    if model_backend_of(path) == "mujoco":
+    from ..build import model_backend
+
+    if model_backend(path) == "mujoco":
         from ..plants.mujoco_plant import MujocoPlant
 
         try:
@@ -79,12 +81,6 @@ def findings(model, path: str, q: np.ndarray, M: np.ndarray) -> list[str]:
         except ConfigError as e:
             out.append(f"{e} (fosmc run with plant.kind = 'mujoco' refuses it)")
     return out
-
-
-def model_backend_of(path: str) -> str:
-    from ..build import model_backend
-
-    return model_backend(path)
 
 
 def format_report(info: dict[str, Any]) -> str:
