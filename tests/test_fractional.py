@@ -94,8 +94,7 @@ def _test_input(h: float, n: int, seed: int = 0) -> np.ndarray:
     return np.column_stack([base + 0.01 * rng.standard_normal(n), 2 * base, -base + 0.5])
 
 
-@pytest.mark.parametrize("method", list(fr.METHODS))
-def test_streaming_equals_offline(method):
+def _streaming_and_offline(method: str):
     h, beta = 1e-3, 0.9
     x = _test_input(h, 3001)
     op = fr.design(beta, h, (x.shape[0] - 1) * h, method=method)
@@ -104,14 +103,39 @@ def test_streaming_equals_offline(method):
     D = np.empty_like(x)
     for k in range(x.shape[0]):
         I[k], D[k] = op.step(state, x[k])
-    I_off = fr.integral(x, 1 - beta, h, method=method)
-    D_off = fr.derivative(x, beta, h, method=method)
+    return I, D, fr.integral(x, 1 - beta, h, method=method), fr.derivative(x, beta, h, method=method)
+
+
+_FRESH = """
+import sys
+import numpy as np
+sys.path.insert(0, sys.argv[1])
+from test_fractional import _streaming_and_offline
+I, D, I_off, D_off = _streaming_and_offline(sys.argv[2])
+print(int(np.array_equal(I, I_off) and np.array_equal(D, D_off)))
+"""
+
+
+@pytest.mark.parametrize("method", list(fr.METHODS))
+def test_streaming_equals_offline(method, tmp_path):
+    I, D, I_off, D_off = _streaming_and_offline(method)
+    # in this process, to the last few bits (the kernels here may come from the cache or have been
+    # compiled in another order: fosmc._jit on compile history) ...
+    np.testing.assert_allclose(I, I_off, rtol=0, atol=1e-12 * np.abs(I).max())
+    np.testing.assert_allclose(D, D_off, rtol=0, atol=1e-12 * np.abs(D).max())
     if method in ("gl-direct", "pi-direct"):  # offline is an FFT convolution
-        np.testing.assert_allclose(I, I_off, rtol=0, atol=1e-12 * np.abs(I).max())
-        np.testing.assert_allclose(D, D_off, rtol=0, atol=1e-12 * np.abs(D).max())
-    else:
-        np.testing.assert_array_equal(I, I_off)
-        np.testing.assert_array_equal(D, D_off)
+        return
+    # ... and bit for bit in a fresh process with an empty numba cache, as results are compared
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+    p = subprocess.run([sys.executable, "-c", _FRESH, str(Path(__file__).parent), method], capture_output=True,
+                       text=True, env=env)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip().splitlines()[-1] == "1"
 
 
 @pytest.mark.parametrize(("fast", "ref"), [("soe", "pi-direct"), ("gl", "gl-direct")])

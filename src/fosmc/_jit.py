@@ -19,8 +19,10 @@ Kernel options (``kernel``):
   JIT resolves the weak symbol to whichever copy it loaded first, and LLVM may re-optimise a
   copy in its caller's context. Measured: the implicit law on ``hardware`` gives 1-ulp
   differences in a few isolated torque samples between a run in a fresh process and the same
-  run after other laws were compiled in that process, and ``test_streaming_equals_offline[gl]``
-  fails when the streaming kernel comes from the cache and the offline one is compiled fresh.
+  run after other laws were compiled in that process, and the streaming and offline GL
+  operators differ in the last bit when one kernel comes from the cache and the other is
+  compiled fresh (``test_streaming_equals_offline`` checks their bit equality in a fresh process
+  with an empty cache for that reason).
   So results are bit-reproducible run by run in a fresh process (how the reference arrays are
   compared), not across every compile history.
 * ``inline=True`` inlines the kernel into its callers at numba's IR level.
