@@ -180,3 +180,14 @@ def test_estimator_spec_refuses_keys_of_other_kinds():
         EstimatorSpec(kind="kalman", accel_noise=1.0, lipschitz=3.0)
     assert EstimatorSpec(kind="difference").alpha(1e-3) == 1.0
     assert EstimatorSpec(kind="difference", cutoff=50.0).alpha(1e-3) == pytest.approx(1 - np.exp(-2 * np.pi * 0.05))
+
+
+@pytest.mark.parametrize("kw, key", [({"delay": -1}, "sensor.delay"), ({"delay": 1.5}, "sensor.delay"),
+                                     ({"q_resolution": -1e-4}, "sensor.q_resolution"),
+                                     ({"noise_q": float("nan")}, "sensor.noise_q"),
+                                     ({"rate_limit": 0.0}, "actuator.rate_limit"),
+                                     ({"torque_limit": -1.0}, "actuator.torque_limit")])
+def test_realtime_controller_names_a_bad_setting_by_its_config_key(kw, key):
+    sc = build_scenario(load_config("paper"))
+    with pytest.raises(OptionError, match=key):
+        RealTimeController(sc.controller, sc.reference, **kw)

@@ -138,8 +138,8 @@ class EstimatorConfig(_Strict):
             raise ConfigError(str(err)) from None
         return self
 
-    def spec(self, cutoff: float | None = None) -> EstimatorSpec:
-        return EstimatorSpec(kind=self.kind, cutoff=self.cutoff if cutoff is None else cutoff,
+    def spec(self) -> EstimatorSpec:
+        return EstimatorSpec(kind=self.kind, cutoff=self.cutoff,
                              accel_noise=self.accel_noise, disturbance_noise=self.disturbance_noise,
                              lipschitz=self.lipschitz, predict_delay=self.predict_delay)
 

@@ -29,7 +29,6 @@ True
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
@@ -43,7 +42,7 @@ from .estimator import EstimatorSpec
 from .models.base import compiled_form_of
 from .plants.kernels import mass_bias
 from .references import reference_eval
-from .scenario import torque_box
+from .scenario import ActuatorSpec, SensorSpec
 from .slots import REST, Slot, VectorLayout, fixed
 
 # the controller's working vector W (with the loop state ls: what save() returns and restore() takes)
@@ -136,20 +135,14 @@ class RealTimeController:
         self._tau = np.zeros(n)
         self._tau_cmd = np.zeros(n)
         self._no_dq = np.zeros(n)
-        self._limit = torque_box(torque_limit, n)
-        if rate_limit is not None and not (isinstance(rate_limit, (int, float)) and 0 < rate_limit < np.inf):
-            raise OptionError("rate_limit", rate_limit, "> 0 (N m/s), finite")
-        if not (isinstance(delay, int) and not isinstance(delay, bool) and delay >= 0):
-            raise OptionError("delay", delay, "an integer >= 0 (control periods)")
-        for name, v in (("q_resolution", q_resolution), ("noise_q", noise_q)):
-            if not (isinstance(v, (int, float)) and v >= 0 and math.isfinite(v)):
-                raise OptionError(name, v, ">= 0 (rad)")
+        # the run's own specs check these (and name them as their config keys)
+        actuator = ActuatorSpec(torque_limit=torque_limit, rate_limit=rate_limit)
+        sensor = SensorSpec(delay=delay, q_resolution=q_resolution, noise_q=noise_q)
+        self._limit = actuator.limits(n)
         if estimator is not None and not isinstance(estimator, EstimatorSpec):
             raise OptionError("estimator", estimator, "an EstimatorSpec or None")
         self.estimator = estimator or EstimatorSpec()
-        self._lp = loop_params(controller.control_dt, delay=delay, q_resolution=q_resolution,
-                               estimator=self.estimator, measurement_variance=q_resolution ** 2 / 12.0 + noise_q ** 2,
-                               rate_limit=rate_limit)
+        self._lp = loop_params(controller.control_dt, sensor, self.estimator, rate_limit=rate_limit)
         self._ls0 = loop_state(n, delay)
         self._ls = self._ls0.copy()
         self._shape = (n,)

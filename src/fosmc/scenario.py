@@ -198,11 +198,8 @@ class RunSpec:
         """The loop's settings, the vector ``lp`` (layout :class:`fosmc.engines.bundles.LoopParam`)."""
         from .engines.bundles import loop_params  # not at import: reading a config imports no engine
 
-        s = self.sensor
-        return loop_params(self.control_dt, real_sensor=not s.exact, delay=s.delay, q_resolution=s.q_resolution,
-                           velocity=s.velocity, estimator=self.estimator, measurement_variance=s.measurement_variance,
-                           rate_limit=self.actuator.rate_limit, max_abs_state=self.max_abs_state,
-                           max_abs_torque=self.max_abs_torque)
+        return loop_params(self.control_dt, self.sensor, self.estimator, rate_limit=self.actuator.rate_limit,
+                           max_abs_state=self.max_abs_state, max_abs_torque=self.max_abs_torque)
 
     def loop_state(self, n: int) -> np.ndarray:
         """The loop's own state, carried across chunks (:func:`fosmc.engines.bundles.loop_state`)."""

@@ -183,7 +183,7 @@ def score(base: Config, objective: Objective | None = None, robust: Robustness |
                              f"first: {first.message}")
         return None, details
     details["sum_rms"] = sum(r.summary["sum_rms"] for r in ok) / len(ok)
-    details["chattering"] = sum(_worst_joint(r.summary["chattering"]) for r in ok) / len(ok)
+    details["chattering"] = sum(worst_joint(r.summary["chattering"]) for r in ok) / len(ok)
     reason = objective.over_budget(details["chattering"])  # NaN (runs within metrics.transient): not measured
     if reason is not None:
         details["reason"] = reason
@@ -191,7 +191,7 @@ def score(base: Config, objective: Objective | None = None, robust: Robustness |
     return robust.combine([objective.value(r.summary) for r in ok]), details
 
 
-def _worst_joint(values) -> float:
+def worst_joint(values) -> float:
     """The largest joint's chattering index (NaN when the run ended within metrics.transient)."""
     measured = [v for v in values if v is not None]
     return max(measured) if measured else math.nan

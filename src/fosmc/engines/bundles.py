@@ -70,23 +70,19 @@ LS_AT = LOOP_STATE.at
 LINE_ENTRY = 3  # an entry of the delay line is 3 n numbers: q, dq, the acceleration
 
 
-def loop_params(control_dt: float, *, real_sensor: bool = False, delay: int = 0, q_resolution: float = 0.0,
-                velocity: str = "measured", estimator=None, measurement_variance: float = 0.0,
-                rate_limit: float | None = None, max_abs_state: float = math.inf,
-                max_abs_torque: float = math.inf) -> np.ndarray:
-    """The vector ``lp`` (layout :class:`LoopParam`) of these settings (``estimator``: a
-    :class:`fosmc.estimator.EstimatorSpec`, None: none)."""
-    from ..estimator import EstimatorSpec
-
-    h, est = control_dt, estimator or EstimatorSpec()
+def loop_params(control_dt: float, sensor, estimator, *, rate_limit: float | None = None,
+                max_abs_state: float = math.inf, max_abs_torque: float = math.inf) -> np.ndarray:
+    """The vector ``lp`` (layout :class:`LoopParam`) of a sensor (:class:`fosmc.scenario.SensorSpec`),
+    an estimator (:class:`fosmc.estimator.EstimatorSpec`) and these settings."""
+    h, est = control_dt, estimator
     lp = np.empty(len(LoopParam))
-    lp[LoopParam.REAL_SENSOR] = float(real_sensor)
-    lp[LoopParam.DELAY] = delay
-    lp[LoopParam.Q_RESOLUTION] = q_resolution
-    lp[LoopParam.NO_VELOCITY] = float(velocity == "none")
+    lp[LoopParam.REAL_SENSOR] = float(not sensor.exact)
+    lp[LoopParam.DELAY] = sensor.delay
+    lp[LoopParam.Q_RESOLUTION] = sensor.q_resolution
+    lp[LoopParam.NO_VELOCITY] = float(sensor.velocity == "none")
     lp[LoopParam.ESTIMATOR] = est.code
     lp[LoopParam.ALPHA] = est.alpha(h)
-    lp[LoopParam.R] = measurement_variance
+    lp[LoopParam.R] = sensor.measurement_variance
     lp[LoopParam.QA] = (est.accel_noise or 0.0) ** 2
     lp[LoopParam.QW] = (est.disturbance_noise or 0.0) ** 2
     lp[LoopParam.LIPSCHITZ] = est.lipschitz or 0.0

@@ -215,6 +215,8 @@ def jobs_for(entries: dict[str, dict[str, dict]], budget: Budget) -> list:
 
 
 def _row(run_id, entry, scenario, i, rec) -> dict[str, Any]:
+    from ..tune import worst_joint  # the budget's reading of a summary, in tuning and here alike
+
     s = rec.summary or {}
 
     def mean_of(key):
@@ -227,7 +229,7 @@ def _row(run_id, entry, scenario, i, rec) -> dict[str, Any]:
             "settling_time": (max(settle) if settle and all(x is not None for x in settle) else math.nan),
             "tau_peak": float(max(s.get("tau_peak") or [math.nan])), "tau_rms": mean_of("tau_rms"),
             "chattering": mean_of("chattering"), "saturation_fraction": mean_of("saturation_fraction"),
-            "chattering_max": max([x for x in s.get("chattering") or [] if x is not None] or [math.nan])}
+            "chattering_max": worst_joint(s.get("chattering") or [])}
 
 
 def compare(out: str | Path, *, quick: bool = False, workers: int = 2, backend: str = "threads",
