@@ -473,9 +473,39 @@ def model() -> None:
     """Check robot models (URDF through Pinocchio, MJCF through MuJoCo)."""
 
 
-@main.group()
+@main.group(epilog="\b\nExamples:\n  fosmc export data runs/hardware --format mat\n  fosmc export c hardware --out build/hardware-c")
 def export() -> None:
-    """Take results out of fosmc: `fosmc export data RUN_DIR --format csv|mat|parquet`."""
+    """Take results and controllers out of fosmc: `fosmc export data RUN_DIR --format csv|mat|parquet`,
+    `fosmc export c CONFIG --out DIR`."""
+
+
+@export.command("c", epilog="\b\nExamples:\n  fosmc export c hardware --out build/hardware-c\n  fosmc export c examples/arm6/config.toml --set plant.kind=pinocchio --set plant.model=examples/arm6/arm6.urdf --out build/arm6-c\n  cc -std=c99 -O2 -c build/hardware-c/fosmc_controller.c build/hardware-c/fosmc_params.c\n\n" + EXIT_CODES)
+@click.argument("config_name", metavar="CONFIG")
+@click.option("--out", "out", required=True, type=click.Path(), help="The directory to write (a new one, or an earlier export with --overwrite).")
+@click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="Override a config key; VALUE is a TOML value.")
+@click.option("--overwrite", is_flag=True, help="Replace an earlier export in --out.")
+@click.option("--check", is_flag=True, help="Also compile it with the system C compiler (C99, -Wall -Wextra -Wpedantic -Werror), in double and float.")
+def export_c_cmd(config_name: str, out: str, sets: tuple[str, ...], overwrite: bool, check: bool) -> None:
+    """Write CONFIG's controller (law, estimator, reference, nominal model, actuator box) as a
+    self-contained C99 library in --out: fosmc_controller.h/.c, fosmc_layout.h, fosmc_params.c.
+    Two calls run it: fosmc_init(&s), then fosmc_step(&s, t, q, dq, tau) once per control
+    period (docs/deploy.md)."""
+    from .c_export import export_c
+    from .config import load_config
+
+    done = export_c(load_config(config_name, _overrides(sets)), out, overwrite=overwrite)
+    i = done.info
+    click.echo(f"wrote {done.path}: {i['law']} ({i['discretization']}), {i['joints']} joints, period "
+               f"{i['control_dt']:g} s, estimator {i['estimator']}; state {i['state_bytes']} bytes")
+    if check:
+        import tempfile
+
+        from .c_library import compile_objects
+
+        for real in ("double", "float"):
+            with tempfile.TemporaryDirectory() as tmp:
+                compile_objects(done.path, real=real, out=Path(tmp))
+        click.echo("compiles warning-free with -std=c99 -O2 -Wall -Wextra -Wpedantic -Werror (double and float)")
 
 
 @export.command("data", epilog="\b\nExamples:\n  fosmc export data runs/hardware --format mat\n  fosmc export data runs/hardware --format csv --out hardware.csv\n  fosmc export data studies/beta --format mat --out beta.mat")

@@ -51,6 +51,11 @@ class OutputError(FosmcError, ValueError):
     different run or study, or locked by another process. The message names the option."""
 
 
+class CompilerError(FosmcError, RuntimeError):
+    """The system C compiler is missing or refused an exported controller (the message has its
+    command line and output)."""
+
+
 class DivergenceError(FosmcError, RuntimeError):
     """A simulation left the finite or user-bounded region.
 

@@ -29,6 +29,7 @@ True
 
 from __future__ import annotations
 
+from typing import NamedTuple
 
 import numpy as np
 
@@ -97,6 +98,20 @@ def rt_step(ids, P, L, W, X, R, p_nom, limit, lp, ls, t, q, dq, tau, tau_cmd):
     """rt_measure then rt_control, in one call (a nominal model with a compiled form)."""
     rt_measure(W, X, lp, ls, q, dq)
     rt_control(ids, P, L, W, X, R, p_nom, limit, lp, ls, t, tau, tau_cmd)
+
+
+class PackedController(NamedTuple):
+    """The arrays a RealTimeController runs on (what ``fosmc export c`` prints into C)."""
+
+    P: np.ndarray  # the law's parameters, layout table and initial state (fosmc.controllers.layout)
+    L: np.ndarray
+    S0: np.ndarray
+    ref_kind: int  # the compiled reference's kind and parameters (fosmc.references)
+    R: np.ndarray
+    p_nom: np.ndarray  # the nominal model's compiled-form parameters ([0] for a model evaluated from Python)
+    limit: np.ndarray  # (n,) the torque box, inf where none
+    lp: np.ndarray  # the loop's settings (fosmc.engines.bundles.LoopParam)
+    ls0: np.ndarray  # the loop's state at t = 0 (LOOP_STATE)
 
 
 class RealTimeController:
@@ -184,6 +199,12 @@ class RealTimeController:
             rt_control(self._ids, self._P, self._L, self._W, self._X, self._R, self._p_nom, self._limit, self._lp,
                        self._ls, t, self._tau, self._tau_cmd)
         return self._tau
+
+    def packed(self) -> PackedController:
+        """Copies of the arrays this controller runs on."""
+        return PackedController(self._P.copy(), self._L.copy(), RT_WORK.view(self._W0, "law_state", self.n).copy(),
+                                int(self._ids[Ids.REF_KIND]), self._R.copy(), np.array(self._p_nom), self._limit.copy(), self._lp.copy(),
+                                self._ls0.copy())
 
     @property
     def tau_cmd(self) -> np.ndarray:
