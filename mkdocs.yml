@@ -14,6 +14,7 @@ nav:
   - Reproducing the paper: reproduction.md
   - Your own robot: own-robot.md
   - Running on a real arm: real-arm.md
+  - On the robot (C export): deploy.md
   - Config keys: configs.md
   - Studies: studies.md
   - Result files: results.md

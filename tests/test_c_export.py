@@ -189,3 +189,25 @@ def test_cli(tmp_path):
     assert bad.returncode == 2
     assert bad.stderr.count("\n") == 1 and "controller.fractional_method = 'pi-direct'" in bad.stderr
     assert "-Werror" in STRICT_FLAGS
+
+
+def test_the_c_loop_example_builds_and_runs_in_real_time(tmp_path):
+    """examples/c-loop: `make run` exports the hardware controller, builds the loop warning-free and
+    runs it at 1 kHz against its C arm; it tracks as the simulation does."""
+    import shutil
+
+    if shutil.which("make") is None:
+        pytest.skip("no make")
+    src = EXAMPLES / "c-loop"
+    work = tmp_path / "c-loop"
+    shutil.copytree(src, work, ignore=shutil.ignore_patterns("build", "c-loop"))
+    fosmc = [sys.executable, "-m", "fosmc.cli"]
+    done = subprocess.run(["make", "run", "SECONDS=3", f"FOSMC={' '.join(fosmc)}"], cwd=work, capture_output=True,
+                          text=True)
+    assert done.returncode == 0, done.stdout + done.stderr
+    out = done.stdout
+    assert "fosmc_step: worst" in out and "missed periods" in out
+    line = out.split("max |e| for t >= 1.5 s: ")[1].splitlines()[0]  # "5.18e-05 rad, 0.000122 rad; max |tau| ..."
+    errors = [float(part.split(" rad")[0]) for part in line.split(";")[0].split(", ")]
+    r = run(_config("hardware", **{"sim.t_final": 3.0}))
+    np.testing.assert_allclose(errors, np.abs(r.e1[r.t >= 1.5]).max(axis=0), rtol=5e-3)  # printed to 3 digits

@@ -214,6 +214,7 @@ typedef FOSMC_REAL fosmc_real;
 #define FOSMC_LAW {info['law_code']} /* {info['kernel']} */
 #define FOSMC_REF_KIND {info['reference_code']} /* reference.kind = {info['reference']!r} */
 #define FOSMC_NOMINAL {info['nominal_code']} /* {info['nominal']} */
+#define FOSMC_ESTIMATOR {info['estimator_code']} /* estimator.kind = {info['estimator']!r} (0: none: dq must be given) */
 #define FOSMC_JOINT_NAMES {{{', '.join(json.dumps(j) for j in info['joint_names'])}}}
 #define FOSMC_P_SIZE {sizes['P']}
 #define FOSMC_L_SIZE {sizes['L']}
@@ -243,8 +244,10 @@ int fosmc_step_ref(fosmc_state *s, fosmc_real t, const fosmc_real q[FOSMC_N], co
                    const fosmc_real qd[FOSMC_N], const fosmc_real dqd[FOSMC_N], const fosmc_real ddqd[FOSMC_N],
                    fosmc_real tau[FOSMC_N]);
 size_t fosmc_state_size(void);
-/* what the last step used: the estimate of q and dq, the sliding variable s, the three robust-gain estimates */
+/* what the last step used: the estimate of q and dq, the reference sample q_d, the sliding variable s,
+   the three robust-gain estimates (each FOSMC_N long but xi, 3) */
 const fosmc_real *fosmc_q_hat(const fosmc_state *s);
+const fosmc_real *fosmc_qd(const fosmc_state *s);
 const fosmc_real *fosmc_dq_hat(const fosmc_state *s);
 const fosmc_real *fosmc_sliding(const fosmc_state *s);
 const fosmc_real *fosmc_xi(const fosmc_state *s);
@@ -304,6 +307,7 @@ def prepare(cfg) -> tuple[dict, dict[str, str]]:
         "law_code": code, "discretization": "implicit" if getattr(controller, "implicit", False) else "explicit",
         "joints": n, "joint_names": list(controller.nominal.joint_names), "control_dt": spec.control_dt,
         "delay": spec.sensor.delay, "estimator": KINDS[int(arrays.lp[_loop_param("ESTIMATOR")])],
+        "estimator_code": int(arrays.lp[_loop_param("ESTIMATOR")]),
         "reference": cfg.reference.kind, "reference_code": ref_kind, "nominal_code": nominal_code,
         "nominal": "the paper arm's closed form" if nominal_code == NOMINAL_TWO_LINK else "the kinematic tree",
         "torque_limit": [None if not math.isfinite(v) else float(v) for v in arrays.limit],

@@ -257,3 +257,32 @@ def closed_loop(lib: CLibrary, cfg, t_final: float | None = None) -> dict[str, n
     t = np.arange(steps + 1) * h
     qd = sample(sc.reference, t)[0]
     return {"t": t, "q": qs, "dq": dqs, "qd": qd, "tau": taus}
+
+
+def stack_usage(export_dir: str | os.PathLike, *, real: str = "double", root: str = "fosmc_step") -> dict:
+    """Worst-case stack of ``root`` over its call graph, from the compiler's own accounting
+    (GCC's ``-fcallgraph-info=su``, at the export's flags): the largest sum of frames along any
+    call chain, libm's frames not included (the compiler does not know them). Returns
+    {"bytes": ..., "chain": [function, ...], "frames": {function: bytes}}."""
+    import re
+
+    export_dir = Path(export_dir)
+    with tempfile.TemporaryDirectory() as tmp:
+        compile_objects(export_dir, real=real, flags=(*STRICT_FLAGS, "-fcallgraph-info=su"), out=Path(tmp))
+        text = (Path(tmp) / "fosmc_controller.ci").read_text()
+    frames, calls = {}, {}
+    for title, label in re.findall(r'node: \{ title: "([^"]+)" label: "([^"]*)"', text):
+        m = re.search(r"(\d+) bytes", label)
+        frames[title] = int(m.group(1)) if m else 0
+    for src, dst in re.findall(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"', text):
+        calls.setdefault(src, set()).add(dst)
+
+    def deepest(f: str, seen: tuple = ()) -> tuple[int, list[str]]:
+        below = [deepest(g, seen + (f,)) for g in calls.get(f, ()) if g not in seen]
+        size, chain = max(below, default=(0, []))
+        return frames.get(f, 0) + size, [f, *chain]
+
+    start = next(t for t in frames if t.split(":")[-1] == root)
+    total, chain = deepest(start)
+    short = lambda t: t.split(":")[-1].split(".")[0]  # noqa: E731
+    return {"bytes": total, "chain": [short(c) for c in chain], "frames": {short(t): b for t, b in frames.items() if b}}

@@ -48,9 +48,9 @@ extern const fosmc_real fosmc_params_lp[];
 typedef fosmc_real real;
 
 /* Python's min(a, b) and max(a, b) on floats (the first argument unless the second compares less / greater) */
-static real min2(real a, real b) { return b < a ? b : a; }
-static real max2(real a, real b) { return b > a ? b : a; }
-static real sign0(real x) { return x > FR(0) ? FR(1) : (x < FR(0) ? FR(-1) : FR(0)); }
+static inline real min2(real a, real b) { return b < a ? b : a; }
+static inline real max2(real a, real b) { return b > a ? b : a; }
+static inline real sign0(real x) { return x > FR(0) ? FR(1) : (x < FR(0) ? FR(-1) : FR(0)); }
 
 /* ---- signed powers and switching (signed_power) ----------------------------------------------- */
 
@@ -100,15 +100,24 @@ static long state_cols(const long *L, int i) { return L[state_row(L, i) + 2]; }
    remaining terms follow one by one. The same rounding, so the replayed torques match to the bit where
    the simulated kernels ran this way (any order is as exact: this one makes the proof sharper). */
 #define SUM_LANES 4
-static real lane_sum(const real *lane) { return (lane[0] + lane[2]) + (lane[1] + lane[3]); }
+static inline real lane_sum(const real *lane) { return (lane[0] + lane[2]) + (lane[1] + lane[3]); }
+
+/* one mode j of one channel: its terms of the two sums, and its history advanced to t_n+1 */
+static inline void soe_mode(const real *p, real *s, long K, long j, real fp, real df, real slope, real *ti, real *td)
+{
+    long hi = SOE_STATE_HEADER + j, hd = SOE_STATE_HEADER + K + j;
+    real vi = s[hi], vd = s[hd], wj = p[SOE_HEADER + j], ej = p[SOE_HEADER + K + j], aj = p[SOE_HEADER + 2 * K + j];
+    *ti = wj * vi;
+    *td = wj * vd;
+    s[hi] = ej * vi + aj * fp + p[SOE_HEADER + 3 * K + j] * df;
+    s[hd] = ej * vd + aj * slope;
+}
 
 static void soe_step(const real *p, real *st, long cols, long ch, const real *x, real *oi, real *od)
 {
     real b = p[0], h = p[1];
-    long K = (long)p[2], c, j;
+    long K = (long)p[2], whole = K - K % SUM_LANES, c, j, l;
     real c_i0 = p[3], c_i1 = p[4], c_d0 = p[5], c_k = p[6], d0 = p[7];
-    long w0 = SOE_HEADER, e0 = w0 + K, a0 = w0 + 2 * K, b0 = w0 + 3 * K;
-    long hi0 = SOE_STATE_HEADER, hd0 = SOE_STATE_HEADER + K;
     real n = st[0], k_t;
     if (n == FR(0)) {
         for (c = 0; c < ch; c++) {
@@ -123,28 +132,21 @@ static void soe_step(const real *p, real *st, long cols, long ch, const real *x,
     k_t = c_k * F_POW(n * h, -b);  /* the exact RL start term f0 t_n^-b / Gamma(1 - b) */
     for (c = 0; c < ch; c++) {
         real *s = st + c * cols;
-        real f = x[c], fp = s[1], df = f - fp, slope = df / h, acc_i = FR(0), acc_d = FR(0);
+        real f = x[c], fp = s[1], df = f - fp, slope = df / h, acc_i, acc_d, ti, td;
         real lane_i[SUM_LANES] = {FR(0)}, lane_d[SUM_LANES] = {FR(0)};
-        long whole = K - K % SUM_LANES;
-        for (j = 0; j < K; j++) {  /* read the history at t_n, then advance it to t_n+1 */
-            real vi = s[hi0 + j], vd = s[hd0 + j], wj = p[w0 + j], ej = p[e0 + j], aj = p[a0 + j];
-            if (j == whole) {
-                acc_i = lane_sum(lane_i);
-                acc_d = lane_sum(lane_d);
+        /* one pass over the modes: read the history at t_n, then advance it */
+        for (j = 0; j < whole; j += SUM_LANES)
+            for (l = 0; l < SUM_LANES; l++) {
+                soe_mode(p, s, K, j + l, fp, df, slope, &ti, &td);
+                lane_i[l] += ti;
+                lane_d[l] += td;
             }
-            if (j < whole) {
-                lane_i[j % SUM_LANES] += wj * vi;
-                lane_d[j % SUM_LANES] += wj * vd;
-            } else {
-                acc_i += wj * vi;
-                acc_d += wj * vd;
-            }
-            s[hi0 + j] = ej * vi + aj * fp + p[b0 + j] * df;
-            s[hd0 + j] = ej * vd + aj * slope;
-        }
-        if (whole == K) {
-            acc_i = lane_sum(lane_i);
-            acc_d = lane_sum(lane_d);
+        acc_i = lane_sum(lane_i);
+        acc_d = lane_sum(lane_d);
+        for (j = whole; j < K; j++) {
+            soe_mode(p, s, K, j, fp, df, slope, &ti, &td);
+            acc_i += ti;
+            acc_d += td;
         }
         oi[c] = c_i0 * f - c_i1 * df + acc_i;
         od[c] = s[2] * k_t + c_d0 * df + acc_d;
@@ -1185,7 +1187,7 @@ static void two_link_mass_bias(const real *p, const real *q, const real *dq, rea
 
 #define SET3(a, o, x, y, z) ((a)[(o)] = (x), (a)[(o) + 1] = (y), (a)[(o) + 2] = (z))
 /* r = a x b, on 3-arrays */
-static void cross(const real *a, const real *b, real *r)
+static inline void cross(const real *a, const real *b, real *r)
 {
     real x = a[1] * b[2] - a[2] * b[1], y = a[2] * b[0] - a[0] * b[2], z = a[0] * b[1] - a[1] * b[0];
     r[0] = x;
@@ -1193,7 +1195,7 @@ static void cross(const real *a, const real *b, real *r)
     r[2] = z;
 }
 /* r = A x and A^T x, A row-major 3x3 */
-static void mat(const real *A, const real *x, real *r)
+static inline void mat(const real *A, const real *x, real *r)
 {
     real a = A[0] * x[0] + A[1] * x[1] + A[2] * x[2], b = A[3] * x[0] + A[4] * x[1] + A[5] * x[2];
     real c = A[6] * x[0] + A[7] * x[1] + A[8] * x[2];
@@ -1201,7 +1203,7 @@ static void mat(const real *A, const real *x, real *r)
     r[1] = b;
     r[2] = c;
 }
-static void mat_t(const real *A, const real *x, real *r)
+static inline void mat_t(const real *A, const real *x, real *r)
 {
     real a = A[0] * x[0] + A[3] * x[1] + A[6] * x[2], b = A[1] * x[0] + A[4] * x[1] + A[7] * x[2];
     real c = A[2] * x[0] + A[5] * x[1] + A[8] * x[2];
@@ -1209,7 +1211,7 @@ static void mat_t(const real *A, const real *x, real *r)
     r[1] = b;
     r[2] = c;
 }
-static void add3(const real *a, const real *b, real *r)
+static inline void add3(const real *a, const real *b, real *r)
 {
     r[0] = a[0] + b[0];
     r[1] = a[1] + b[1];
@@ -1217,7 +1219,7 @@ static void add3(const real *a, const real *b, real *r)
 }
 
 /* a force (moment n about the origin, f) on the body of w, in its parent's joint frame (_force_to_parent) */
-static void force_to_parent(const real *wb, real *n, real *f)
+static inline void force_to_parent(const real *wb, real *n, real *f)
 {
     real t[3];
     mat(wb + TW_E, f, f);
@@ -1633,5 +1635,6 @@ int fosmc_step_ref(fosmc_state *s, fosmc_real t, const fosmc_real q[FOSMC_N], co
 
 const fosmc_real *fosmc_q_hat(const fosmc_state *s) { return s->X + IO_Q; }
 const fosmc_real *fosmc_dq_hat(const fosmc_state *s) { return s->X + IO_DQ; }
+const fosmc_real *fosmc_qd(const fosmc_state *s) { return s->X + IO_QD; }
 const fosmc_real *fosmc_sliding(const fosmc_state *s) { return s->X + IO_S; }
 const fosmc_real *fosmc_xi(const fosmc_state *s) { return s->X + IO_XI; }
