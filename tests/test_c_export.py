@@ -26,7 +26,7 @@ LAWS = [("afoifxtsm", "explicit"), ("afoifxtsm", "implicit"), ("foifxtsm", "expl
         ("asmc", None), ("sta", "explicit"), ("sta", "implicit"), ("asta", "explicit"), ("asta", "implicit")]
 ARM6 = str(EXAMPLES / "arm6" / "config.toml")
 ARM6_URDF = {"plant.kind": "pinocchio", "plant.model": str(EXAMPLES / "arm6" / "arm6.urdf")}
-CONFIGS = {"paper": ("paper", {}), "hardware": ("hardware", {}), "arm6": (ARM6, ARM6_URDF)}
+CONFIGS = {"paper": ("paper", {}), "hardware": ("hardware", {}), "arm6": (ARM6, ARM6_URDF), "arm6-mjcf": (ARM6, {})}
 TOLERANCE = 1e-9  # relative to the run's largest |tau| per joint
 
 
@@ -74,7 +74,7 @@ def _replay_error(cfg, tmp_path):
     return float((np.abs(tau - ref) / np.abs(ref).max(axis=0)).max()), tau_cmd, r
 
 
-@pytest.mark.parametrize("name", ["paper", "hardware", "arm6"])
+@pytest.mark.parametrize("name", ["paper", "hardware", "arm6", "arm6-mjcf"])
 @pytest.mark.parametrize("real", ["double", "float"])
 def test_exports_compile_warning_free(name, real, tmp_path):
     out = tmp_path / "c"
@@ -96,6 +96,42 @@ def test_replayed_inputs_give_the_runs_torques(name, kind, discretization, tmp_p
 def test_replayed_inputs_give_the_runs_torques_on_a_six_joint_urdf_arm(kind, discretization, tmp_path):
     err, _, r = _replay_error(_config("arm6", kind, discretization), tmp_path)
     assert r.tau.shape == (50001, 6)  # the whole run
+    assert err <= TOLERANCE
+
+
+FEATURES = {  # what a config can switch on, each replayed over a short run
+    "gl": ("paper", {"controller.fractional_method": "gl"}),
+    "gl-implicit": ("paper", {"controller.fractional_method": "gl", "controller.discretization": "implicit"}),
+    "oustaloup": ("paper", {"controller.fractional_method": "oustaloup"}),
+    "oustaloup-implicit": ("paper", {"controller.fractional_method": "oustaloup", "controller.discretization": "implicit"}),
+    "aftfosmc-gl-implicit": ("paper", {"controller.kind": "aftfosmc", "controller.fractional_method": "gl",
+                                       "controller.discretization": "implicit"}),
+    "caputo": ("paper", {"controller.caputo": True}),
+    "sat": ("paper", {"controller.switching": "sat", "controller.boundary_layer": 0.01}),
+    "tanh": ("paper", {"controller.switching": "tanh", "controller.boundary_layer": 0.01}),
+    "rate-limit": ("paper", {"actuator.torque_limit": 500.0, "actuator.rate_limit": 2e6}),
+    "constant": ("paper", {"reference.kind": "constant", "reference.value": [1.0, 1.5]}),
+    "sinusoid": ("paper", {"reference.kind": "sinusoid", "reference.offset": [0.5, 1.5],
+                           "reference.amplitude": [0.2, 0.3], "reference.frequency": [2.0, 3.0],
+                           "reference.phase": [0.0, 1.0]}),
+    "quintic": ("paper", {"reference.kind": "quintic", "reference.start": [0.5, 2.0], "reference.goal": [1.0, 1.0],
+                          "reference.t0": 0.1, "reference.duration": 0.3}),
+    "waypoints": ("paper", {"reference.kind": "waypoints", "reference.times": [0.0, 0.2, 0.5],
+                            "reference.positions": [[0.5, 2.0], [0.8, 1.5], [1.0, 1.0]]}),
+    "difference": ("hardware", {"estimator": {"kind": "difference", "cutoff": 50.0}}),
+    "kalman": ("hardware", {"estimator": {"kind": "kalman", "accel_noise": 0.3}}),
+    "eso-no-prediction": ("hardware", {"estimator.predict_delay": False}),
+    "levant": ("hardware", {"estimator": {"kind": "levant", "lipschitz": 50.0}}),
+    "clip-kick-no-governor": ("hardware", {"controller.box_projection": "clip", "controller.startup": "kick",
+                                           "controller.governor_acceleration": 0.0, "controller.adapt_leakage": 0.5}),
+    "delay-2-measured-dq": ("hardware", {"sensor.delay": 2, "sensor.velocity": "measured", "estimator": {}}),
+}
+
+
+@pytest.mark.parametrize("feature", FEATURES)
+def test_every_option_replays_to_the_runs_torques(feature, tmp_path):
+    name, over = FEATURES[feature]
+    err, _, _ = _replay_error(_config(name, **{"sim.t_final": 0.6, **over}), tmp_path)
     assert err <= TOLERANCE
 
 
