@@ -1,5 +1,5 @@
 # Two entry points for a fresh machine with only Python >= 3.11:
-#   make reproduce   -> creates .venv if missing, installs fosmc, runs the paper reproduction
+#   make reproduce   -> creates .venv if missing, installs fosmc, compiles its kernels (fosmc warmup), runs the paper reproduction
 #   make test        -> creates .venv if missing, installs fosmc[test,all] (every extra), runs the whole
 #                       test suite (FOSMC_REQUIRE_EXTRAS=1: the Pinocchio/MuJoCo checks may not skip)
 #   make docs        -> the documentation site (Markdown pages + API reference) into build/site
@@ -24,9 +24,11 @@ install-docs: $(BIN)/python
 	$(BIN)/python -m pip install -e '.[docs]'
 
 reproduce: install
+	$(BIN)/fosmc warmup
 	$(BIN)/fosmc reproduce --out $(OUT)
 
 test: install-test
+	$(BIN)/fosmc warmup --all
 	FOSMC_REQUIRE_EXTRAS=1 $(BIN)/python -m pytest
 
 test-fast: install-test

@@ -16,6 +16,7 @@ nav:
   - Running on a real arm: real-arm.md
   - On the robot (C export): deploy.md
   - Config keys: configs.md
+  - References: references.md
   - Studies: studies.md
   - Result files: results.md
   - Performance: performance.md

@@ -119,3 +119,88 @@ def test_bad_waypoints_and_joint_counts_are_named(tmp_path):
                                              "reference.positions": [[0, 0, 0], [1, 1, 1]]}))
     with pytest.raises(ConfigError, match="no such file"):
         build_scenario(load_config("paper", {"reference.kind": "file", "reference.path": str(tmp_path / "nope.csv")}))
+
+
+LIMITS = {"max_velocity": [1.0, 1.5], "max_acceleration": [4.0, 3.0], "max_jerk": [40.0, 25.0]}
+
+
+@pytest.mark.parametrize("given", [("max_velocity",), ("max_velocity", "max_acceleration"),
+                                   ("max_velocity", "max_acceleration", "max_jerk"), ("max_jerk",)])
+def test_waypoints_timed_by_limits_stay_within_them_and_pass_through_every_point(given):
+    """Without times, six waypoints are timed by the limits: on the compiled samples the rate,
+    acceleration and jerk stay within them, one is met (the one time scale is as fast as they
+    allow), and the profile passes through every waypoint."""
+    limits = {k: LIMITS[k] for k in given}
+    ref = waypoint_reference(None, POSITIONS, **limits)
+    times = ref.marks[0]
+    assert times[0] == 0.0 and np.all(np.diff(times) > 0)
+    np.testing.assert_allclose(sample(ref, times)[0], POSITIONS, atol=1e-9, rtol=0)
+    t = np.linspace(0.0, times[-1], 400_001)
+    _, dq, ddq = sample(ref, t)
+    jerk = np.diff(ddq, axis=0) / np.diff(t)[:, None]
+    peaks = {"max_velocity": np.abs(dq).max(axis=0), "max_acceleration": np.abs(ddq).max(axis=0),
+             "max_jerk": np.abs(jerk).max(axis=0)}
+    ratios = [peaks[k] / np.array(v) for k, v in limits.items()]
+    assert max(r.max() for r in ratios) <= 1.0 + 1e-6  # the jerk by differences of the samples
+    assert max(r.max() for r in ratios) >= 0.999  # the binding limit is reached
+
+
+def test_waypoints_are_timed_by_the_urdf_velocity_limits_by_default():
+    from extras import EXAMPLES, require
+
+    require("pinocchio")
+    positions = [[0.1, -1.1, 1.4, -0.2, 0.6, 0.1], [0.6, -0.8, 1.0, 0.2, 0.2, 0.5], [0.1, -1.1, 1.4, -0.2, 0.6, 0.1]]
+    cfg = load_config(EXAMPLES / "arm6" / "config.toml", {
+        "plant.kind": "pinocchio", "plant.model": str(EXAMPLES / "arm6" / "arm6.urdf"), "reference.kind": "waypoints",
+        "reference.positions": positions, "sim.t_final": 0.5})
+    ref = build_scenario(cfg).reference
+    dq = sample(ref, np.linspace(0.0, ref.marks[0][-1], 100_001))[1]
+    np.testing.assert_allclose(np.abs(dq).max(), 20.0, rtol=1e-6)  # the URDF's 20 rad/s, met by the widest move
+
+
+def test_waypoints_track_as_the_quintic_reference_does():
+    """The paper arm through the waypoints tracks with the accuracy of the quintic reference over
+    the same moves at the same peak rate (max |e| after 0.5 s, both from the first waypoint)."""
+    base = {"initial.q0": POSITIONS[0], "sim.t_final": 4.0}
+    r = run(load_config("paper", {**base, "reference.kind": "waypoints", "reference.positions": POSITIONS,
+                                  "reference.max_velocity": 1.0}))
+    peak = np.abs(r.dqd).max(axis=0)
+    d = np.abs(np.subtract(POSITIONS[2], POSITIONS[0]))
+    quintic = run(load_config("paper", {**base, "reference.kind": "quintic", "reference.start": POSITIONS[0],
+                                        "reference.goal": POSITIONS[2], "reference.duration": float(15 / 8 * d.max() / peak.max())}))
+    late = r.t >= 0.5
+    e_wp, e_q = np.abs(r.e1[late]).max(), np.abs(quintic.e1[late]).max()
+    assert e_wp <= 2.0 * e_q, (e_wp, e_q)
+    assert r.info.reference_marks["q"] == POSITIONS
+
+
+def test_waypoint_and_limit_mistakes_are_named():
+    with pytest.raises(ConfigError, match="reference.times is missing"):
+        build_scenario(load_config("paper", {"reference.kind": "waypoints", "reference.positions": POSITIONS}))
+    with pytest.raises(ConfigError, match="rows 1 and 2 are the same waypoint"):
+        waypoint_reference(None, [[0, 0], [1, 1], [1, 1]], max_velocity=1.0)
+    with pytest.raises(ConfigError, match=r"reference.max_velocity = \[1.0, 2.0, 3.0\]: one value or 2 values"):
+        waypoint_reference(None, POSITIONS, max_velocity=[1.0, 2.0, 3.0])
+    with pytest.raises(ConfigError, match="reference.max_jerk = -1.0"):
+        waypoint_reference(None, POSITIONS, max_jerk=-1.0)
+    with pytest.raises(ConfigError, match="reference.positions is required"):
+        build_scenario(load_config("paper", {"reference.kind": "waypoints", "reference.times": [0.0, 1.0]}))
+
+
+def test_a_reference_outside_the_models_limits_is_a_warning_naming_the_waypoint():
+    from extras import EXAMPLES, require
+
+    from fosmc.errors import ConfigWarning
+
+    require("pinocchio")
+    over = {"plant.kind": "pinocchio", "plant.model": str(EXAMPLES / "arm6" / "arm6.urdf"), "sim.t_final": 2.0,
+            "reference.kind": "waypoints", "reference.times": [0.0, 0.5, 1.0],
+            "reference.positions": [[0.1, -1.1, 1.4, -0.2, 0.6, 0.1], [7.0, -1.1, 1.4, -0.2, 0.6, 0.1],
+                                    [0.1, -1.1, 1.4, -0.2, 0.6, 0.1]]}
+    with pytest.warns(ConfigWarning) as caught:
+        sc = build_scenario(load_config(EXAMPLES / "arm6" / "config.toml", over))
+    texts = [str(w.message) for w in caught]
+    assert any("joint 'joint1' leaves its position limits [-6.283, 6.283]" in m and "row 1 of reference.positions" in m
+               for m in texts), texts
+    assert any("joint 'joint1' leaves its velocity limit 20" in m for m in texts), texts
+    assert sc.notes == tuple(m for m in texts if m.startswith("reference:"))

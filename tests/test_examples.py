@@ -122,3 +122,36 @@ def test_the_config_in_the_own_robot_guide_runs(tmp_path):
     (tmp_path / "config.toml").write_text(block)
     result = run(load_config(tmp_path / "config.toml", {"sim.t_final": 0.2}))
     assert result.q.shape == (2001, 3) and result.info.status == "ok"
+
+
+def test_the_pick_and_place_example_end_to_end(tmp_path):
+    """examples/pick-and-place: the committed CSV is what make_trajectory.py writes; the config runs
+    the 6-DOF arm on it; the run exported as .mat loads back with scipy in plot_mat.py, equal to
+    result.npz, and plots."""
+    require("pinocchio")
+    folder = EXAMPLES / "pick-and-place"
+
+    def module(name):
+        spec = importlib.util.spec_from_file_location(name, folder / f"{name}.py")
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+        return mod
+
+    gen = module("make_trajectory")
+    assert gen.write(tmp_path / "again.csv").read_text() == (folder / "pick_place.csv").read_text()
+    t, q, dq = gen.trajectory()
+    assert np.all(np.abs(dq) <= np.array(gen.MAX_VELOCITY) * (1 + 1e-6))  # within the limits it was timed by
+    out = tmp_path / "run"
+    res = CliRunner().invoke(main, ["run", str(folder / "config.toml"), "--set", "sim.t_final=1.5", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    r = Result.load(out)
+    np.testing.assert_allclose(r.qd[r.t <= t[-1]][::100], q[: int(1.5 * 100) + 1], atol=1e-9)  # the recording, at its samples
+    assert np.abs(r.e1).max() < 1e-2
+    res = CliRunner().invoke(main, ["export", "data", str(out), "--format", "mat", "--out", str(tmp_path / "pp.mat")])
+    assert res.exit_code == 0, res.output
+    plot = module("plot_mat")
+    back = plot.load(tmp_path / "pp.mat")
+    np.testing.assert_array_equal(back["q"], r.q)
+    np.testing.assert_array_equal(back["tau"], r.tau)
+    assert back["joint_names"] == list(r.info.joint_names)
+    assert plot.plot(back, tmp_path / "pp.png").stat().st_size > 20_000

@@ -116,10 +116,62 @@ def run_spec(cfg: Config, true_model=None) -> RunSpec:
                    estimator=cfg.estimator_spec())
 
 
-def reference_of(cfg: Config, n: int | None = None):
-    """The reference of ``cfg`` (``n`` joints; default: the number of initial angles)."""
+def reference_of(cfg: Config, n: int | None = None, model=None):
+    """The reference of ``cfg`` (``n`` joints; default: the number of initial angles). Waypoints
+    without times and without ``reference.max_velocity`` are timed by ``model``'s velocity limits
+    (the URDF's), where it has them."""
     r = cfg.reference
-    return make_reference(r.kind, len(cfg.initial.q0) if n is None else n, **r.model_dump(exclude={"kind"}))
+    params = r.model_dump(exclude={"kind"})
+    if r.kind == "waypoints" and r.times is None and r.max_velocity is None and model is not None:
+        limits = getattr(model, "velocity_limits", None)
+        if limits is not None:
+            v = np.asarray(limits(), dtype=float)
+            params["max_velocity"] = np.where(np.isfinite(v) & (v > 0), v, np.inf).tolist()
+    return make_reference(r.kind, len(cfg.initial.q0) if n is None else n, **params)
+
+
+def reference_warnings(reference, model, spec: RunSpec) -> list[str]:
+    """Where the reference leaves the model's position or velocity limits (the URDF's/MJCF's), on
+    the control grid: one message per joint, naming the first time, the waypoint or file sample
+    nearest to it, and the limit."""
+    from .references import sample
+
+    lower_upper = getattr(model, "position_limits", None)
+    velocity = getattr(model, "velocity_limits", None)
+    if lower_upper is None and velocity is None or not hasattr(reference, "packed"):
+        return []
+    n = model.n
+    lo, hi = lower_upper() if lower_upper is not None else (np.full(n, -np.inf), np.full(n, np.inf))
+    vmax = np.asarray(velocity(), dtype=float) if velocity is not None else np.full(n, np.inf)
+    samples = int(round(spec.t_final / spec.control_dt)) + 1  # the control grid, at most 100,001 points of it
+    t = np.linspace(0.0, spec.t_final, min(samples, 100_001))
+    qd, dqd, _ = sample(reference, t)
+    names = getattr(model, "joint_names", tuple(f"joint{i + 1}" for i in range(n)))
+    out = []
+    for i in range(n):
+        for what, bad, value, limit in (
+                ("position limits", (qd[:, i] < lo[i] - 1e-9) | (qd[:, i] > hi[i] + 1e-9), qd[:, i],
+                 f"[{lo[i]:.4g}, {hi[i]:.4g}]"),
+                ("velocity limit", np.abs(dqd[:, i]) > vmax[i] * (1 + 1e-9) if vmax[i] > 0 else np.zeros(t.size, bool),
+                 dqd[:, i], f"{vmax[i]:.4g}")):
+            k = np.flatnonzero(bad)
+            if k.size:
+                out.append(f"reference: joint {names[i]!r} leaves its {what} {limit} at t = {t[k[0]]:.4g} s "
+                           f"(value {value[k[0]]:.4g}; {_nearest_point(reference, t[k[0]])}), "
+                           f"in {k.size} of {t.size} samples")
+    return out
+
+
+def _nearest_point(reference, t: float) -> str:
+    marks = getattr(reference, "marks", None)
+    if marks is not None:
+        j = int(np.argmin(np.abs(marks[0] - t)))
+        return f"nearest waypoint: row {j} of reference.positions, t = {marks[0][j]:.4g} s"
+    breaks = getattr(reference, "breaks", None)
+    if breaks is not None:
+        j = int(np.argmin(np.abs(breaks - t)))
+        return f"nearest sample of the file: row {j + 1} after the header, t = {breaks[j]:.4g} s"
+    return "reference.kind's formula"
 
 
 def build_scenario(cfg: Config) -> Scenario:
@@ -134,7 +186,11 @@ def build_scenario(cfg: Config) -> Scenario:
     disturbance = make_disturbance(d.kind, n, **d.model_dump(exclude={"kind", "hold"}))
     if hasattr(plant, "check_torque_box"):  # a plant that would clamp the torque itself (MuJoCo)
         plant.check_torque_box(spec.actuator.limits(n))
-    return Scenario(plant, controller, reference_of(cfg, n), disturbance, spec, cfg)
+    reference = reference_of(cfg, n, nominal)
+    notes = reference_warnings(reference, nominal, spec)
+    for note in notes:
+        warnings.warn(note, ConfigWarning, stacklevel=2)
+    return Scenario(plant, controller, reference, disturbance, spec, cfg, notes=tuple(notes))
 
 
 def check_config(cfg: Config) -> Scenario:

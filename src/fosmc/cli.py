@@ -53,6 +53,20 @@ class _ErrorBoundary(click.Group):
             sys.exit(3)
 
 
+def _announcing(command: Callable) -> Callable:
+    """Run the command with the first kernel compile announced on stderr (fosmc.warmup)."""
+    import functools
+
+    @functools.wraps(command)
+    def wrapper(*args, **kwargs):
+        from .warmup import announce_compiles
+
+        with announce_compiles():
+            return command(*args, **kwargs)
+
+    return wrapper
+
+
 def _overrides(items: tuple[str, ...]) -> dict:
     from .config import parse_override
 
@@ -142,15 +156,18 @@ def _run_and_write(cfg, out: Path, plots: bool, worker, animation: bool = False)
     from .outputs import write_run
     from .simulate import simulate
 
+    from .warmup import announce_compiles
+
     t0 = time.perf_counter()
-    scenario = build_scenario(cfg)  # every check before the first step, before the progress bar
-    with click.progressbar(length=100, label=f"simulating {cfg.name}", file=sys.stderr) as bar:
-        try:
-            result = simulate(scenario, progress=_percent(bar))
-        except DivergenceError as e:
-            with staged(out) as tmp:
-                write_run(e.result, cfg, tmp, with_plots=False)
-            _fail(f"{e}\npartial result saved in {out}", 1)
+    with announce_compiles():  # (numba is imported here, after the plot worker was forked)
+        scenario = build_scenario(cfg)  # every check before the first step, before the progress bar
+        with click.progressbar(length=100, label=f"simulating {cfg.name}", file=sys.stderr) as bar:
+            try:
+                result = simulate(scenario, progress=_percent(bar))
+            except DivergenceError as e:
+                with staged(out) as tmp:
+                    write_run(e.result, cfg, tmp, with_plots=False)
+                _fail(f"{e}\npartial result saved in {out}", 1)
     with staged(out) as tmp:
         # without a forked worker (no fork, or other threads running: after a Dask client in this
         # process, say) the plots are drawn here
@@ -173,6 +190,7 @@ def _run_and_write(cfg, out: Path, plots: bool, worker, animation: bool = False)
 @click.option("--t-final", type=float, default=None, help="Shorten every run (quick look only; Table 3 needs 10 s).")
 @click.option("--studies", is_flag=True, help="Also test the paper's claims (fosmc claims) into OUT/claims/ and rank "
               "the laws (fosmc compare --quick) into OUT/compare/.")
+@_announcing
 def reproduce(out: str, t_final: float | None, studies: bool) -> None:
     """Reproduce Section 5: Table 3, Figures 3-8, sensitivity runs and report.md; with --studies
     also the claim studies (OUT/claims/report.md) and the quick leaderboard of every law
@@ -217,6 +235,7 @@ def config() -> None:
 @config.command("show", epilog="\b\nExample:\n  fosmc config show paper --set sim.dt=5e-5")
 @click.argument("name")
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="Override a key before printing.")
+@_announcing
 def config_show(name: str, sets: tuple[str, ...]) -> None:
     """Print the validated config NAME (built-in name or TOML path) as TOML. It is checked
     exactly as ``fosmc run`` checks it (model files, gains, initial state) without running it."""
@@ -249,6 +268,7 @@ def config_list() -> None:
 @click.option("--rebuild", is_flag=True,
               help="The table cannot be read: move it aside, keep the rows that can be recovered, run the rest.")
 @click.option("--yes", is_flag=True, help="Start a study of a million runs or more (it is refused without this).")
+@_announcing
 def sweep(study: str, out: str, sets: tuple[str, ...], workers: int | None, signals: bool, scheduler: str | None,
           rebuild: bool, yes: bool) -> None:
     """Run STUDY (a study TOML, or a built-in: beta, chattering, fixed_time, robustness, step_map)
@@ -300,6 +320,7 @@ def sweep(study: str, out: str, sets: tuple[str, ...], workers: int | None, sign
 @click.option("--quick", is_flag=True, help="Few points and short horizons (a look, not a verdict).")
 @click.option("--workers", type=click.IntRange(min=1), default=None, help="Worker processes, >= 1 (default: every core).")
 @click.option("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler address or 'local-cluster'.")
+@_announcing
 def claims(names: tuple[str, ...], out: str, quick: bool, workers: int | None, scheduler: str | None) -> None:
     """Test the paper's claims: NAMES among fixed_time, beta, chattering, step_map, robustness,
     hardware (default: all). Writes OUT/<name>/results.parquet + a figure each (hardware: seven
@@ -349,6 +370,7 @@ def animate(run_dir: str, out: str, fps: float, every: int | None) -> None:
 @click.option("--effort-budget", type=float, default=1000.0, show_default=True, metavar="N_M_PER_S",
               help="On hardware: the chattering index (N m/s, worst joint) a tuned law may reach; trials over it are "
                    "infeasible, and the real-loop scenarios rank the laws within it.")
+@_announcing
 def compare(out: str, quick: bool, workers: int, scheduler: str | None, effort_budget: float) -> None:
     """Tune every law with the same budget (trials, draws, objective, seeds, torque limit), on
     the ideal loop and on hardware, and rank them on one scenario matrix: the paper's ideal
@@ -404,6 +426,7 @@ def compare(out: str, quick: bool, workers: int, scheduler: str | None, effort_b
 @click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True,
               help="Threads: trials at once, or with --draws the draws of a trial at once.")
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="Override a key of CONFIG first.")
+@_announcing
 def tune(config: str, out: str, trials: int, params: tuple[str, ...], ranges: tuple[str, ...], effort: float,
          chattering: float, effort_budget: float | None, draws: int, aggregate: str, cvar_alpha: float, max_diverged: float, seed: int,
          workers: int, sets: tuple[str, ...]) -> None:
@@ -468,6 +491,28 @@ def _numbers(items: tuple[str, ...], name: str) -> list[float]:
     return out
 
 
+@main.command(epilog="\b\nExamples:\n  fosmc warmup\n  fosmc warmup --all")
+@click.option("--all", "all_laws", is_flag=True, help="Every built-in law (explicit and implicit), the Python-driven engine and RealTimeController, not only the paper and hardware runs.")
+def warmup(all_laws: bool) -> None:
+    """Compile the kernels a run needs, once per machine and install (about a minute on 2 cores
+    from an empty cache; seconds once they are cached): `make reproduce` and `make test` do it
+    first."""
+    from .warmup import tasks, warmup as do_warmup
+
+    total = len(tasks(all_laws))
+    t0 = time.perf_counter()
+    with click.progressbar(length=total, label="compiling fosmc's kernels", file=sys.stderr,
+                           item_show_func=lambda label: label) as bar:
+        def progress(task, i, n):
+            bar.update(1 if i else 0, task.label)
+
+        done = do_warmup(all_laws, progress=progress)
+        bar.update(1)
+    slowest = max(done, key=lambda d: d[1])
+    click.echo(f"{len(done)} kernel sets ready in {time.perf_counter() - t0:.1f} s (slowest: {slowest[0]}, "
+               f"{slowest[1]:.1f} s)")
+
+
 @main.group(epilog="\b\nExamples:\n  fosmc model inspect examples/arm6/arm6.urdf\n  fosmc model inspect examples/arm6/arm6.xml --q 0,0.5,1,0,0,0 --json")
 def model() -> None:
     """Check robot models (URDF through Pinocchio, MJCF through MuJoCo)."""
@@ -485,6 +530,7 @@ def export() -> None:
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="Override a config key; VALUE is a TOML value.")
 @click.option("--overwrite", is_flag=True, help="Replace an earlier export in --out.")
 @click.option("--check", is_flag=True, help="Also compile it with the system C compiler (C99, -Wall -Wextra -Wpedantic -Werror), in double and float.")
+@_announcing
 def export_c_cmd(config_name: str, out: str, sets: tuple[str, ...], overwrite: bool, check: bool) -> None:
     """Write CONFIG's controller (law, estimator, reference, nominal model, actuator box) as a
     self-contained C99 library in --out: fosmc_controller.h/.c, fosmc_layout.h, fosmc_params.c.

@@ -254,6 +254,12 @@ class ReferenceConfig(_Strict):
     kind: Literal["paper", "constant", "sinusoid", "quintic", "waypoints", "file"] = "paper"
     times: list[Num] | None = Field(None, description="waypoints: their times (s), increasing")
     positions: list[list[Num]] | None = Field(None, description="waypoints: one row of joint positions per time")
+    max_velocity: Num | list[Num] | None = Field(None, description="waypoints without times: the velocity limit "
+                                                 "(one value or one per joint; default: the model's)")
+    max_acceleration: Num | list[Num] | None = Field(None, description="waypoints without times: the acceleration "
+                                                     "limit (one value or one per joint)")
+    max_jerk: Num | list[Num] | None = Field(None, description="waypoints without times: the jerk limit (one value "
+                                             "or one per joint)")
     path: Str | None = Field(None, description="file: a CSV (t, q1..qn[, dq1..dqn[, ddq1..ddqn]]) or a result.npz, "
                              "relative to the config file")
     value: list[Num] | None = None

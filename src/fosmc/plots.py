@@ -134,9 +134,14 @@ def fig4_positions(results: Mapping[str, Result], t_max: float | None = None) ->
     axes = axes.ravel()
     for ax in axes[n:]:
         ax.set_axis_off()
+    marks = first.info.reference_marks
     for j in range(n):
         w = _window(first, t_max)
         axes[j].plot(first.t[w], first.qd[w, j], "k--", lw=1.2, label="reference")
+        if marks:
+            tm, qm = np.asarray(marks["t"]), np.asarray(marks["q"])
+            keep = tm <= (first.t[w][-1] if first.t[w].size else np.inf)
+            axes[j].plot(tm[keep], qm[keep, j], "ko", ms=4, mfc="white", label="waypoints", zorder=5)
         for c, (label, r) in enumerate(results.items()):
             w = _window(r, t_max)
             axes[j].plot(*envelope(r.t[w], r.q[w, j]), color=COLORS[c % len(COLORS)], lw=1.0, label=label)

@@ -137,6 +137,7 @@ class SplineReference:
 
     breaks: np.ndarray
     coefs: np.ndarray
+    marks: tuple[np.ndarray, np.ndarray] | None = None  # (times, positions) of waypoints it passes through (plots)
 
     @classmethod
     def from_ppoly(cls, pp) -> "SplineReference":
@@ -166,18 +167,91 @@ class SplineReference:
         return p, dp * inside, 2.0 * ddp * inside
 
 
-def waypoint_reference(times, positions) -> SplineReference:
-    """Through every waypoint at its time, a quintic spline (continuous jerk) starting and ending
-    at rest (zero rate and acceleration)."""
+def _quintic_pieces(t: np.ndarray, q: np.ndarray) -> list:
+    """Per joint, the quintic spline (scipy PPoly, continuous jerk) through q at t, from rest to rest."""
     from scipy.interpolate import PPoly, make_interp_spline
 
-    t, q = _profile_points("reference.times", times, "reference.positions", positions)
     rest = [(1, 0.0), (2, 0.0)]
-    pieces = [PPoly.from_spline(make_interp_spline(t, q[:, i], k=5, bc_type=(rest, rest))) for i in range(q.shape[1])]
+    return [PPoly.from_spline(make_interp_spline(t, q[:, i], k=5, bc_type=(rest, rest))) for i in range(q.shape[1])]
+
+
+def waypoint_reference(times, positions, *, max_velocity=None, max_acceleration=None, max_jerk=None
+                       ) -> SplineReference:
+    """Through every waypoint at its time, a quintic spline (continuous jerk) starting and ending
+    at rest (zero rate and acceleration). Without ``times``, the times are the fastest the limits
+    allow for that spline (:func:`waypoint_times`)."""
+    if times is None:
+        times = waypoint_times(positions, max_velocity, max_acceleration, max_jerk)
+    t, q = _profile_points("reference.times", times, "reference.positions", positions)
+    pieces = _quintic_pieces(t, q)
     x = pieces[0].x
     keep = np.flatnonzero(np.diff(x) > 0)  # the spline's repeated end knots give intervals of length 0
     coefs = np.stack([p.c[:, keep] for p in pieces], axis=2)
-    return SplineReference(np.ascontiguousarray(np.r_[x[keep], x[keep[-1] + 1]]), np.ascontiguousarray(coefs))
+    return SplineReference(np.ascontiguousarray(np.r_[x[keep], x[keep[-1] + 1]]), np.ascontiguousarray(coefs),
+                           marks=(t, q))
+
+
+# a rest-to-rest quintic over a move d in time T peaks at |v| = 15/8 d/T, |a| = 10/sqrt(3) d/T^2, |j| = 60 d/T^3
+_QUINTIC_PEAKS = (15.0 / 8.0, 10.0 / np.sqrt(3.0), 60.0)
+LIMIT_KEYS = ("reference.max_velocity", "reference.max_acceleration", "reference.max_jerk")
+
+
+def limit_vector(name: str, value, n: int) -> np.ndarray:
+    """A limit given as one value or one per joint, as (n,) (inf: none), or a ConfigError naming it."""
+    if value is None:
+        return np.full(n, np.inf)
+    v = np.asarray(value, dtype=float).ravel()
+    if v.size == 1:
+        v = np.full(n, v[0])
+    if v.size != n or not np.all(v > 0):
+        raise ConfigError(f"{name} = {value!r}: one value or {n} values, each > 0 (inf: no limit)")
+    return v
+
+
+def spline_peaks(pieces) -> np.ndarray:
+    """(3, n): the largest magnitude of the first three derivatives of each joint's piecewise
+    polynomial, found at the roots of the next derivative and at the breakpoints (not sampled)."""
+    out = np.zeros((3, len(pieces)))
+    for i, p in enumerate(pieces):
+        for r in range(3):
+            d = p.derivative(r + 1)
+            at = np.r_[p.x, d.derivative().roots(extrapolate=False)]
+            at = at[np.isfinite(at)]
+            out[r, i] = np.abs(d(at)).max()
+    return out
+
+
+def waypoint_times(positions, max_velocity=None, max_acceleration=None, max_jerk=None) -> np.ndarray:
+    """Times for the waypoints: the quintic spline through them, from rest to rest, as fast as the
+    limits (one value or one per joint; None: none) allow under one time scale. Each segment is
+    first timed as a rest-to-rest quintic of its largest move; then every time is scaled by the
+    one factor s that brings the spline's largest |v|/v_max, sqrt(|a|/a_max), cbrt(|j|/j_max) to
+    1. A uniform scale keeps the spline's shape (v, a and j scale by 1/s, 1/s^2, 1/s^3), so the
+    binding limit is met exactly and the others with room."""
+    q = np.asarray(positions, dtype=float)
+    if q.ndim != 2 or q.shape[0] < 2 or not np.all(np.isfinite(q)):
+        raise ConfigError(f"reference.positions needs at least two rows of finite joint positions, got shape {q.shape}")
+    n = q.shape[1]
+    limits = [limit_vector(k, v, n) for k, v in zip(LIMIT_KEYS, (max_velocity, max_acceleration, max_jerk))]
+    if all(np.all(np.isinf(lim)) for lim in limits):
+        raise ConfigError("reference.times is missing: give the waypoints' times, or limits to time them by "
+                          "(reference.max_velocity, max_acceleration, max_jerk; the model has no velocity limits)")
+    d = np.abs(np.diff(q, axis=0))
+    still = np.flatnonzero(d.max(axis=1) == 0.0)
+    if still.size:
+        raise ConfigError(f"reference.positions: rows {still[0]} and {still[0] + 1} are the same waypoint; give "
+                          "reference.times for a pause")
+    seg = np.zeros(d.shape[0])
+    for r, (lim, c) in enumerate(zip(limits, _QUINTIC_PEAKS)):
+        seg = np.maximum(seg, ((c * d / lim) ** (1.0 / (r + 1))).max(axis=1))
+    if not np.all(seg > 0):
+        moving = np.flatnonzero(~(seg > 0))[0]
+        raise ConfigError(f"reference.positions: the joints that move between rows {moving} and {moving + 1} have no "
+                          "limit (reference.max_velocity, max_acceleration, max_jerk)")
+    times = np.r_[0.0, np.cumsum(seg)]
+    peaks = spline_peaks(_quintic_pieces(times, q))
+    scale = max(float(np.max((peaks[r] / lim) ** (1.0 / (r + 1)))) for r, lim in enumerate(limits))
+    return times * scale * (1.0 + 1e-9)  # the margin: the peaks are exact to rounding
 
 
 def _profile_points(tname: str, times, qname: str, positions) -> tuple[np.ndarray, np.ndarray]:
@@ -385,7 +459,10 @@ def make_reference(kind: str, n: int, **params) -> object:
             float(params["duration"]),
         )
     elif kind == "waypoints":
-        ref = waypoint_reference(params.get("times"), params.get("positions"))
+        if params.get("positions") is None:
+            raise ConfigError("reference.positions is required for reference.kind = 'waypoints'")
+        ref = waypoint_reference(params.get("times"), params["positions"], max_velocity=params.get("max_velocity"),
+                                 max_acceleration=params.get("max_acceleration"), max_jerk=params.get("max_jerk"))
     elif kind == "file":
         if not params.get("path"):
             raise ConfigError("reference.path is required for reference.kind = 'file'")

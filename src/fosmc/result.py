@@ -62,6 +62,8 @@ class RunInfo:
     config: dict[str, Any] | None = field(default=None, repr=False)
     versions: dict[str, str] = field(default_factory=dict, repr=False)
     warnings: tuple[str, ...] = ()
+    # the waypoints the reference passes through ({"t": [...], "q": [[...], ...]}), for the plots
+    reference_marks: dict[str, list] | None = field(default=None, repr=False)
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)

@@ -220,6 +220,7 @@ class Scenario:
     disturbance: Any
     spec: RunSpec
     config: Any = field(default=None, repr=False)
+    notes: tuple[str, ...] = ()  # warnings issued while it was built (the reference outside the model's limits)
 
     @property
     def true_model(self) -> Any:

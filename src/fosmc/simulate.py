@@ -140,6 +140,7 @@ def simulate(scenario: Scenario, *, engine: str = "auto", progress: Callable[[fl
     if message := ctrl.step_size_check(control_dt):
         warnings.warn(message, StepSizeWarning, stacklevel=2)
         notes.append(message)
+    notes = [*getattr(sc, "notes", ()), *notes]
     if sc.config is not None:
         notes = [*sc.config.warnings, *notes]
 
@@ -152,6 +153,7 @@ def simulate(scenario: Scenario, *, engine: str = "auto", progress: Callable[[fl
         seed=None if cfg is None else cfg.seed, t1_bound=ctrl.t1_bound(),
         joint_names=_joint_names(sc),
         config=None if cfg is None else cfg.to_dict(), versions=versions(), warnings=tuple(notes),
+        reference_marks=_marks(sc.reference),
     )
     if thinned:
         return _run_thinned(sc, N, n, q0, dq0, hold_code, progress, info)
@@ -332,6 +334,11 @@ def disturbance_samples(disturbance, N: int, plant_dt: float) -> np.ndarray:
             while sum(a.nbytes for a in _SAMPLES.values()) > _SAMPLES_BYTES:
                 _SAMPLES.popitem(last=False)
     return td
+
+
+def _marks(reference) -> dict[str, list] | None:
+    marks = getattr(reference, "marks", None)
+    return None if marks is None else {"t": np.asarray(marks[0]).tolist(), "q": np.asarray(marks[1]).tolist()}
 
 
 def _joint_names(sc: Scenario) -> tuple[str, ...]:
