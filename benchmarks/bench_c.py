@@ -22,9 +22,9 @@ import numpy as np
 from numba import njit
 
 from common import write
-from fosmc.build import build_scenario, run
+from fosmc.build import run
 from fosmc.c_export import export_c
-from fosmc.c_library import CLibrary, stack_usage
+from fosmc.c_library import CLibrary, recorded_inputs, stack_usage
 from fosmc.config import load_config
 from fosmc.realtime import RealTimeController, rt_step
 
@@ -50,15 +50,7 @@ def _compiled_loop(ids, P, L, W, X, R, p_nom, limit, lp, ls, t, q, dq, tau, tau_
 
 def _inputs(cfg):
     """What the controller read at each sample of a run: t, the sensor's q, dq (None: no velocity)."""
-    r = run(cfg)
-    sensor = build_scenario(cfg).spec.sensor
-    steps = r.tau.shape[0]
-    j = np.maximum(np.arange(steps) - sensor.delay, 0)
-    z = r.q[j]
-    if sensor.q_resolution > 0:
-        z = sensor.q_resolution * np.floor(z / sensor.q_resolution + 0.5)
-    return np.ascontiguousarray(r.t[:steps]), np.ascontiguousarray(z), (
-        None if sensor.velocity == "none" else np.ascontiguousarray(r.dq[j]))
+    return recorded_inputs(cfg, run(cfg))
 
 
 def _python_ns(rt, t, q, dq) -> float:

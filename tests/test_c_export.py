@@ -16,7 +16,7 @@ import pytest
 from extras import EXAMPLES, require_compiler
 from fosmc.build import build_scenario, run
 from fosmc.c_export import FILES, export_c
-from fosmc.c_library import STRICT_FLAGS, CLibrary, closed_loop, compile_objects
+from fosmc.c_library import STRICT_FLAGS, CLibrary, closed_loop, compile_objects, recorded_inputs
 from fosmc.config import load_config
 from fosmc.errors import ConfigError, DivergenceError, OutputError, StepSizeWarning
 
@@ -42,18 +42,6 @@ def _config(name, kind=None, discretization=None, **over):
     return load_config(source, {**base, **law, **over})
 
 
-def _sensor_inputs(cfg, r):
-    """What the controller read at each sample: the sensor's q (delayed, quantised) and dq (None
-    without a velocity signal)."""
-    sensor = build_scenario(cfg).spec.sensor
-    steps = r.tau.shape[0]
-    j = np.maximum(np.arange(steps) - sensor.delay, 0)
-    z = r.q[j]
-    if sensor.q_resolution > 0:
-        z = sensor.q_resolution * np.floor(z / sensor.q_resolution + 0.5)
-    return r.t[:steps], z, None if sensor.velocity == "none" else r.dq[j]
-
-
 def _run(cfg):
     try:
         with warnings.catch_warnings():  # the explicit laws at 1 kHz: the warning is what the replay shows
@@ -67,7 +55,7 @@ def _replay_error(cfg, tmp_path):
     export_c(cfg, tmp_path / "c")
     lib = CLibrary.build(tmp_path / "c", out_dir=tmp_path)
     r = _run(cfg)
-    tau, tau_cmd, bad = lib.replay(*_sensor_inputs(cfg, r))
+    tau, tau_cmd, bad = lib.replay(*recorded_inputs(cfg, r))
     assert bad is None
     ref = r.tau[: tau.shape[0]]
     assert np.all(np.isfinite(tau))

@@ -284,7 +284,7 @@ def prepare(cfg) -> tuple[dict, dict[str, str]]:
     from . import __version__
     from .build import build_scenario
     from .controllers.layout import IO
-    from .engines.bundles import loop_state
+    from .engines.bundles import LoopParam, loop_state
     from .estimator import KINDS
     from .models.tree_kernels import _WS
     from .realtime import RealTimeController
@@ -296,8 +296,7 @@ def prepare(cfg) -> tuple[dict, dict[str, str]]:
     if not hasattr(sc.reference, "packed"):
         raise ConfigError(f"reference.kind = {cfg.reference.kind!r} has no compiled form; the C runtime evaluates the "
                           "compiled references (or takes the reference from the caller: fosmc_step_ref)")
-    rt = RealTimeController.from_config(cfg)
-    arrays = rt.packed()
+    arrays = RealTimeController.from_scenario(sc).packed()
     p_nom = arrays.p_nom
     n = controller.n
     spec = sc.spec
@@ -306,8 +305,8 @@ def prepare(cfg) -> tuple[dict, dict[str, str]]:
         "config": cfg.name, "fosmc": __version__, "law": cfg.controller.kind, "kernel": kernel.lower(),
         "law_code": code, "discretization": "implicit" if getattr(controller, "implicit", False) else "explicit",
         "joints": n, "joint_names": list(controller.nominal.joint_names), "control_dt": spec.control_dt,
-        "delay": spec.sensor.delay, "estimator": KINDS[int(arrays.lp[_loop_param("ESTIMATOR")])],
-        "estimator_code": int(arrays.lp[_loop_param("ESTIMATOR")]),
+        "delay": spec.sensor.delay, "estimator": KINDS[int(arrays.lp[LoopParam.ESTIMATOR])],
+        "estimator_code": int(arrays.lp[LoopParam.ESTIMATOR]),
         "reference": cfg.reference.kind, "reference_code": ref_kind, "nominal_code": nominal_code,
         "nominal": "the paper arm's closed form" if nominal_code == NOMINAL_TWO_LINK else "the kinematic tree",
         "torque_limit": [None if not math.isfinite(v) else float(v) for v in arrays.limit],
@@ -325,12 +324,6 @@ def prepare(cfg) -> tuple[dict, dict[str, str]]:
              "fosmc_layout.h": _layout_header(n), "fosmc_params.c": _params(info, blobs),
              "config.toml": cfg.to_toml(), "export.json": json.dumps(info, indent=2) + "\n"}
     return info, files
-
-
-def _loop_param(name: str) -> int:
-    from .engines.bundles import LoopParam
-
-    return int(LoopParam[name])
 
 
 def export_c(cfg, out: str | os.PathLike, *, overwrite: bool = False) -> Exported:

@@ -223,6 +223,24 @@ class CLibrary:
                                                 ctypes.byref(sink)))
 
 
+def _encoder(q: np.ndarray, resolution: float) -> np.ndarray:
+    """q rounded to the encoder's step, as the loops' sensor does (0: no rounding)."""
+    return q if resolution == 0 else resolution * np.floor(q / resolution + 0.5)
+
+
+def recorded_inputs(cfg, result) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """What the controller read at each control sample of a run of ``cfg``: t, the sensor's q
+    (``sensor.delay`` samples old, rounded to ``sensor.q_resolution``) and dq (None without a
+    velocity signal), from the logged state; sensor noise is not reproduced."""
+    from .build import build_scenario
+
+    sensor = build_scenario(cfg).spec.sensor
+    steps = result.tau.shape[0]
+    j = np.maximum(np.arange(steps) - sensor.delay, 0)
+    return (np.ascontiguousarray(result.t[:steps]), np.ascontiguousarray(_encoder(result.q[j], sensor.q_resolution)),
+            None if sensor.velocity == "none" else np.ascontiguousarray(result.dq[j]))
+
+
 def closed_loop(lib: CLibrary, cfg, t_final: float | None = None) -> dict[str, np.ndarray]:
     """The config's plant (compiled RK4 at ``sim.dt``, its disturbance) controlled by the C
     library ``lib`` once per control period, driven from Python: the sensor as the config has
@@ -247,8 +265,7 @@ def closed_loop(lib: CLibrary, cfg, t_final: float | None = None) -> dict[str, n
     qn, dqn = np.empty(n), np.empty(n)
     for k in range(steps):
         j = max(k - sensor.delay, 0)
-        z = qs[j] if res == 0 else res * np.floor(qs[j] / res + 0.5)
-        taus[k] = lib.step(k * h, z, None if sensor.velocity == "none" else dqs[j])
+        taus[k] = lib.step(k * h, _encoder(qs[j], res), None if sensor.velocity == "none" else dqs[j])
         for i in range(m):
             s = k * m + i
             sc.plant.step(q, dq, taus[k], td[2 * s : 2 * s + 3], hp, qn, dqn)

@@ -171,8 +171,11 @@ class RealTimeController:
         from .build import build_scenario
         from .config import Config, load_config
 
-        cfg = cfg if isinstance(cfg, Config) else load_config(cfg)
-        sc = build_scenario(cfg)
+        return cls.from_scenario(build_scenario(cfg if isinstance(cfg, Config) else load_config(cfg)))
+
+    @classmethod
+    def from_scenario(cls, sc) -> "RealTimeController":
+        """The controller of a built :class:`fosmc.scenario.Scenario`, as ``from_config`` makes it."""
         spec = sc.spec
         act, sensor = spec.actuator, spec.sensor
         return cls(sc.controller, sc.reference, torque_limit=act.torque_limit, rate_limit=act.rate_limit,

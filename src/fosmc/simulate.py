@@ -140,7 +140,7 @@ def simulate(scenario: Scenario, *, engine: str = "auto", progress: Callable[[fl
     if message := ctrl.step_size_check(control_dt):
         warnings.warn(message, StepSizeWarning, stacklevel=2)
         notes.append(message)
-    notes = [*getattr(sc, "notes", ()), *notes]
+    notes = [*sc.notes, *notes]
     if sc.config is not None:
         notes = [*sc.config.warnings, *notes]
 

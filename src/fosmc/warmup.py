@@ -73,12 +73,12 @@ def tasks(all_laws: bool = False) -> list[Task]:
     from .controllers.registry import BUILTIN, get
 
     for kind in BUILTIN:
-        law = get(kind)
-        implicit = getattr(law, "implicit_kernel", None) is not None or kind in ("sta", "asta")
+        implicit = getattr(get(kind), "implicit_kernel", None) is not None
         for disc in (("explicit", "implicit") if implicit else (None,)):
+            if kind == "afoifxtsm" and disc == "explicit":
+                continue  # the paper run above
             over = {"controller.kind": kind, **({"controller.discretization": disc} if disc else {})}
-            if (kind, disc) not in (("afoifxtsm", "explicit"),):
-                out.append(Task(f"{kind}{f' ({disc})' if disc else ''}", "paper", {**short, **over}))
+            out.append(Task(f"{kind}{f' ({disc})' if disc else ''}", "paper", {**short, **over}))
     out.append(Task("the Python-driven engine (Pinocchio, MuJoCo plants)", "paper", short, engine="python"))
     out.append(Task("RealTimeController (paper and hardware)", "paper", short, realtime=True))
     out.append(Task("RealTimeController with the observer", "hardware", short, realtime=True))
