@@ -1,7 +1,8 @@
 # Two entry points for a fresh machine with only Python >= 3.11:
 #   make reproduce   -> creates .venv if missing, installs fosmc, compiles its kernels (fosmc warmup), runs the paper reproduction
-#   make test        -> creates .venv if missing, installs fosmc[test,all] (every extra), runs the whole
-#                       test suite (FOSMC_REQUIRE_EXTRAS=1: the Pinocchio/MuJoCo checks may not skip)
+#   make test        -> creates .venv if missing, installs fosmc[test,all] (every extra), compiles the kernels
+#                       (fosmc warmup --all), runs the whole test suite on every core (pytest-xdist)
+#                       (FOSMC_REQUIRE_EXTRAS=1: the Pinocchio/MuJoCo and C compiler checks may not skip)
 #   make docs        -> the documentation site (Markdown pages + API reference) into build/site
 PYTHON ?= python3
 VENV ?= .venv
@@ -29,10 +30,10 @@ reproduce: install
 
 test: install-test
 	$(BIN)/fosmc warmup --all
-	FOSMC_REQUIRE_EXTRAS=1 $(BIN)/python -m pytest
+	FOSMC_REQUIRE_EXTRAS=1 $(BIN)/python -m pytest -n auto
 
 test-fast: install-test
-	$(BIN)/python -m pytest -m "not slow"
+	$(BIN)/python -m pytest -n auto -m "not slow"
 
 bench: install
 	$(BIN)/python benchmarks/run_all.py

@@ -492,7 +492,7 @@ def _numbers(items: tuple[str, ...], name: str) -> list[float]:
 
 
 @main.command(epilog="\b\nExamples:\n  fosmc warmup\n  fosmc warmup --all")
-@click.option("--all", "all_laws", is_flag=True, help="Every built-in law (explicit and implicit), the Python-driven engine and RealTimeController, not only the paper and hardware runs.")
+@click.option("--all", "all_laws", is_flag=True, help="Also the hardware run, every built-in law (explicit and implicit), the Python-driven engine and RealTimeController, not only the paper run and its baseline.")
 def warmup(all_laws: bool) -> None:
     """Compile the kernels a run needs, once per machine and install (about a minute on 2 cores
     from an empty cache; seconds once they are cached): `make reproduce` and `make test` do it

@@ -8,9 +8,10 @@ that a run loads its kernels in well under a second. Two things make the wait vi
   on stderr, naming the kernel, saying that it happens once per install and how to do it ahead.
   The CLI's commands that run simulations use it.
 * :func:`warmup` (``fosmc warmup [--all]``): runs the short simulations that compile what a user
-  will need: by default the paper run and the ``hardware`` run (the compiled loop, AFoIFxTSM
-  explicit and semi-implicit, the observer); with ``all_laws`` every built-in law in both
-  discretisations, the Python-driven engine and the real-time controller.
+  will need: by default what ``fosmc run paper`` and ``fosmc reproduce`` compile first (the
+  compiled loop, AFoIFxTSM, the AFTFOSMC baseline); with ``all_laws`` also the ``hardware`` run
+  (the semi-implicit law, the observer), every built-in law in both discretisations, the
+  Python-driven engine and the real-time controller.
 
 This module imports numba only inside its functions.
 """
@@ -62,21 +63,22 @@ class Task:
 
 
 def tasks(all_laws: bool = False) -> list[Task]:
-    """What ``warmup`` runs: the paper and hardware runs, and with ``all_laws`` every built-in
-    law (explicit, and implicit where it has one) on the paper arm, the Python-driven engine and
-    the real-time controller."""
+    """What ``warmup`` runs: the paper run and its baseline, and with ``all_laws`` the hardware
+    run, every built-in law (explicit, and implicit where it has one) on the paper arm, the
+    Python-driven engine and the real-time controller."""
     short = {"sim.t_final": 0.01}  # ten periods of the 1 kHz loop: the shortest run allowed
     out = [Task("the compiled loop and AFoIFxTSM (fosmc run paper)", "paper", short),
-           Task("the semi-implicit law, the observer, the 1 kHz loop (fosmc run hardware)", "hardware", short)]
+           Task("the AFTFOSMC baseline (fosmc reproduce)", "paper", {**short, "controller.kind": "aftfosmc"})]
     if not all_laws:
         return out
     from .controllers.registry import BUILTIN, get
 
+    out.append(Task("the semi-implicit law, the observer, the 1 kHz loop (fosmc run hardware)", "hardware", short))
     for kind in BUILTIN:
         implicit = getattr(get(kind), "implicit_kernel", None) is not None
         for disc in (("explicit", "implicit") if implicit else (None,)):
-            if kind == "afoifxtsm" and disc == "explicit":
-                continue  # the paper run above
+            if kind in ("afoifxtsm", "aftfosmc") and disc == "explicit":
+                continue  # the runs above
             over = {"controller.kind": kind, **({"controller.discretization": disc} if disc else {})}
             out.append(Task(f"{kind}{f' ({disc})' if disc else ''}", "paper", {**short, **over}))
     out.append(Task("the Python-driven engine (Pinocchio, MuJoCo plants)", "paper", short, engine="python"))
