@@ -1,5 +1,3 @@
-import tracemalloc
-
 import numpy as np
 import pytest
 
@@ -56,18 +54,35 @@ def test_save_restore_and_reset():
         rt.restore(snap[:-1])
 
 
+_NO_ALLOCATION = """
+import tracemalloc
+import numpy as np
+from fosmc.build import build_scenario
+from fosmc.config import load_config
+from fosmc.realtime import RealTimeController
+
+sc = build_scenario(load_config("paper"))
+rt = RealTimeController(sc.controller, sc.reference)
+q, dq = np.array([0.5, 2.0]), np.zeros(2)
+out = rt.step(0.0, q, dq)
+tracemalloc.start()
+base = tracemalloc.get_traced_memory()[0]
+for k in range(1, 2001):
+    assert rt.step(k * 1e-4, q, dq) is out
+current, peak = tracemalloc.get_traced_memory()
+tracemalloc.stop()
+assert current - base < 1024 and peak - base < 4096, (current - base, peak - base)
+"""
+
+
 def test_step_allocates_no_arrays():
-    sc = build_scenario(load_config("paper"))
-    rt = RealTimeController(sc.controller, sc.reference)
-    q, dq = np.array([0.5, 2.0]), np.zeros(2)
-    out = rt.step(0.0, q, dq)
-    tracemalloc.start()
-    base = tracemalloc.get_traced_memory()[0]
-    for k in range(1, 2001):
-        assert rt.step(k * 1e-4, q, dq) is out
-    current, peak = tracemalloc.get_traced_memory()
-    tracemalloc.stop()
-    assert current - base < 1024 and peak - base < 4096
+    """In a process of its own: tracemalloc counts every thread's allocations, and a test
+    runner's worker threads (pytest-xdist's) allocate while the loop runs."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-c", _NO_ALLOCATION], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
 
 
 def test_needs_a_compiled_reference():
