@@ -211,7 +211,8 @@ def test_cli(tmp_path):
     bad = subprocess.run([*cmd, "paper", "--set", "controller.fractional_method=pi-direct", "--out",
                           str(tmp_path / "p")], capture_output=True, text=True)
     assert bad.returncode == 2
-    assert bad.stderr.count("\n") == 1 and "controller.fractional_method = 'pi-direct'" in bad.stderr
+    errors = [line for line in bad.stderr.splitlines() if not line.startswith("fosmc: compiling")]  # (a cold cache)
+    assert len(errors) == 1 and errors[0].startswith("error: controller.fractional_method = 'pi-direct'")
     assert "-Werror" in STRICT_FLAGS
 
 
