@@ -1194,23 +1194,19 @@ static inline void cross(const real *a, const real *b, real *r)
     r[1] = y;
     r[2] = z;
 }
-/* r = A x and A^T x, A row-major 3x3 */
-static inline void mat(const real *A, const real *x, real *r)
+/* r_i = sum_j A[row i + col j] x_j (in place allowed): A x with (row, col) = (3, 1), A^T x with (1, 3),
+   A row-major 3x3 */
+static inline void mat_strided(const real *A, int row, int col, const real *x, real *r)
 {
-    real a = A[0] * x[0] + A[1] * x[1] + A[2] * x[2], b = A[3] * x[0] + A[4] * x[1] + A[5] * x[2];
-    real c = A[6] * x[0] + A[7] * x[1] + A[8] * x[2];
+    real a = A[0] * x[0] + A[col] * x[1] + A[2 * col] * x[2];
+    real b = A[row] * x[0] + A[row + col] * x[1] + A[row + 2 * col] * x[2];
+    real c = A[2 * row] * x[0] + A[2 * row + col] * x[1] + A[2 * row + 2 * col] * x[2];
     r[0] = a;
     r[1] = b;
     r[2] = c;
 }
-static inline void mat_t(const real *A, const real *x, real *r)
-{
-    real a = A[0] * x[0] + A[3] * x[1] + A[6] * x[2], b = A[1] * x[0] + A[4] * x[1] + A[7] * x[2];
-    real c = A[2] * x[0] + A[5] * x[1] + A[8] * x[2];
-    r[0] = a;
-    r[1] = b;
-    r[2] = c;
-}
+static inline void mat(const real *A, const real *x, real *r) { mat_strided(A, 3, 1, x, r); }
+static inline void mat_t(const real *A, const real *x, real *r) { mat_strided(A, 1, 3, x, r); }
 static inline void add3(const real *a, const real *b, real *r)
 {
     r[0] = a[0] + b[0];
