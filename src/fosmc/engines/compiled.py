@@ -4,7 +4,7 @@ a compiled form (the closed-form two-link arm, a CompiledModel) and any control 
 ``closed_loop(span, settings, law, chain, models, inputs, logs, scratch, status)`` runs control
 samples ``k_start .. k_end - 1`` (``span = (k_start, k_end, k0)``) of the sampled-data loop
 (control period ``chain.lp[PERIOD]``; the plant integrates ``settings.m`` steps of
-``settings.hp`` per period) (the steps of :mod:`fosmc.engines.step`, inlined) and writes every
+``settings.hp`` per period) (the steps of :mod:`fosmc.engines.step`) and writes every
 signal into the caller's arrays; row k is sample ``k0 + k`` (``k0`` > 0 when the arrays hold one
 chunk of a longer run; the disturbance, noise and precomputed-reference arrays are then passed
 from row ``k0`` on). The bundles are the named tuples of :mod:`fosmc.engines.bundles`, passed as
@@ -25,10 +25,9 @@ from .._jit import at, kernel, view1, view2
 from ..controllers.layout import IO_AT
 from ..models.base import TWO_LINK
 from ..models.two_link import two_link_mass_bias_terms, two_link_rk4_terms, two_link_terms
-from ..plants.kernels import plant_step
 from .bundles import Chain, Inputs, LawArrays, Logs, LoopParam, LoopSettings, Models, Scratch
-from .step import (after_actuator, check_control, check_state, control, copy_row, log_estimate, measure, nominal,
-                   plant_inputs, reference, saturate, tau_prev)
+from .step import (after_actuator, check_control, check_state, control, log_estimate, measure, nominal, plant_inputs,
+                   plant_period, reference, saturate, tau_prev)
 
 
 @kernel
@@ -72,25 +71,14 @@ def closed_loop(span, settings, law, chain, models, inputs, logs, scratch, statu
         after_actuator(k + k0, tau[k], X, lp, ls)
         if k == N:
             break
-        if m == 1:
+        if shared:
             td = plant_inputs(c.hold, k, td_all, held)
-            if shared:
-                two_link_rk4_terms(p_true, c2, s2, c1, c12, q[k], dq[k], tau[k], td, h, q[k + 1], dq[k + 1])
-            else:
-                plant_step(c.plant_code, c.plant_mass_bias, p_true, q[k], dq[k], tau[k], td, h, q[k + 1], dq[k + 1],
-                           rk_w, rk_M)
-        else:  # m integration steps over the control period, tau_k held
-            copy_row(q[k], sub[0])
-            copy_row(dq[k], sub[1])
-            for j in range(m):
-                td = plant_inputs(c.hold, k * m + j, td_all, held)
-                plant_step(c.plant_code, c.plant_mass_bias, p_true, sub[0], sub[1], tau[k], td, hp, sub[2], sub[3],
-                           rk_w, rk_M)
-                copy_row(sub[2], sub[0])
-                copy_row(sub[3], sub[1])
-            copy_row(sub[0], q[k + 1])
-            copy_row(sub[1], dq[k + 1])
-        if check_state(k + 1, k0, q, dq, lp, status, c.ref_kind, rp, qd, dqd, ddqd, e1, X):
+            two_link_rk4_terms(p_true, c2, s2, c1, c12, q[k], dq[k], tau[k], td, h, q[k + 1], dq[k + 1])
+        else:
+            plant_period(c.plant_code, c.plant_mass_bias, p_true, c.hold, k, m, h if m == 1 else hp, q[k], dq[k],
+                         tau[k], td_all, held, sub, q[k + 1], dq[k + 1], rk_w, rk_M)
+        if check_state(k + 1, q, dq, lp, status):
+            reference(c.ref_kind, rp, (k + 1 + k0) * h, k + 1, q, qd, dqd, ddqd, e1, X)
             return
     status[0] = 0
 

@@ -18,11 +18,13 @@ One sample k, in order:
 6. ``check_control``: the command within bounds and s_k finite; ``after_actuator``: the
    estimator's record of the applied torque;
 7. the plant over the control period [t_k, t_k + h_c] with tau_k held, in ``m = h_c / h_p``
-   integration steps of h_p (``plant_inputs`` gives each step's disturbance rows: the RK4 stage
-   samples, or tau_d held over the step), then ``check_state`` on (q_{k+1}, dq_{k+1}) (which, on
-   a stop, also fills the reference row k+1 of the partial result).
+   integration steps of h_p (``plant_period``; ``plant_inputs`` gives each step's disturbance
+   rows: the RK4 stage samples, or tau_d held over the step), then ``check_state`` on
+   (q_{k+1}, dq_{k+1}) (on a stop the caller also fills the reference row k+1 of the partial
+   result).
 
-The compiled loop inlines these; the Python-driven engine calls the compiled wrappers at the
+The compiled loop inlines the small steps and calls the kernels (``plant_period``, the
+estimator, the law) once per sample; the Python-driven engine calls the compiled wrappers at the
 end of this module once per sample around its Python plant, so both run the same code. A new
 loop feature (saturation, delay, ...) goes here, and every engine has it.
 
@@ -36,7 +38,9 @@ import math
 
 from .._jit import at, call_law, handle_array, kernel, view1, view2
 from ..controllers.layout import IO_AT
-from ..plants.kernels import mass_bias
+from ..models.base import TWO_LINK
+from ..models.two_link import two_link_rk4
+from ..plants.kernels import mass_bias, model_rk4
 from ..references import PRECOMPUTED, reference_eval
 from .bundles import LINE_ENTRY, LS_AT, Ids, LoopParam, PYTHON_NOMINAL
 from .estimate import estimate, record_acceleration
@@ -212,15 +216,11 @@ def check_control(k, tau_cmd, s, max_tau, status):
 
 
 @kernel(inline=True)
-def check_state(k, k0, q, dq, lp, status, ref_kind, rp, qd, dqd, ddqd, e1, X):
-    """Bounds of q[k], dq[k] (lp's MAX_STATE); on a stop also the reference row k, so the
-    partial result's last row is complete. True when the run must stop. Row k is sample k0 + k
-    (k0 > 0 when the arrays hold one chunk of a run)."""
+def check_state(k, q, dq, lp, status):
+    """Bounds of q[k], dq[k] (lp's MAX_STATE); True when the run must stop (the caller then
+    fills the reference row k, so the partial result's last row is complete)."""
     bound = lp[LoopParam.MAX_STATE]
-    if _check_pair(k, q, dq, bound, bound, 2, status):
-        reference(ref_kind, rp, (k + k0) * lp[LoopParam.PERIOD], k, q, qd, dqd, ddqd, e1, X)
-        return True
-    return False
+    return _check_pair(k, q, dq, bound, bound, 2, status)
 
 
 @kernel(inline=True)
@@ -245,6 +245,30 @@ def plant_inputs(hold, k, td_all, held):
         for i in range(held.shape[1]):
             held[r, i] = td_all[2 * k, i]
     return held[0:3]
+
+
+@kernel
+def plant_period(code, mb, p, hold, k, m, h, q, dq, tau, td_all, held, sub, q_out, dq_out, w, Mw):
+    """The plant over control period k: from (q, dq), with tau held, m RK4 steps of h into
+    (q_out, dq_out); sub: (4, n) scratch rows. A kernel of its own, called by the loop, not
+    inlined into it: the RK4 steps of every plant form are most of the loop's code, and numba's
+    IR inlining, which reprocesses an inlined function at each of its call sites, made them most
+    of the loop's compile time (measured: the cold ``fosmc run paper`` 64 s before, 37 s after,
+    the warm runs unchanged). One call per period costs little next to m RK4 steps."""
+    copy_row(q, sub[0])
+    copy_row(dq, sub[1])
+    if code == TWO_LINK:  # the branch taken once per period, not once per step
+        for j in range(m):
+            two_link_rk4(p, sub[0], sub[1], tau, plant_inputs(hold, k * m + j, td_all, held), h, sub[2], sub[3])
+            copy_row(sub[2], sub[0])
+            copy_row(sub[3], sub[1])
+    else:
+        for j in range(m):
+            model_rk4(mb, p, sub[0], sub[1], tau, plant_inputs(hold, k * m + j, td_all, held), h, sub[2], sub[3], w, Mw)
+            copy_row(sub[2], sub[0])
+            copy_row(sub[3], sub[1])
+    copy_row(sub[0], q_out)
+    copy_row(sub[1], dq_out)
 
 
 # --- the same steps called from Python, once per sample (the Python-driven engine) ----------
@@ -282,7 +306,11 @@ def control_step(ids, P, L, S, X, k, tau, tau_cmd, limit, lp, ls, s, e2, xi, sta
 
 @kernel
 def state_step(k, q, dq, lp, status, ref_kind, rp, qd, dqd, ddqd, e1, X):
-    return check_state(k, 0, q, dq, lp, status, ref_kind, rp, qd, dqd, ddqd, e1, X)
+    """check_state, and on a stop the reference row k; True when the run must stop."""
+    if check_state(k, q, dq, lp, status):
+        reference(ref_kind, rp, k * lp[LoopParam.PERIOD], k, q, qd, dqd, ddqd, e1, X)
+        return True
+    return False
 
 
 @kernel

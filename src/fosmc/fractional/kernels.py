@@ -91,7 +91,7 @@ def _gl_step(p, state, x, out_i, out_d):
 DIRECT_HEADER = 6
 
 
-@kernel(inline=True)
+@kernel
 def _gl_direct_step(p, state, x, out_i, out_d):
     N, h_a, h_b = int(p[2]), p[3], p[4]
     n = int(state[0, 0])
@@ -111,7 +111,7 @@ def _gl_direct_step(p, state, x, out_i, out_d):
         state[c, 0] = n + 1.0
 
 
-@kernel(inline=True)
+@kernel
 def _pi_direct_step(p, state, x, out_i, out_d):
     b, h, N, c_pre, c_k, d0 = p[0], p[1], int(p[2]), p[3], p[4], p[5]
     n = int(state[0, 0])
@@ -151,7 +151,7 @@ def _cascade(p, off, S, state, c, soff, u):
     return u
 
 
-@kernel(inline=True)
+@kernel
 def _oustaloup_step(p, state, x, out_i, out_d):
     S, g_i, g_d = int(p[2]), p[3], p[4]
     for c in range(x.shape[0]):

@@ -50,7 +50,7 @@ def cholesky_solve(A, r, out):
         out[i] = v / A[i, i]
 
 
-@kernel(inline=True)
+@kernel
 def _model_accel(h, p, q, v, tau, td, out, Mw, bw, rw):
     n = q.shape[0]
     call_mass_bias(h, p, q, v, Mw, bw)
