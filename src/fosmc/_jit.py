@@ -27,12 +27,15 @@ Kernel options (``kernel``):
   compared), not across every compile history.
 * ``inline=True`` inlines the kernel into its callers at numba's IR level.
 
-Control laws and compiled models (``compile_law``, ``handle``, ``call_law``, ``call_mass_bias``): a law's kernel is a plain Python
+Control laws, compiled models and the plant's step (``compile_law``, ``handle``, ``call_law``, ``call_mass_bias``,
+``call_plant_period``): a law's kernel is a plain Python
 function ``step(P, L, S, X)`` (see :mod:`fosmc.controllers.law`) compiled here with one fixed
 signature. Compiled code calls it, and a compiled model's ``mass_bias`` kernel, through its
 address, an integer: the loops are compiled once for every law and model (a function passed as a numba argument would make numba compile the loop
 again for each law and in each process), and crossing from Python costs nothing extra (a
-numba first-class function argument costs about 10 us to unbox). With ``NUMBA_DISABLE_JIT=1``
+numba first-class function argument costs about 10 us to unbox). The compiled loop calls the
+plant's step (``plant_period``) the same way, so a run compiles it only when it uses it (the
+paper's run takes the loop's closed-form path and does not). With ``NUMBA_DISABLE_JIT=1``
 the handle is the Python function itself and the same code runs interpreted.
 """
 
@@ -113,7 +116,11 @@ _RO_VEC = types.Array(types.float64, 1, "C", readonly=True)
 LAW_ARGS = (_RO_VEC, types.Array(types.int64, 1, "C", readonly=True), _VEC, _VEC)  # S (state), X (in/out)
 LAW_SIGNATURE = types.void(*LAW_ARGS)
 # a model's mass_bias(p, q, dq, M, b) kernel (fosmc.models.compiled)
-MASS_BIAS_ARGS = (_RO_VEC, _VEC, _VEC, types.Array(types.float64, 2, "C"), _VEC)
+_MAT = types.Array(types.float64, 2, "C")
+MASS_BIAS_ARGS = (_RO_VEC, _VEC, _VEC, _MAT, _VEC)
+# fosmc.engines.step.plant_period(code, mb, p, hold, k, m, h, q, dq, tau, td_all, held, sub, q_out, dq_out, w, Mw)
+PLANT_PERIOD_ARGS = (types.int64, types.int64, _RO_VEC, types.int64, types.int64, types.int64, types.float64, _VEC, _VEC,
+                     _VEC, types.Array(types.float64, 2, "C", readonly=True), _MAT, _MAT, _VEC, _VEC, _MAT, _MAT)
 
 
 @functools.cache
@@ -149,6 +156,9 @@ if JIT_DISABLED:
     def call_mass_bias(h, p, q, dq, M, b):
         h(p, q, dq, M, b)
 
+    def call_plant_period(h, *args):
+        h(*args)
+
     def view1(vec, start, length):
         return vec[start : start + length]
 
@@ -164,6 +174,10 @@ else:
     from numba.np.arrayobj import populate_array
 
     def _compatible(given, wanted) -> bool:
+        if isinstance(wanted, types.Integer):
+            return isinstance(given, types.Integer)
+        if isinstance(wanted, types.Float):
+            return isinstance(given, (types.Float, types.Integer))
         return (isinstance(given, types.Array) and given.ndim == wanted.ndim and given.layout == "C"
                 and given.dtype == wanted.dtype and (given.mutable or not wanted.mutable))
 
@@ -197,10 +211,17 @@ else:
     def _call_mass_bias(typingctx, h, p, q, dq, M, b):
         return _address_call(MASS_BIAS_ARGS)(typingctx, h, p, q, dq, M, b)
 
+    def _call_plant_period(typingctx, h, code, mb, p, hold, k, m, step, q, dq, tau, td_all, held, sub, q_out, dq_out, w,
+                           Mw):  # numba's intrinsics take no *args
+        return _address_call(PLANT_PERIOD_ARGS)(typingctx, h, code, mb, p, hold, k, m, step, q, dq, tau, td_all, held,
+                                                sub, q_out, dq_out, w, Mw)
+
     call_law = intrinsic(_call_law)
     call_law.__doc__ = "``call_law(handle, P, L, S, X)``: run the law kernel at ``handle``."
     call_mass_bias = intrinsic(_call_mass_bias)
     call_mass_bias.__doc__ = "``call_mass_bias(handle, p, q, dq, M, b)``: run the model kernel at ``handle``."
+    call_plant_period = intrinsic(_call_plant_period)
+    call_plant_period.__doc__ = "``call_plant_period(handle, ...)``: run fosmc.engines.step.plant_period at ``handle``."
 
     def _view(context, builder, vec_type, vec, first, shape, strides, out_type):
         src = context.make_array(vec_type)(context, builder, vec)

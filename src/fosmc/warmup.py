@@ -1,8 +1,9 @@
 """Compiling ahead of time, and saying so when it happens.
 
 fosmc's kernels are compiled by numba on first use and kept in numba's on-disk cache, one per
-machine and install. A cold compile of the closed loop takes about a minute on 2 cores; after
-that a run loads its kernels in well under a second. Two things make the wait visible:
+machine and install. A first ``fosmc run paper`` compiles for about half a minute on 2 cores
+(the closed loop, its plant step, the law); after that a run loads its kernels in well under a
+second. Two things make the wait visible:
 
 * :func:`announce_compiles`: while it is active, the first compile (a cache miss) prints one line
   on stderr, naming the kernel, saying that it happens once per install and how to do it ahead.
@@ -25,7 +26,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Iterator, TextIO
 
 COMPILE_NOTE = ("fosmc: compiling its kernels (the closed loop, the control law, the models; first: {name}) with "
-                "numba for this machine, once per install: a first run takes up to a minute on 2 cores "
+                "numba for this machine, once per install: a first run takes about half a minute on 2 cores "
                 "(`fosmc warmup` does it ahead of time)")
 
 

@@ -111,9 +111,11 @@ class LoopSettings(NamedTuple):
     hold: int  # disturbance hold (engines.step.HOLD_STAGE, HOLD_STEP)
     ref_kind: int  # the compiled reference's kind, or PRECOMPUTED
     boxed: bool  # a torque box or a rate limit acts (Logs.tau_cmd is then its own array)
+    shared: bool  # the closed-form path (fosmc.engines.compiled): plant_period is not called
     law: int  # handles (fosmc._jit.handle): the law's kernel, ...
     plant_mass_bias: int  # ... the plant's mass_bias, ...
-    nominal_mass_bias: int  # ... and the nominal model's
+    nominal_mass_bias: int  # ... the nominal model's, ...
+    plant_period: int  # ... and fosmc.engines.step.plant_period (0 on the shared path)
 
 
 class LawArrays(NamedTuple):

@@ -13,21 +13,22 @@ lives in arrays, so the loop can run in chunks (for progress reports) and resume
 called by address and the models by code or address (:mod:`fosmc._jit`), so this one function
 is compiled and cached once for every law and model. It releases the GIL.
 
-When plant and nominal model are both the closed-form arm and the law reads the exact state, the
-nominal model at the measured state and the plant's first RK4 stage are evaluated at the same
-configuration q_k: its trigonometric terms are computed once for both (the values are the ones
-each would compute; this saves 6 % of the paper run).
+When plant and nominal model are both the closed-form arm and the law reads the exact state
+(``settings.shared``), the nominal model at the measured state and the plant's first RK4 stage
+are evaluated at the same configuration q_k: its trigonometric terms are computed once for both
+(the values are the ones each would compute; this saves 6 % of the paper run). Every other run
+calls the plant's step (:func:`fosmc.engines.step.plant_period`) by address, once per control
+period: a run that does not need it does not compile it.
 """
 
 from __future__ import annotations
 
-from .._jit import at, kernel, view1, view2
+from .._jit import at, call_plant_period, kernel, view1, view2
 from ..controllers.layout import IO_AT
-from ..models.base import TWO_LINK
 from ..models.two_link import two_link_mass_bias_terms, two_link_rk4_terms, two_link_terms
 from .bundles import Chain, Inputs, LawArrays, Logs, LoopParam, LoopSettings, Models, Scratch
 from .step import (after_actuator, check_control, check_state, control, log_estimate, measure, nominal, plant_inputs,
-                   plant_period, reference, saturate, tau_prev)
+                   reference, saturate, tau_prev)
 
 
 @kernel
@@ -48,9 +49,7 @@ def closed_loop(span, settings, law, chain, models, inputs, logs, scratch, statu
     n = q.shape[1]
     h, hp, m = lp[LoopParam.PERIOD], c.hp, c.m
     max_tau = lp[LoopParam.MAX_TAU]
-    exact = lp[LoopParam.REAL_SENSOR] == 0.0 and lp[LoopParam.ESTIMATOR] == 0.0
-    shared = (c.plant_code == TWO_LINK and c.nominal_code == TWO_LINK and noise_q.shape[0] == 0 and m == 1
-              and exact)
+    shared = c.shared
     prev = tau_prev(ls, n)
     xdq, xM0, xb0 = at(IO_AT.dq, n), at(IO_AT.M0, n), at(IO_AT.b0, n)
     c2 = s2 = c1 = c12 = 0.0
@@ -75,8 +74,9 @@ def closed_loop(span, settings, law, chain, models, inputs, logs, scratch, statu
             td = plant_inputs(c.hold, k, td_all, held)
             two_link_rk4_terms(p_true, c2, s2, c1, c12, q[k], dq[k], tau[k], td, h, q[k + 1], dq[k + 1])
         else:
-            plant_period(c.plant_code, c.plant_mass_bias, p_true, c.hold, k, m, h if m == 1 else hp, q[k], dq[k],
-                         tau[k], td_all, held, sub, q[k + 1], dq[k + 1], rk_w, rk_M)
+            call_plant_period(c.plant_period, c.plant_code, c.plant_mass_bias, p_true, c.hold, k, m,
+                              h if m == 1 else hp, q[k], dq[k], tau[k], td_all, held, sub, q[k + 1], dq[k + 1], rk_w,
+                              rk_M)
         if check_state(k + 1, q, dq, lp, status):
             reference(c.ref_kind, rp, (k + 1 + k0) * h, k + 1, q, qd, dqd, ddqd, e1, X)
             return

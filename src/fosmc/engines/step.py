@@ -36,7 +36,9 @@ from __future__ import annotations
 
 import math
 
-from .._jit import at, call_law, handle_array, kernel, view1, view2
+import functools
+
+from .._jit import PLANT_PERIOD_ARGS, at, call_law, handle, handle_array, kernel, view1, view2
 from ..controllers.layout import IO_AT
 from ..models.base import TWO_LINK
 from ..models.two_link import two_link_rk4
@@ -269,6 +271,12 @@ def plant_period(code, mb, p, hold, k, m, h, q, dq, tau, td_all, held, sub, q_ou
             copy_row(sub[3], sub[1])
     copy_row(sub[0], q_out)
     copy_row(sub[1], dq_out)
+
+
+@functools.cache
+def plant_period_handle() -> int:
+    """plant_period's handle for the compiled loop (compiled on the first call)."""
+    return handle(plant_period, PLANT_PERIOD_ARGS)
 
 
 # --- the same steps called from Python, once per sample (the Python-driven engine) ----------
