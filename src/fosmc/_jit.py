@@ -34,8 +34,8 @@ signature. Compiled code calls it, and a compiled model's ``mass_bias`` kernel, 
 address, an integer: the loops are compiled once for every law and model (a function passed as a numba argument would make numba compile the loop
 again for each law and in each process), and crossing from Python costs nothing extra (a
 numba first-class function argument costs about 10 us to unbox). The compiled loop calls the
-plant's step (``plant_period``) the same way, so a run compiles it only when it uses it (the
-paper's run takes the loop's closed-form path and does not). With ``NUMBA_DISABLE_JIT=1``
+plant's step (``plant_period``) and the estimator's kernels the same way, so a run compiles them
+only when it uses them (the paper's run takes the loop's closed-form path and has no estimator). With ``NUMBA_DISABLE_JIT=1``
 the handle is the Python function itself and the same code runs interpreted.
 """
 
@@ -119,6 +119,9 @@ LAW_SIGNATURE = types.void(*LAW_ARGS)
 _MAT = types.Array(types.float64, 2, "C")
 MASS_BIAS_ARGS = (_RO_VEC, _VEC, _VEC, _MAT, _VEC)
 # fosmc.engines.step.plant_period(code, mb, p, hold, k, m, h, q, dq, tau, td_all, held, sub, q_out, dq_out, w, Mw)
+# the estimator's kernels (fosmc.engines.estimate): estimate(kg, n, X, lp, ls), record_acceleration(kg, tau, X, lp, ls)
+ESTIMATE_ARGS = (types.int64, types.int64, _VEC, _RO_VEC, _VEC)
+RECORD_ARGS = (types.int64, _VEC, _VEC, _RO_VEC, _VEC)
 PLANT_PERIOD_ARGS = (types.int64, types.int64, _RO_VEC, types.int64, types.int64, types.int64, types.float64, _VEC, _VEC,
                      _VEC, types.Array(types.float64, 2, "C", readonly=True), _MAT, _MAT, _VEC, _VEC, _MAT, _MAT)
 
@@ -158,6 +161,8 @@ if JIT_DISABLED:
 
     def call_plant_period(h, *args):
         h(*args)
+
+    call_estimate = call_record = call_plant_period
 
     def view1(vec, start, length):
         return vec[start : start + length]
@@ -216,10 +221,21 @@ else:
         return _address_call(PLANT_PERIOD_ARGS)(typingctx, h, code, mb, p, hold, k, m, step, q, dq, tau, td_all, held,
                                                 sub, q_out, dq_out, w, Mw)
 
+    def _call_estimate(typingctx, h, kg, n, X, lp, ls):
+        return _address_call(ESTIMATE_ARGS)(typingctx, h, kg, n, X, lp, ls)
+
+    def _call_record(typingctx, h, kg, tau, X, lp, ls):
+        return _address_call(RECORD_ARGS)(typingctx, h, kg, tau, X, lp, ls)
+
     call_law = intrinsic(_call_law)
     call_law.__doc__ = "``call_law(handle, P, L, S, X)``: run the law kernel at ``handle``."
     call_mass_bias = intrinsic(_call_mass_bias)
     call_mass_bias.__doc__ = "``call_mass_bias(handle, p, q, dq, M, b)``: run the model kernel at ``handle``."
+    call_estimate = intrinsic(_call_estimate)
+    call_estimate.__doc__ = "``call_estimate(handle, kg, n, X, lp, ls)``: fosmc.engines.estimate.estimate at ``handle``."
+    call_record = intrinsic(_call_record)
+    call_record.__doc__ = ("``call_record(handle, kg, tau, X, lp, ls)``: fosmc.engines.estimate.record_acceleration "
+                           "at ``handle``.")
     call_plant_period = intrinsic(_call_plant_period)
     call_plant_period.__doc__ = "``call_plant_period(handle, ...)``: run fosmc.engines.step.plant_period at ``handle``."
 

@@ -415,18 +415,19 @@ def _loop_bundles(sc: Scenario, hold: int, ref_kind: int, noisy: bool) -> tuple[
     (``shared``, fosmc.engines.compiled) when plant and nominal model are the two-link arm, the
     plant takes one step per period and the law reads the exact state; otherwise it calls
     plant_period, compiled here on first use."""
-    from .engines.step import plant_period_handle
+    from .engines.step import estimator_handles, plant_period_handle
 
     ctrl, spec, n = sc.controller, sc.spec, sc.controller.n
     plant, nominal = compiled_form_of(sc.plant), compiled_form_of(ctrl.nominal)
     lp = spec.loop_params()
+    estimate, record = estimator_handles(lp)
     shared = bool(plant.code == TWO_LINK and nominal.code == TWO_LINK and not noisy and spec.control_every == 1
                   and lp[LoopParam.REAL_SENSOR] == 0.0 and lp[LoopParam.ESTIMATOR] == 0.0)
     settings = LoopSettings(hp=float(spec.plant_dt), m=int(spec.control_every), plant_code=int(plant.code),
                             nominal_code=int(nominal.code), hold=int(hold), ref_kind=int(ref_kind),
                             boxed=bool(spec.actuator.acts), shared=shared, law=ctrl.handle,
                             plant_mass_bias=plant.handle, nominal_mass_bias=nominal.handle,
-                            plant_period=0 if shared else plant_period_handle())
+                            plant_period=0 if shared else plant_period_handle(), estimate=estimate, record=record)
     return settings, Models(plant.params, nominal.params), scratch(n)
 
 

@@ -346,10 +346,12 @@ def governed_reference(A, V, h, first, gov, q, dq, qd, dqd, ddqd, qr, dqr, ddqr)
             gov[1, i] = v
 
 
-@kernel(inline=True)
+@kernel
 def apply_box(M0, b0, acc, tau, ip, limits, tau_prev, w, saturated, h):
     """tau_u = b0 + M0 acc projected onto the box (torque limits, and the rate limit around the
-    last torque: the actuator starts at rest, tau_{-1} = 0); True when the box changed it."""
+    last torque: the actuator starts at rest, tau_{-1} = 0); True when the box changed it.
+    Called, not inlined: the projection's active-set solve was a third of each implicit law's
+    compile time, and as a kernel of its own it compiles once for all of them."""
     n = b0.shape[0]
     tau_u, lo, hi = w[TAU_U], w[LO], w[HI]
     rate = ip[RATE]

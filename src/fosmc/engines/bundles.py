@@ -52,6 +52,8 @@ class Ids(enum.IntEnum):
     NOMINAL_CODE = 1  # the nominal model's compiled-model code, or PYTHON_NOMINAL
     NOMINAL = 2  # its mass_bias handle (0 for PYTHON_NOMINAL)
     LAW = 3  # the law kernel's handle
+    ESTIMATE = 4  # the estimator's handles (fosmc.engines.step.estimator_handles; 0: none)
+    RECORD = 5
 
 
 PYTHON_NOMINAL = -1  # Ids.NOMINAL_CODE of a nominal model evaluated from Python
@@ -115,7 +117,9 @@ class LoopSettings(NamedTuple):
     law: int  # handles (fosmc._jit.handle): the law's kernel, ...
     plant_mass_bias: int  # ... the plant's mass_bias, ...
     nominal_mass_bias: int  # ... the nominal model's, ...
-    plant_period: int  # ... and fosmc.engines.step.plant_period (0 on the shared path)
+    plant_period: int  # ... fosmc.engines.step.plant_period (0 on the shared path), ...
+    estimate: int  # ... the estimator's estimate (0 without one) ...
+    record: int  # ... and its record of the applied torque (0 unless lp's USES_MODEL)
 
 
 class LawArrays(NamedTuple):

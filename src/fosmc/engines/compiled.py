@@ -54,7 +54,7 @@ def closed_loop(span, settings, law, chain, models, inputs, logs, scratch, statu
     xdq, xM0, xb0 = at(IO_AT.dq, n), at(IO_AT.M0, n), at(IO_AT.b0, n)
     c2 = s2 = c1 = c12 = 0.0
     for k in range(k_start, k_end):
-        measure(k + k0, k, q, dq, noise_q, noise_dq, X, lp, ls)
+        measure(k + k0, k, q, dq, noise_q, noise_dq, X, lp, ls, c.estimate)
         log_estimate(k, X, lg.q_hat, lg.dq_hat)
         reference(c.ref_kind, rp, (k + k0) * h, k, q, qd, dqd, ddqd, e1, X)
         if shared:
@@ -67,7 +67,7 @@ def closed_loop(span, settings, law, chain, models, inputs, logs, scratch, statu
             saturate(k, tau, tau_cmd, limit, lp[LoopParam.RATE], prev)
         if check_control(k, tau_cmd, s, max_tau, status):
             return
-        after_actuator(k + k0, tau[k], X, lp, ls)
+        after_actuator(k + k0, tau[k], X, lp, ls, c.record)
         if k == N:
             break
         if shared:

@@ -38,7 +38,8 @@ import math
 
 import functools
 
-from .._jit import PLANT_PERIOD_ARGS, at, call_law, handle, handle_array, kernel, view1, view2
+from .._jit import (ESTIMATE_ARGS, PLANT_PERIOD_ARGS, RECORD_ARGS, at, call_estimate, call_law, call_record, handle,
+                   handle_array, kernel, view1, view2)
 from ..controllers.layout import IO_AT
 from ..models.base import TWO_LINK
 from ..models.two_link import two_link_rk4
@@ -119,15 +120,16 @@ def sense_real(kg, k, q, dq, noise_q, noise_dq, X, lp, ls):
 
 
 @kernel(inline=True)
-def measure(kg, k, q, dq, noise_q, noise_dq, X, lp, ls):
+def measure(kg, k, q, dq, noise_q, noise_dq, X, lp, ls, est):
     """sense (the true state, perhaps with white noise) or, with a real sensor, sense_real;
-    then the estimator, if any, replaces the measurement in X with its estimate."""
+    then the estimator, if any (``est``: its handle, estimator_handles), replaces the
+    measurement in X with its estimate."""
     if lp[LoopParam.REAL_SENSOR] != 0.0:
         sense_real(kg, k, q, dq, noise_q, noise_dq, X, lp, ls)
     else:
         sense(k, q, dq, noise_q, noise_dq, X)
     if lp[LoopParam.ESTIMATOR] != 0.0:
-        estimate(kg, q.shape[1], X, lp, ls)
+        call_estimate(est, kg, q.shape[1], X, lp, ls)
 
 
 @kernel(inline=True)
@@ -142,11 +144,11 @@ def log_estimate(k, X, q_hat, dq_hat):
 
 
 @kernel(inline=True)
-def after_actuator(kg, tau_k, X, lp, ls):
+def after_actuator(kg, tau_k, X, lp, ls, rec):
     """The estimator's record of the applied torque tau_k (the model's acceleration), when it
-    uses one."""
+    uses one (``rec``: the handle, estimator_handles)."""
     if lp[LoopParam.USES_MODEL] != 0.0:
-        record_acceleration(kg, tau_k, X, lp, ls)
+        call_record(rec, kg, tau_k, X, lp, ls)
 
 
 @kernel(inline=True)
@@ -279,12 +281,22 @@ def plant_period_handle() -> int:
     return handle(plant_period, PLANT_PERIOD_ARGS)
 
 
+def estimator_handles(lp) -> tuple[int, int]:
+    """The handles of the estimator's two kernels that the loop settings ``lp`` call (0 for
+    one they do not call; each compiled on its first use)."""
+    return (handle(estimate, ESTIMATE_ARGS) if lp[LoopParam.ESTIMATOR] != 0.0 else 0,
+            handle(record_acceleration, RECORD_ARGS) if lp[LoopParam.USES_MODEL] != 0.0 else 0)
+
+
 # --- the same steps called from Python, once per sample (the Python-driven engine) ----------
-def step_ids(ref_kind: int, nominal_form, law_handle):
+def step_ids(ref_kind: int, nominal_form, law_handle, lp=None):
     """The ``ids`` vector (layout Ids) of the steps below: the reference kind, the nominal
-    model's compiled form (None: evaluated from Python, PYTHON_NOMINAL) and the law's handle."""
+    model's compiled form (None: evaluated from Python, PYTHON_NOMINAL), the law's handle and,
+    for the loop settings ``lp`` (None: no estimator), the estimator's (estimator_handles)."""
+    est, rec = (0, 0) if lp is None else estimator_handles(lp)
     by_slot = {Ids.REF_KIND: ref_kind, Ids.NOMINAL_CODE: PYTHON_NOMINAL if nominal_form is None else nominal_form.code,
-               Ids.NOMINAL: 0 if nominal_form is None else nominal_form.handle, Ids.LAW: law_handle}
+               Ids.NOMINAL: 0 if nominal_form is None else nominal_form.handle, Ids.LAW: law_handle,
+               Ids.ESTIMATE: est, Ids.RECORD: rec}
     return handle_array([by_slot[k] for k in Ids])
 
 
@@ -295,7 +307,7 @@ def step_ids(ref_kind: int, nominal_form, law_handle):
 def sense_step(k, q, dq, noise_q, noise_dq, X, lp, ls, ids, rp, qd, dqd, ddqd, e1, p_nominal):
     """measure + reference, then the nominal model unless ids[NOMINAL_CODE] is PYTHON_NOMINAL
     (the caller then evaluates it from Python)."""
-    measure(k, k, q, dq, noise_q, noise_dq, X, lp, ls)
+    measure(k, k, q, dq, noise_q, noise_dq, X, lp, ls, ids[Ids.ESTIMATE])
     reference(ids[Ids.REF_KIND], rp, k * lp[LoopParam.PERIOD], k, q, qd, dqd, ddqd, e1, X)
     if ids[Ids.NOMINAL_CODE] != PYTHON_NOMINAL:
         nominal(ids[Ids.NOMINAL_CODE], ids[Ids.NOMINAL], p_nominal, X, q.shape[1])
@@ -308,7 +320,7 @@ def control_step(ids, P, L, S, X, k, tau, tau_cmd, limit, lp, ls, s, e2, xi, sta
     saturate(k, tau, tau_cmd, limit, lp[LoopParam.RATE], tau_prev(ls, tau.shape[1]))
     if check_control(k, tau_cmd, s, lp[LoopParam.MAX_TAU], status):
         return True
-    after_actuator(k, tau[k], X, lp, ls)
+    after_actuator(k, tau[k], X, lp, ls, ids[Ids.RECORD])
     return False
 
 
