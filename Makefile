@@ -30,10 +30,10 @@ reproduce: install
 
 test: install-test
 	$(BIN)/fosmc warmup --all
-	FOSMC_REQUIRE_EXTRAS=1 $(BIN)/python -m pytest -n auto
+	FOSMC_REQUIRE_EXTRAS=1 $(BIN)/python -m pytest -n auto --dist worksteal
 
 test-fast: install-test
-	$(BIN)/python -m pytest -n auto -m "not slow"
+	$(BIN)/python -m pytest -n auto --dist worksteal -m "not slow"
 
 bench: install
 	$(BIN)/python benchmarks/run_all.py
