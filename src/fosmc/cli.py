@@ -268,15 +268,19 @@ def config_list() -> None:
 @click.option("--rebuild", is_flag=True,
               help="The table cannot be read: move it aside, keep the rows that can be recovered, run the rest.")
 @click.option("--yes", is_flag=True, help="Start a study of a million runs or more (it is refused without this).")
+@click.option("--compact/--no-compact", default=True, show_default=True,
+              help="When the study completes, merge its table's parts into one file.")
 @_announcing
 def sweep(study: str, out: str, sets: tuple[str, ...], workers: int | None, signals: bool, scheduler: str | None,
-          rebuild: bool, yes: bool) -> None:
+          rebuild: bool, yes: bool, compact: bool) -> None:
     """Run STUDY (a study TOML, or a built-in: beta, chattering, fixed_time, robustness, step_map)
     into OUT/results.parquet.
 
-    One row per run (run_id, the varied keys, status, message, every metric). Running the same
-    command again skips the runs already in the table, so an interrupted study (Ctrl-C, SIGTERM,
-    a kill) resumes; Ctrl-C and SIGTERM first write every finished run. A run that fails is
+    One row per run (run_id, the varied keys, status, message, every metric). While the study
+    runs the table is a Parquet dataset (a directory of parts, one per flush, so a flush costs
+    what it adds), merged into one file when the study completes. Running the same command again
+    skips the runs already in the table, so an interrupted study (Ctrl-C, SIGTERM, a kill)
+    resumes; Ctrl-C and SIGTERM first write every finished run. A run that fails is
     recorded with its error and the study goes on; the exit status is 1 when any run ended in
     'error' (diverged runs are results, not failures). One study at a time per OUT, and OUT must
     hold this study (or none).
@@ -306,7 +310,7 @@ def sweep(study: str, out: str, sets: tuple[str, ...], workers: int | None, sign
             seen[0] = done
 
         info = do_sweep(spec, out, workers=workers, signals=signals, scheduler=scheduler, progress=progress,
-                        rebuild=rebuild)
+                        rebuild=rebuild, compact=compact)
     counts = {k: info["status"].get(k, 0) for k in ("ok", "diverged", "error")}
     click.echo(f"{info['ran']} runs done, {info['skipped']} already in {info['path']} ({info['wall_time']:.1f} s); "
                f"table: {counts['ok']} ok, {counts['diverged']} diverged, {counts['error']} error")

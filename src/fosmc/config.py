@@ -16,6 +16,8 @@ other keys as given.
 
 from __future__ import annotations
 
+import copy
+import functools
 import tomllib
 import warnings
 from importlib import resources
@@ -516,9 +518,16 @@ def read_toml(source: str | Path, *, what: str = "config") -> dict[str, Any]:
     else:
         raise ConfigError(f"{what} {str(source)!r} is neither a file nor a built-in {what} ({', '.join(builtin_names())})")
     try:
-        return tomllib.loads(text)
+        return copy.deepcopy(_parsed(text))
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{what} {str(source)!r} is not valid TOML: {e}") from None
+
+
+@functools.lru_cache(maxsize=32)
+def _parsed(text: str) -> dict[str, Any]:
+    """The TOML ``text`` parsed, kept for the next run of a study that reads the same file
+    (parsing was a quarter of a short run's cost); callers get a copy."""
+    return tomllib.loads(text)
 
 
 MODEL_KEYS = ("model", "nominal_model")

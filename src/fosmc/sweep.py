@@ -20,9 +20,11 @@ values) and random draws (``n`` per grid point, seeded)::
 Every run has a ``run_id``: a hash of its overrides, so the same study maps to the same ids.
 Results go to one table, ``DIR/results.parquet`` (one row per run: run_id, the study's name
 and spec hash, the overridden keys, status, message, the run's warnings, wall time and every
-metric of the summary, per joint in columns ``e_rms_1``, ...). The table is rewritten
-atomically as runs finish and when the study is interrupted (SIGINT, SIGTERM), so nothing that
-finished is lost; running the same study again skips the run_ids already in it. A run that
+metric of the summary, per joint in columns ``e_rms_1``, ...). Runs are appended to it as they
+finish and when the study is interrupted (SIGINT, SIGTERM), one Parquet part per flush
+(:mod:`fosmc.studytable`: a flush costs what it adds; the parts are merged into one file when
+the study completes), so nothing that finished is lost; running the same study again skips the
+run_ids already in it (read as one column, kept as 8 bytes a run). A run that
 diverges or fails is a row with its status and message; the study goes on.
 
 Data safety: one study at a time per directory (a lock, ``DIR/.lock``, names the holder's pid);
@@ -38,6 +40,7 @@ is a column of the table, and ``fosmc run BASE --set KEY=VALUE ...`` with the ro
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import hashlib
 import itertools
@@ -300,45 +303,9 @@ def load_study(source: str | Path, overrides: dict[str, Any] | None = None) -> S
         raise ConfigError("; ".join(msgs)) from None
 
 
-def _read(path: Path, *, rebuild: bool = False):
-    """The table at ``path`` (None when there is none). A table that cannot be read is an
-    OutputError saying how to recover; with ``rebuild`` its readable row groups are kept and the
-    damaged file is moved aside."""
-    import pandas as pd
-
-    if not path.is_file():
-        return None
-    try:
-        return pd.read_parquet(path)
-    except Exception as e:  # noqa: BLE001 - pyarrow raises several types for a damaged file
-        if not rebuild:
-            raise OutputError(f"{path} cannot be read ({type(e).__name__}: {e}). Run the same command with --rebuild "
-                              "to keep the rows that can be recovered and run the rest again, or move the file away "
-                              "to start the study afresh") from None
-    aside = path.with_name(f"{path.name}.damaged-{int(time.time())}")
-    os.replace(path, aside)
-    return _recover(aside)
-
-
-def _recover(path: Path):
-    """The row groups of a damaged parquet file that can still be read (None when none can)."""
-    import pandas as pd
-    import pyarrow.parquet as pq
-
-    try:
-        f = pq.ParquetFile(path)
-    except Exception:  # noqa: BLE001 - no footer: nothing is recoverable
-        return None
-    parts = []
-    for i in range(f.num_row_groups):
-        try:
-            parts.append(f.read_row_group(i).to_pandas())
-        except Exception:  # noqa: BLE001
-            break
-    return pd.concat(parts, ignore_index=True) if parts else None
-
-
 def _write(rows: list[dict[str, Any]], old, path: Path) -> None:
+    """``rows`` after the DataFrame ``old`` (or None) as one Parquet file at ``path``, atomically
+    (the comparison's tables; a study's table is appended to, fosmc.studytable)."""
     import pandas as pd
 
     df = pd.DataFrame(rows)
@@ -376,7 +343,8 @@ def study_lock(out: Path) -> Iterator[None]:
 
 def check_identity(out: Path, spec: StudySpec, old) -> None:
     """Refuse to resume into a directory that holds another study (its table's ``study_hash``,
-    or for a table written before tables carried one, the spec saved in ``study.json``)."""
+    or for a table written before tables carried one, the spec saved in ``study.json``); ``old``:
+    the table's first rows (fosmc.studytable.head) or None."""
     want = spec_hash(spec)
     if old is None or not len(old):
         return
@@ -394,23 +362,29 @@ def check_identity(out: Path, spec: StudySpec, old) -> None:
 
 
 class _Table:
-    """The study's table as runs finish: the rows so far (with the study's identity), written
-    atomically every FLUSH_SECONDS, or at once by ``flush(force=True)``."""
+    """The study's table as runs finish: the rows since the last flush (with the study's
+    identity), appended as one part every FLUSH_SECONDS, or at once by ``flush(force=True)``;
+    ``count``: the rows added so far."""
 
-    def __init__(self, path: Path, old, identity: dict[str, str]):
-        self.path, self.old, self.identity = path, old, identity
+    def __init__(self, path: Path, identity: dict[str, str]):
+        self.path, self.identity = path, identity
         self.rows: list[dict[str, Any]] = []
-        self.unsaved = False
+        self.count = 0
         self.last_flush = time.monotonic()
 
     def add(self, record) -> None:
         self.rows.append({**self.identity, **record.row()})
-        self.unsaved = True
+        self.count += 1
 
     def flush(self, force: bool = False) -> None:
-        if self.unsaved and (force or time.monotonic() - self.last_flush >= FLUSH_SECONDS):
-            _write(self.rows, self.old, self.path)
-            self.last_flush, self.unsaved = time.monotonic(), False
+        import pandas as pd
+
+        from . import studytable
+
+        if self.rows and (force or time.monotonic() - self.last_flush >= FLUSH_SECONDS):
+            studytable.append(self.path, pd.DataFrame(self.rows))
+            self.rows = []
+            self.last_flush = time.monotonic()
 
 
 @contextlib.contextmanager
@@ -433,12 +407,14 @@ def _terminate_as_interrupt() -> Iterator[None]:
 
 def sweep(spec: StudySpec, out: str | Path, *, workers: int | None = None, signals: bool = False,
           scheduler: str | None = None, progress: Callable[[int, int], None] | None = None,
-          rebuild: bool = False) -> dict[str, Any]:
+          rebuild: bool = False, compact: bool = True) -> dict[str, Any]:
     """Run (or resume) ``spec`` into ``out``; returns counts and the table path. Runs go through
     :func:`fosmc.many.iter_runs`: local worker processes, or Dask when ``scheduler`` is
     ``"local-cluster"`` or a scheduler address. ``progress(done, todo)`` is called with 0 first,
     then as runs finish. An interrupt (KeyboardInterrupt, SIGTERM) writes every finished run to
-    the table before it propagates."""
+    the table before it propagates. When the study completes, its table's parts are merged into
+    one file (``compact``)."""
+    from . import studytable
     from .many import Job, drain_after_interrupt, iter_runs
     from .outdir import check_target
 
@@ -448,9 +424,8 @@ def sweep(spec: StudySpec, out: str | Path, *, workers: int | None = None, signa
     out.mkdir(parents=True, exist_ok=True)
     path = out / RESULTS
     with study_lock(out):
-        old = _read(path, rebuild=rebuild)
-        check_identity(out, spec, old)
-        done = set(old["run_id"]) if old is not None else set()
+        done = studytable.RunIds(studytable.column_parts(path, "run_id", rebuild=rebuild))
+        check_identity(out, spec, studytable.head(path))
         total_planned = count(spec)
         base_noisy = _base_noisy(spec)
         todo = (p for p in iter_plan(spec, base_noisy) if p.run_id not in done)  # drawn as the pool asks
@@ -460,7 +435,7 @@ def sweep(spec: StudySpec, out: str | Path, *, workers: int | None = None, signa
                                    "spec": spec.model_dump(mode="json")}, indent=2))
         os.replace(tmp, out / "study.json")
         n_workers = workers or spec.workers or os.cpu_count() or 1
-        table = _Table(path, old, identity)
+        table = _Table(path, identity)
         total = total_planned - len(done)
         if progress is not None:
             progress(0, total)
@@ -475,17 +450,18 @@ def sweep(spec: StudySpec, out: str | Path, *, workers: int | None = None, signa
                         if record is not None:
                             table.add(record)
                             if progress is not None:
-                                progress(len(table.rows), total)
-                        table.flush(force=len(table.rows) == total)
+                                progress(table.count, total)
+                        table.flush(force=table.count == total)
                 except KeyboardInterrupt:  # it came while a record was handled: collect what finished
                     for record in drain_after_interrupt(runs):
                         table.add(record)
                     raise
         finally:
             table.flush(force=True)  # an interrupt or an error: keep every run that finished
-        finished = len(table.rows)
-        final = _read(path)
-    status = final["status"].value_counts().to_dict() if final is not None else {}
+        if compact:
+            studytable.compact(path)
+        finished = table.count
+        status = collections.Counter(v for chunk in studytable.column_parts(path, "status") for v in chunk)
     return {"path": str(path), "backend": scheduler or "processes", "planned": total_planned,
             "skipped": total_planned - total, "ran": finished,
             "status": {str(k): int(v) for k, v in status.items()}, "wall_time": time.perf_counter() - t0}
