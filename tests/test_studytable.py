@@ -112,7 +112,7 @@ def test_a_table_written_as_one_file_gets_new_rows_and_the_merge_gives_one_file_
 @pytest.mark.parametrize("stop_after", ["new built", "old moved aside", "new in place"])
 def test_a_kill_between_the_steps_of_a_swap_leaves_one_complete_table(tmp_path, stop_after):
     """The merge replaces the directory by a file in three steps; a kill after any of them
-    leaves, once finish_moves has run (every reader runs it), exactly the rows of the table."""
+    leaves, once finish_moves has run, exactly the rows of the table."""
     path = tmp_path / "results.parquet"
     flushes = [_ok_rows(3, 0.9), _ok_rows(2, 0.7)]
     for df in flushes:
@@ -124,6 +124,7 @@ def test_a_kill_between_the_steps_of_a_swap_leaves_one_complete_table(tmp_path, 
         os.replace(path, old)
     if stop_after == "new in place":
         os.replace(new, path)
+    studytable.finish_moves(path)  # what a study does first, holding its lock
     _same(studytable.read(path), whole)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["results.parquet"]
 
@@ -131,6 +132,7 @@ def test_a_kill_between_the_steps_of_a_swap_leaves_one_complete_table(tmp_path, 
 def test_a_first_flush_killed_before_its_rename_leaves_no_table(tmp_path):
     path = tmp_path / "results.parquet"
     (tmp_path / "results.parquet.new").mkdir()  # a part was being written into it
+    studytable.finish_moves(path)
     assert not studytable.exists(path) and studytable.read(path) is None
     assert not list(tmp_path.iterdir())
 

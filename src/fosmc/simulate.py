@@ -249,9 +249,9 @@ def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, inf
     rows = min(CHUNK, N) + 1
     buf = {name: np.empty((rows, n)) for name in logs}
     buf["q"][0], buf["dq"][0] = q0, dq0
-    settings, models, work = _loop_bundles(sc, hold, inp.ref_kind, noise_q.shape[0] > 0)
-    law = LawArrays(ctrl.P, ctrl.L, ctrl.init_state().S, np.zeros(io_size(n)))
     chain = Chain(spec.actuator.limits(n), spec.loop_params(), spec.loop_state(n))
+    settings, models, work = _loop_bundles(sc, hold, inp.ref_kind, noise_q.shape[0] > 0, chain.lp)
+    law = LawArrays(ctrl.P, ctrl.L, ctrl.init_state().S, np.zeros(io_size(n)))
     status = np.zeros(4, dtype=np.int64)
     empty = np.empty((0, n))
     k0 = 0
@@ -409,17 +409,17 @@ def estimated(spec) -> bool:
     return spec.estimator.kind != "none"
 
 
-def _loop_bundles(sc: Scenario, hold: int, ref_kind: int, noisy: bool) -> tuple[LoopSettings, Models, Scratch]:
+def _loop_bundles(sc: Scenario, hold: int, ref_kind: int, noisy: bool,
+                  lp: np.ndarray) -> tuple[LoopSettings, Models, Scratch]:
     """The compiled loop's bundles that do not change during a run: its codes and handles, the
     models' parameters and the plant step's scratch. The loop takes its closed-form path
     (``shared``, fosmc.engines.compiled) when plant and nominal model are the two-link arm, the
-    plant takes one step per period and the law reads the exact state; otherwise it calls
-    plant_period, compiled here on first use."""
+    plant takes one step per period and the law reads the exact state (``lp``: the run's loop
+    settings, LoopParam); otherwise it calls plant_period, compiled here on first use."""
     from .engines.step import estimator_handles, plant_period_handle
 
     ctrl, spec, n = sc.controller, sc.spec, sc.controller.n
     plant, nominal = compiled_form_of(sc.plant), compiled_form_of(ctrl.nominal)
-    lp = spec.loop_params()
     estimate, record = estimator_handles(lp)
     shared = bool(plant.code == TWO_LINK and nominal.code == TWO_LINK and not noisy and spec.control_every == 1
                   and lp[LoopParam.REAL_SENSOR] == 0.0 and lp[LoopParam.ESTIMATOR] == 0.0)
@@ -435,7 +435,7 @@ def _run_compiled(sc: Scenario, a: LoopArrays, hold: int, status: np.ndarray, pr
     from .engines.compiled import loop_call
 
     ctrl = sc.controller
-    settings, models, work = _loop_bundles(sc, hold, a.ref_kind, a.noise_q.shape[0] > 0)
+    settings, models, work = _loop_bundles(sc, hold, a.ref_kind, a.noise_q.shape[0] > 0, a.lp)
     law, chain = LawArrays(ctrl.P, ctrl.L, a.S, a.X), Chain(a.limit, a.lp, a.ls)
     inputs = Inputs(a.rp, a.td_all, a.noise_q, a.noise_dq)
     logs = Logs(a.q, a.dq, a.qd, a.dqd, a.ddqd, a.e1, a.tau, a.tau_cmd, a.s, a.e2, a.xi, a.q_hat, a.dq_hat)

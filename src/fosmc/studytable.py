@@ -13,8 +13,10 @@ Crash safety: a part is written under a dot-name (which the readers above skip) 
 into place; the two changes that swap one form for another (the first part, a table from an
 older fosmc, written as one file, that gets new rows; the merge) build the new form beside the
 table (``results.parquet.new``), move the old one aside (``.old``) and rename; ``finish_moves``
-completes or undoes one that a kill interrupted, and every function here calls it first. A kill
-at any moment loses at most the rows not yet flushed.
+completes or undoes one that a kill interrupted (the study calls it first, holding its lock: a
+reader never does, as it could meet a swap in progress). A kill at any moment loses at most the
+rows not yet flushed. Only the study holding the directory's lock writes (``append``,
+``compact``).
 """
 
 from __future__ import annotations
@@ -69,7 +71,6 @@ def _swap_in(path: Path, new: Path) -> None:
 
 def parts(path: Path) -> list[Path]:
     """The table's files in row order: the file itself, or the dataset's parts."""
-    finish_moves(path)
     if path.is_file():
         return [path]
     if path.is_dir():
@@ -118,7 +119,7 @@ def append(path: Path, df) -> None:
         if not schema.equals(old_schema):  # a new column or a wider type: every part gets it first
             for f in files:
                 _write_part(_conform(pq.read_table(f).replace_schema_metadata(None), schema), f)
-        _write_part(_conform(table, schema), path / PART.format(int(files[-1].stem.split("-")[1]) + 1))
+        _write_part(_conform(table, schema), path / PART.format(int(files[-1].stem.split("-")[1]) + 1 if files else 0))
         return
     new = _beside(path, "new")
     _remove(new)

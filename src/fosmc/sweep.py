@@ -424,6 +424,7 @@ def sweep(spec: StudySpec, out: str | Path, *, workers: int | None = None, signa
     out.mkdir(parents=True, exist_ok=True)
     path = out / RESULTS
     with study_lock(out):
+        studytable.finish_moves(path)  # a swap a kill interrupted
         done = studytable.RunIds(studytable.column_parts(path, "run_id", rebuild=rebuild))
         check_identity(out, spec, studytable.head(path))
         total_planned = count(spec)
