@@ -133,7 +133,7 @@ def test_a_first_flush_killed_before_its_rename_leaves_no_table(tmp_path):
     path = tmp_path / "results.parquet"
     (tmp_path / "results.parquet.new").mkdir()  # a part was being written into it
     studytable.finish_moves(path)
-    assert not studytable.exists(path) and studytable.read(path) is None
+    assert not studytable.parts(path) and studytable.read(path) is None
     assert not list(tmp_path.iterdir())
 
 

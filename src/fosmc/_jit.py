@@ -118,10 +118,10 @@ LAW_SIGNATURE = types.void(*LAW_ARGS)
 # a model's mass_bias(p, q, dq, M, b) kernel (fosmc.models.compiled)
 _MAT = types.Array(types.float64, 2, "C")
 MASS_BIAS_ARGS = (_RO_VEC, _VEC, _VEC, _MAT, _VEC)
-# fosmc.engines.step.plant_period(code, mb, p, hold, k, m, h, q, dq, tau, td_all, held, sub, q_out, dq_out, w, Mw)
 # the estimator's kernels (fosmc.engines.estimate): estimate(kg, n, X, lp, ls), record_acceleration(kg, tau, X, lp, ls)
 ESTIMATE_ARGS = (types.int64, types.int64, _VEC, _RO_VEC, _VEC)
 RECORD_ARGS = (types.int64, _VEC, _VEC, _RO_VEC, _VEC)
+# fosmc.engines.step.plant_period(code, mb, p, hold, k, m, h, q, dq, tau, td_all, held, sub, q_out, dq_out, w, Mw)
 PLANT_PERIOD_ARGS = (types.int64, types.int64, _RO_VEC, types.int64, types.int64, types.int64, types.float64, _VEC, _VEC,
                      _VEC, types.Array(types.float64, 2, "C", readonly=True), _MAT, _MAT, _VEC, _VEC, _MAT, _MAT)
 

@@ -49,16 +49,10 @@ def finish_moves(path: Path) -> None:
     """Complete (``.new`` was complete before ``.old`` was moved aside) or undo an interrupted
     swap, then drop what is left of it."""
     new, old = _beside(path, "new"), _beside(path, "old")
-    if not path.exists():
-        if new.exists() and old.exists():
-            os.replace(new, path)
-        elif old.exists():
-            os.replace(old, path)
-    if path.exists():
-        _remove(new)
-        _remove(old)
-    else:
-        _remove(new)  # an interrupted first flush: nothing was in the table yet
+    if not path.exists() and old.exists():
+        os.replace(new if new.exists() else old, path)
+    _remove(new)  # without a table: an interrupted first flush, nothing was in it yet
+    _remove(old)
 
 
 def _swap_in(path: Path, new: Path) -> None:
@@ -78,8 +72,10 @@ def parts(path: Path) -> list[Path]:
     return []
 
 
-def exists(path: Path) -> bool:
-    return bool(parts(path))
+def _read_part(f: Path):
+    import pyarrow.parquet as pq
+
+    return pq.read_table(f).replace_schema_metadata(None)
 
 
 def _write_part(table, target: Path) -> None:
@@ -108,7 +104,6 @@ def _schema(files: list[Path]):
 def append(path: Path, df) -> None:
     """Add the rows of DataFrame ``df`` to the table at ``path`` (one new part)."""
     import pyarrow as pa
-    import pyarrow.parquet as pq
 
     files = parts(path)
     table = pa.Table.from_pandas(df, preserve_index=False).replace_schema_metadata(None)
@@ -118,7 +113,7 @@ def append(path: Path, df) -> None:
     if path.is_dir():
         if not schema.equals(old_schema):  # a new column or a wider type: every part gets it first
             for f in files:
-                _write_part(_conform(pq.read_table(f).replace_schema_metadata(None), schema), f)
+                _write_part(_conform(_read_part(f), schema), f)
         _write_part(_conform(table, schema), path / PART.format(int(files[-1].stem.split("-")[1]) + 1 if files else 0))
         return
     new = _beside(path, "new")
@@ -126,7 +121,7 @@ def append(path: Path, df) -> None:
     new.mkdir()
     k = 0
     if files:  # a table written as one file (an older fosmc, or merged): it becomes the first part
-        _write_part(_conform(pq.read_table(path).replace_schema_metadata(None), schema), new / PART.format(0))
+        _write_part(_conform(_read_part(path), schema), new / PART.format(0))
         k = 1
     _write_part(_conform(table, schema), new / PART.format(k))
     _swap_in(path, new)
@@ -144,7 +139,7 @@ def compact(path: Path) -> None:
     _remove(new)
     with pq.ParquetWriter(new, schema) as writer:
         for f in files:
-            writer.write_table(_conform(pq.read_table(f).replace_schema_metadata(None), schema))
+            writer.write_table(_conform(_read_part(f), schema))
     _swap_in(path, new)
 
 
@@ -220,13 +215,11 @@ def head(path: Path):
 def read(path: Path):
     """The whole table as a DataFrame (None when there is none), whatever its form."""
     import pyarrow as pa
-    import pyarrow.parquet as pq
 
     files = parts(path)
     if not files:
         return None
-    tables = [pq.read_table(f).replace_schema_metadata(None) for f in files]
-    return pa.concat_tables(tables, promote_options="permissive").to_pandas()
+    return pa.concat_tables([_read_part(f) for f in files], promote_options="permissive").to_pandas()
 
 
 class RunIds:

@@ -59,6 +59,7 @@ from typing import Any, Callable, Iterator
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from . import studytable
 from .errors import ConfigError, OutputError
 
 RESULTS = "results.parquet"
@@ -379,8 +380,6 @@ class _Table:
     def flush(self, force: bool = False) -> None:
         import pandas as pd
 
-        from . import studytable
-
         if self.rows and (force or time.monotonic() - self.last_flush >= FLUSH_SECONDS):
             studytable.append(self.path, pd.DataFrame(self.rows))
             self.rows = []
@@ -414,7 +413,6 @@ def sweep(spec: StudySpec, out: str | Path, *, workers: int | None = None, signa
     then as runs finish. An interrupt (KeyboardInterrupt, SIGTERM) writes every finished run to
     the table before it propagates. When the study completes, its table's parts are merged into
     one file (``compact``)."""
-    from . import studytable
     from .many import Job, drain_after_interrupt, iter_runs
     from .outdir import check_target
 
@@ -462,7 +460,7 @@ def sweep(spec: StudySpec, out: str | Path, *, workers: int | None = None, signa
         if compact:
             studytable.compact(path)
         finished = table.count
-        status = collections.Counter(v for chunk in studytable.column_parts(path, "status") for v in chunk)
+        status = collections.Counter(studytable.column(path, "status"))
     return {"path": str(path), "backend": scheduler or "processes", "planned": total_planned,
             "skipped": total_planned - total, "ran": finished,
             "status": {str(k): int(v) for k, v in status.items()}, "wall_time": time.perf_counter() - t0}

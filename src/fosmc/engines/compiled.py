@@ -77,8 +77,7 @@ def closed_loop(span, settings, law, chain, models, inputs, logs, scratch, statu
             call_plant_period(c.plant_period, c.plant_code, c.plant_mass_bias, p_true, c.hold, k, m,
                               h if m == 1 else hp, q[k], dq[k], tau[k], td_all, held, sub, q[k + 1], dq[k + 1], rk_w,
                               rk_M)
-        if check_state(k + 1, q, dq, lp, status):
-            reference(c.ref_kind, rp, (k + 1 + k0) * h, k + 1, q, qd, dqd, ddqd, e1, X)
+        if check_state(k + 1, k0, q, dq, lp, status, c.ref_kind, rp, qd, dqd, ddqd, e1, X):
             return
     status[0] = 0
 

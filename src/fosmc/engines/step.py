@@ -20,7 +20,7 @@ One sample k, in order:
 7. the plant over the control period [t_k, t_k + h_c] with tau_k held, in ``m = h_c / h_p``
    integration steps of h_p (``plant_period``; ``plant_inputs`` gives each step's disturbance
    rows: the RK4 stage samples, or tau_d held over the step), then ``check_state`` on
-   (q_{k+1}, dq_{k+1}) (on a stop the caller also fills the reference row k+1 of the partial
+   (q_{k+1}, dq_{k+1}) (which, on a stop, also fills the reference row k+1 of the partial
    result).
 
 The compiled loop inlines the small steps and calls the kernels (``plant_period``, the
@@ -34,9 +34,8 @@ loop feature (saturation, delay, ...) goes here, and every engine has it.
 
 from __future__ import annotations
 
-import math
-
 import functools
+import math
 
 from .._jit import (ESTIMATE_ARGS, PLANT_PERIOD_ARGS, RECORD_ARGS, at, call_estimate, call_law, call_record, handle,
                    handle_array, kernel, view1, view2)
@@ -220,11 +219,15 @@ def check_control(k, tau_cmd, s, max_tau, status):
 
 
 @kernel(inline=True)
-def check_state(k, q, dq, lp, status):
-    """Bounds of q[k], dq[k] (lp's MAX_STATE); True when the run must stop (the caller then
-    fills the reference row k, so the partial result's last row is complete)."""
+def check_state(k, k0, q, dq, lp, status, ref_kind, rp, qd, dqd, ddqd, e1, X):
+    """Bounds of q[k], dq[k] (lp's MAX_STATE); on a stop also the reference row k, so the
+    partial result's last row is complete. True when the run must stop. Row k is sample k0 + k
+    (k0 > 0 when the arrays hold one chunk of a run)."""
     bound = lp[LoopParam.MAX_STATE]
-    return _check_pair(k, q, dq, bound, bound, 2, status)
+    if _check_pair(k, q, dq, bound, bound, 2, status):
+        reference(ref_kind, rp, (k + k0) * lp[LoopParam.PERIOD], k, q, qd, dqd, ddqd, e1, X)
+        return True
+    return False
 
 
 @kernel(inline=True)
@@ -257,8 +260,8 @@ def plant_period(code, mb, p, hold, k, m, h, q, dq, tau, td_all, held, sub, q_ou
     (q_out, dq_out); sub: (4, n) scratch rows. A kernel of its own, called by the loop, not
     inlined into it: the RK4 steps of every plant form are most of the loop's code, and numba's
     IR inlining, which reprocesses an inlined function at each of its call sites, made them most
-    of the loop's compile time (measured: the cold ``fosmc run paper`` 64 s before, 37 s after,
-    the warm runs unchanged). One call per period costs little next to m RK4 steps."""
+    of the loop's compile time (docs/performance.md, "Compile time"). One call per period costs
+    little next to m RK4 steps."""
     copy_row(q, sub[0])
     copy_row(dq, sub[1])
     if code == TWO_LINK:  # the branch taken once per period, not once per step
@@ -326,11 +329,7 @@ def control_step(ids, P, L, S, X, k, tau, tau_cmd, limit, lp, ls, s, e2, xi, sta
 
 @kernel
 def state_step(k, q, dq, lp, status, ref_kind, rp, qd, dqd, ddqd, e1, X):
-    """check_state, and on a stop the reference row k; True when the run must stop."""
-    if check_state(k, q, dq, lp, status):
-        reference(ref_kind, rp, k * lp[LoopParam.PERIOD], k, q, qd, dqd, ddqd, e1, X)
-        return True
-    return False
+    return check_state(k, 0, q, dq, lp, status, ref_kind, rp, qd, dqd, ddqd, e1, X)
 
 
 @kernel
