@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import functools
+import threading
 import warnings
+from collections import OrderedDict
 from typing import Any, Callable
 
 import numpy as np
 
-from .config import Config
+from .config import Config, plain
 from .controllers import registry
 from .controllers.keys import ControllerKeys
 from .disturbances import make_disturbance
@@ -72,14 +74,47 @@ def build_models(cfg: Config) -> tuple[Any, Any, Any]:
 
 def build_controller(cfg: Config, nominal, spec: RunSpec | None = None) -> Any:
     """The controller of ``cfg.controller.kind`` on ``nominal``, from the keys its law reads
-    (``spec``: the run's settings, default ``run_spec(cfg)``; its period and torque box)."""
+    (``spec``: the run's settings, default ``run_spec(cfg)``; its period and torque box).
+
+    Controllers are immutable, and the runs of a study or a batch mostly differ in the plant, so
+    the last few are kept by value (law, table, the nominal model's parameters, period, horizon,
+    box): a run built from equal inputs gets the same controller, with its layout and operator
+    designs already made (building one was a fifth of a short run)."""
     law = registry.get(cfg.controller.kind)
     table = {k: v for k, v in cfg.controller.model_dump().items() if k not in ("kind", "nominal_masses")}
-    kwargs = law.from_config(ControllerKeys(table))
     spec = run_spec(cfg) if spec is None else spec
-    if getattr(law, "reads_actuator", False):  # a law that projects onto the actuator's box itself
-        kwargs.update(torque_limit=spec.actuator.torque_limit, rate_limit=cfg.actuator.rate_limit)
-    return law(nominal, **kwargs, control_dt=spec.control_dt, horizon=cfg.sim.t_final)
+    box = (spec.actuator.torque_limit, cfg.actuator.rate_limit) if getattr(law, "reads_actuator", False) else None
+    key = _controller_key(law, table, nominal, spec.control_dt, cfg.sim.t_final, box)
+    if key is not None:
+        with _CONTROLLERS_LOCK:
+            if (hit := _CONTROLLERS.get(key)) is not None:
+                _CONTROLLERS.move_to_end(key)
+                return hit
+    kwargs = law.from_config(ControllerKeys(table))
+    if box is not None:  # a law that projects onto the actuator's box itself
+        kwargs.update(torque_limit=box[0], rate_limit=box[1])
+    controller = law(nominal, **kwargs, control_dt=spec.control_dt, horizon=cfg.sim.t_final)
+    if key is not None:
+        with _CONTROLLERS_LOCK:
+            _CONTROLLERS[key] = controller
+            while len(_CONTROLLERS) > KEPT_CONTROLLERS:
+                _CONTROLLERS.popitem(last=False)
+    return controller
+
+
+KEPT_CONTROLLERS = 16
+_CONTROLLERS: OrderedDict[tuple, Any] = OrderedDict()  # the last controllers built, by value
+_CONTROLLERS_LOCK = threading.Lock()
+
+
+def _controller_key(law: type, table: dict[str, Any], nominal, control_dt: float, horizon: float, box) -> tuple | None:
+    """What a controller is built from, as exact values (reprs of plain values, the nominal
+    model's packed parameters as bytes), or None when some part has no such form (a URDF or
+    MJCF nominal model: built each time)."""
+    packed = getattr(nominal, "packed", None)
+    if not isinstance(packed, np.ndarray) or not all(plain(v) for v in table.values()) or not plain(box):
+        return None
+    return (law, type(nominal), packed.tobytes(), repr(table), repr((control_dt, horizon, box)))
 
 
 def model_torque_limits(cfg: Config, true_model) -> tuple[float, ...]:

@@ -301,19 +301,22 @@ def sweep(study: str, out: str, sets: tuple[str, ...], workers: int | None, sign
               "study.grid")
     with click.progressbar(length=total, label=f"study {spec.name}", file=sys.stderr, show_eta=True,
                            show_pos=True) as bar:
-        seen = [0]
+        seen, shown = [0], [0.0]
 
         def progress(done: int, todo: int) -> None:
             if seen[0] == 0 and done == 0:
                 bar.update(total - todo)  # runs already in the table
-            bar.update(done - seen[0])
-            seen[0] = done
+            # drawn at most 10 times a second: a study of short runs finishes hundreds a second
+            if done == todo or time.monotonic() - shown[0] >= 0.1:
+                bar.update(done - seen[0])
+                seen[0], shown[0] = done, time.monotonic()
 
         info = do_sweep(spec, out, workers=workers, signals=signals, scheduler=scheduler, progress=progress,
                         rebuild=rebuild, compact=compact)
     counts = {k: info["status"].get(k, 0) for k in ("ok", "diverged", "error")}
     click.echo(f"{info['ran']} runs done, {info['skipped']} already in {info['path']} ({info['wall_time']:.1f} s); "
-               f"table: {counts['ok']} ok, {counts['diverged']} diverged, {counts['error']} error")
+               f"table: {counts['ok']} ok, {counts['diverged']} diverged, {counts['error']} error "
+               f"({info['flushes']} flushes, longest {info['longest_flush']:.2f} s)")
     if counts["error"]:
         _fail(f"{counts['error']} run(s) ended in error: see the 'message' column of {info['path']}", 1)
 

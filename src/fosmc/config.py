@@ -22,7 +22,7 @@ import tomllib
 import warnings
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Callable, Literal
 
 import tomli_w
 from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, Strict, ValidationError, model_validator
@@ -49,6 +49,11 @@ MIN_STEPS = 10  # a run shorter than this many steps measures nothing
 
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    def notes(self) -> tuple[str, ...]:
+        """What this table is warned about (keys that have no effect), given once per load by
+        :func:`config_from_dict` and :func:`load_config`."""
+        return ()
 
 
 class SimConfig(_Strict):
@@ -177,10 +182,12 @@ class PlantConfig(_Strict):
         if self.kind == "two_link" and self.locked_joints:
             raise ValueError("plant.locked_joints applies to URDF/MJCF models (plant.kind = 'pinocchio' or 'mujoco'), "
                              "not to the closed-form two_link arm")
-        if self.kind == "two_link" and self.gravity is not None:
-            warnings.warn("plant.gravity has no effect on the closed-form two_link arm (it uses plant.g)",
-                          ConfigWarning, stacklevel=2)
         return self
+
+    def notes(self) -> tuple[str, ...]:
+        if self.kind == "two_link" and self.gravity is not None:
+            return ("plant.gravity has no effect on the closed-form two_link arm (it uses plant.g)",)
+        return ()
 
 
 SHARED_CONTROLLER_KEYS = ("kind", "nominal_masses")
@@ -194,27 +201,83 @@ class ControllerConfig(BaseModel):
     kind: Str = "afoifxtsm"
     nominal_masses: tuple[Pos, Pos] = (0.4, 1.2)
 
-    @model_validator(mode="before")
+    @model_validator(mode="wrap")
     @classmethod
-    def _read_by_the_law(cls, data: Any) -> Any:
+    def _read_by_the_law(cls, data: Any, handler) -> Any:
         if not isinstance(data, dict):
-            return data
+            return handler(data)
         resolved, message = resolve_controller(data)
-        if message:
-            warnings.warn(message, ConfigWarning, stacklevel=2)
-        return resolved
+        table = handler(resolved)
+        table.__dict__["_ignored"] = message  # what resolving it again would give (asked for at every run)
+        return table
 
     def ignored(self) -> str | None:
         """The warning for keys the chosen law does not read (None when there are none)."""
+        return self._ignored
+
+    @functools.cached_property
+    def _ignored(self) -> str | None:  # the table is frozen: resolved once
         return resolve_controller(self.model_dump())[1]
+
+    def notes(self) -> tuple[str, ...]:
+        message = self.ignored()
+        return (message,) if message else ()
 
 
 def resolve_controller(table: dict[str, Any], *, warn: bool = True) -> tuple[dict[str, Any], Any]:
     """The ``[controller]`` table as the chosen law reads it: (every key the law reads, with
     defaults, then the other given keys; the ignored-keys warning or None). ``warn=False``:
     the list of given keys the law does not read, set to other than their defaults, instead of
-    the warning."""
-    table = dict(table)
+    the warning. A table of plain values (what TOML gives) is resolved once per process and
+    registry state (a study's runs share a few tables; resolving one was a tenth of a short run)."""
+    if all(plain(v) for v in table.values()):
+        resolved, message = _resolved_once(_TableKey(table), registry.registered(), warn)
+        return {k: _copied(v) for k, v in resolved.items()}, _copied(message)
+    return _resolve(dict(table), warn)
+
+
+def _copied(value: Any) -> Any:
+    """TOML data (tables, lists and plain values) with its tables and lists new: what deepcopy
+    gives, at a tenth of its cost."""
+    if isinstance(value, dict):
+        return {k: _copied(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_copied(v) for v in value]
+    if isinstance(value, tuple):
+        return tuple(_copied(v) for v in value)
+    return value
+
+
+def plain(value: Any) -> bool:
+    """A value whose repr is its identity (None, str, int, float, bool, and lists or tuples of
+    them): what a TOML or JSON config holds, and what a cache may key by its repr."""
+    if isinstance(value, (list, tuple)):
+        return all(plain(v) for v in value)
+    return value is None or type(value) in (str, int, float, bool)
+
+
+class _TableKey:
+    """A table of plain values as a cache key (its repr tells 1 from 1.0, true from 1, a list
+    from a tuple, and the keys' order, all of which the resolved table keeps)."""
+
+    __slots__ = ("table", "text")
+
+    def __init__(self, table: dict[str, Any]):
+        self.table, self.text = dict(table), repr(table)
+
+    def __hash__(self) -> int:
+        return hash(self.text)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, _TableKey) and self.text == other.text
+
+
+@functools.lru_cache(maxsize=64)
+def _resolved_once(key: _TableKey, laws: tuple, warn: bool) -> tuple[dict[str, Any], Any]:
+    return _resolve(copy.deepcopy(key.table), warn)
+
+
+def _resolve(table: dict[str, Any], warn: bool) -> tuple[dict[str, Any], Any]:
     kind = table.get("kind", "afoifxtsm")
     if not isinstance(kind, str):
         raise ConfigError(f"controller.kind = {kind!r}: expected the name of a control law ({', '.join(registry.kinds())})")
@@ -381,11 +444,38 @@ class Config(_Strict):
         message = self.controller.ignored()
         return (message,) if message else ()
 
+    def notes(self) -> tuple[str, ...]:
+        """Every table's warnings (keys that have no effect), in the tables' order."""
+        return tuple(note for name in SECTIONS for note in getattr(self, name).notes())
+
     def with_overrides(self, overrides: dict[str, Any]) -> "Config":
-        data = self.to_dict()
-        for key, value in overrides.items():
-            _set_dotted(data, key, value)
-        return config_from_dict(data)
+        """This config with dotted-key ``overrides``: the tables they touch are validated again
+        (from their saved form), the others reused."""
+        return _announced(_overlay(self, lambda name: getattr(self, name).model_dump(mode="json") if name in SECTIONS
+                                   else getattr(self, name), overrides))
+
+
+SECTIONS = tuple(name for name, f in Config.model_fields.items()
+                 if isinstance(f.annotation, type) and issubclass(f.annotation, BaseModel))
+_ABSENT = object()
+
+
+def _overlay(base: Config, tables: Callable[[str], Any], overrides: dict[str, Any]) -> Config:
+    """``base`` with ``overrides`` applied to the data it was validated from (``tables(name)``:
+    a top-level entry, or _ABSENT): the tables an override touches are validated again from that
+    data, the others are ``base``'s own (already valid; the config-wide checks run again). The
+    same Config and the same errors as validating the whole data with the overrides set (the
+    caller gives the warnings, :func:`_announced`)."""
+    touched = {key.split(".")[0] for key in overrides}
+    data: dict[str, Any] = {}
+    for name in Config.model_fields:
+        value = tables(name)
+        if value is _ABSENT:
+            continue
+        data[name] = getattr(base, name) if name in SECTIONS and name not in touched else _copied(value)
+    for key, value in overrides.items():
+        _set_dotted(data, key, value)
+    return _validated(data)
 
 
 def _drop_none(d: Any) -> Any:
@@ -458,7 +548,20 @@ def dotted(loc: tuple) -> str:
 
 
 def config_from_dict(data: dict[str, Any]) -> Config:
-    """Validate a nested dict (as read from TOML) into a Config; raises ConfigError."""
+    """Validate a nested dict (as read from TOML) into a Config; raises ConfigError; warns
+    (ConfigWarning) about keys that have no effect (:meth:`Config.notes`)."""
+    return _announced(_validated(data))
+
+
+def _announced(cfg: Config, stacklevel: int = 3) -> Config:
+    """``cfg``, after warning about its keys that have no effect (at the caller of the public
+    function that loaded it: ``stacklevel`` counts the frames up to it)."""
+    for note in cfg.notes():
+        warnings.warn(note, ConfigWarning, stacklevel=stacklevel)
+    return cfg
+
+
+def _validated(data: dict[str, Any]) -> Config:
     try:
         cfg = Config.model_validate(data)
     except ValidationError as err:
@@ -497,12 +600,34 @@ def parse_override(item: str) -> tuple[str, Any]:
 
 
 def builtin_names() -> list[str]:
-    return sorted(p.name[:-5] for p in resources.files("fosmc.configs").iterdir() if p.name.endswith(".toml"))
+    return list(_builtin_names())
+
+
+@functools.cache
+def _builtin_names() -> tuple[str, ...]:  # the installed package's files: listed and read once per process
+    return tuple(sorted(p.name[:-5] for p in resources.files("fosmc.configs").iterdir() if p.name.endswith(".toml")))
+
+
+@functools.cache
+def _builtin_text(name: str) -> str:
+    return resources.files("fosmc.configs").joinpath(f"{name}.toml").read_text()
 
 
 def read_toml(source: str | Path, *, what: str = "config") -> dict[str, Any]:
     """A TOML path, or the name of a built-in config; a file that is not readable UTF-8 TOML
     is a ConfigError naming it."""
+    return copy.deepcopy(_parsed_source(source, _source_text(source, what), what))
+
+
+def _parsed_source(source: str | Path, text: str, what: str) -> dict[str, Any]:
+    """The parsed TOML ``text`` of ``source`` (shared: not to be changed)."""
+    try:
+        return _parsed(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"{what} {str(source)!r} is not valid TOML: {e}") from None
+
+
+def _source_text(source: str | Path, what: str) -> str:
     path = Path(source)
     if path.is_file():
         try:
@@ -513,14 +638,11 @@ def read_toml(source: str | Path, *, what: str = "config") -> dict[str, Any]:
             raise ConfigError(f"{what} {str(source)!r} cannot be read: {e.strerror}") from None
     elif path.is_dir():
         raise ConfigError(f"{what} {str(source)!r} is a directory; give a TOML file or a built-in name")
-    elif what == "config" and str(source) in builtin_names():
-        text = resources.files("fosmc.configs").joinpath(f"{source}.toml").read_text()
+    elif what == "config" and str(source) in _builtin_names():
+        text = _builtin_text(str(source))
     else:
         raise ConfigError(f"{what} {str(source)!r} is neither a file nor a built-in {what} ({', '.join(builtin_names())})")
-    try:
-        return copy.deepcopy(_parsed(text))
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"{what} {str(source)!r} is not valid TOML: {e}") from None
+    return text
 
 
 @functools.lru_cache(maxsize=32)
@@ -551,10 +673,28 @@ def _resolve_model_paths(data: dict[str, Any], base: Path) -> None:
 
 def load_config(source: str | Path, overrides: dict[str, Any] | None = None) -> Config:
     """A validated Config from a TOML path or built-in name, with ``--set``-style overrides
-    (model paths in overrides are relative to the working directory)."""
-    data = read_toml(source)
-    if Path(source).is_file():
-        _resolve_model_paths(data, Path(source).resolve().parent)
-    for key, value in (overrides or {}).items():
-        _set_dotted(data, key, value)
-    return config_from_dict(data)
+    (model paths in overrides are relative to the working directory). The file is parsed and
+    validated once per process and text; the overrides are applied to that validated base
+    (:func:`_overlay`), so the runs of a study validate only the tables they change."""
+    text = _source_text(source, "config")
+    folder = str(Path(source).resolve().parent) if Path(source).is_file() else None
+    data, base = _base(source, text, folder)
+    if base is None:  # the file alone is not a valid config: the overrides may make it one
+        data = copy.deepcopy(data)
+        for key, value in (overrides or {}).items():
+            _set_dotted(data, key, value)
+        return _announced(_validated(data))
+    return _announced(_overlay(base, lambda name: data.get(name, _ABSENT), overrides or {}))
+
+
+@functools.lru_cache(maxsize=16)
+def _base(source: str | Path, text: str, folder: str | None) -> tuple[dict[str, Any], Config | None]:
+    """A config file's tables (model paths made absolute; shared, not to be changed) and the
+    Config they validate to (None when they do not on their own)."""
+    data = copy.deepcopy(_parsed_source(source, text, "config"))
+    if folder is not None:
+        _resolve_model_paths(data, Path(folder))
+    try:
+        return data, _validated(copy.deepcopy(data))
+    except ConfigError:
+        return data, None

@@ -21,6 +21,7 @@ the claims all go through here, so every run gets the same failure policy and th
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import itertools
 import json
@@ -133,8 +134,8 @@ def execute(job: Job, index: int = 0, *, logging: str = "metrics", decimate: int
             result, summary, status, message = None, None, "error", f"{type(e).__name__}: {e}"
         caught = [str(w.message) for w in (recorded or [])]
     own = tuple(result.info.warnings) if result is not None else ()
-    kept = {"full": result, "decimated": None if result is None else decimate_result(result, decimate),
-            "metrics": None}[logging]
+    kept = result if logging == "full" or result is None else \
+        decimate_result(result, decimate) if logging == "decimated" else None
     return RunRecord(index, job.key, dict(job.overrides), status, message, tuple(dict.fromkeys([*own, *caught])),
                      time.perf_counter() - t0, summary, kept)
 
@@ -191,7 +192,36 @@ def check_options(backend: str, logging: str, decimate: int, workers: int | None
         raise OptionError("workers", workers, ">= 1")
 
 
-IN_FLIGHT_PER_WORKER = 4  # jobs submitted ahead of the workers (the rest are drawn as they free up)
+IN_FLIGHT_PER_WORKER = 4  # tasks submitted ahead of the workers (the rest are drawn as they free up)
+# A task sent to a worker process carries several runs, so short runs do not each pay the
+# pool's queues, pickling and wake-ups (a fifth of a 3 ms run): as many as take about
+# BATCH_SECONDS by the runs finished so far, at most MAX_BATCH. An interrupt loses at most the
+# runs of the tasks in flight, a fraction of a second of work.
+BATCH_SECONDS = 0.05
+MAX_BATCH = 256
+
+
+def execute_batch(items: Sequence[tuple[int, Job]], opts: dict[str, Any]) -> list[RunRecord]:
+    """:func:`execute` of each (index, job), in order: one task of a worker process."""
+    return [execute(job, i, **opts) for i, job in items]
+
+
+class BatchSize:
+    """How many runs the next task carries: about ``seconds`` of work by the mean wall time of
+    the runs seen so far (one until a run has finished), between 1 and ``largest``."""
+
+    def __init__(self, seconds: float = BATCH_SECONDS, largest: int = MAX_BATCH):
+        self.seconds, self.largest = seconds, largest
+        self.runs, self.wall = 0, 0.0
+
+    def seen(self, records: Sequence[RunRecord]) -> None:
+        self.runs += len(records)
+        self.wall += sum(r.wall_time for r in records)
+
+    def next(self) -> int:
+        if not self.runs or self.wall <= 0:
+            return 1
+        return max(1, min(self.largest, int(self.seconds * self.runs / self.wall)))
 
 
 def iter_runs(jobs: Iterable, *, backend: str = "threads", workers: int | None = None, scheduler: str | None = None,
@@ -199,7 +229,8 @@ def iter_runs(jobs: Iterable, *, backend: str = "threads", workers: int | None =
               poll: float | None = None) -> Iterator[RunRecord | None]:
     """Run ``jobs`` (any iterable, read as workers free up) and yield each record as it
     completes (index = position in ``jobs``). With ``poll`` (seconds), also yields None
-    whenever that long passes without a completion, so a caller can flush its work.
+    whenever that long passes without a completion, so a caller can flush its work. Worker
+    processes (``processes``, ``dask``) get the runs in batches (:class:`BatchSize`).
 
     On an interrupt (KeyboardInterrupt) the runs already finished are yielded first, the runs
     not started are cancelled, and the interrupt propagates; local worker processes ignore
@@ -219,33 +250,42 @@ def iter_runs(jobs: Iterable, *, backend: str = "threads", workers: int | None =
     if isinstance(jobs, Sized):
         n_workers = min(n_workers, len(jobs))
     isolated = backend != "threads"  # one run per process at a time: its warnings can be caught
+    opts["catch_warnings"] = isolated
+    size = BatchSize(largest=MAX_BATCH if isolated else 1)  # threads share memory: nothing to batch
     numbered = enumerate(items)
     with executor(backend, n_workers, scheduler) as pool:
         pending: set[Future] = set()
 
         def top_up() -> None:
-            for i, job in itertools.islice(numbered, max(IN_FLIGHT_PER_WORKER * n_workers - len(pending), 0)):
-                pending.add(pool.submit(execute, job, i, **opts, catch_warnings=isolated))
+            while len(pending) < IN_FLIGHT_PER_WORKER * n_workers:
+                batch = list(itertools.islice(numbered, size.next()))
+                if not batch:
+                    return
+                pending.add(pool.submit(execute_batch, batch, opts))
 
         top_up()
-        ready: list[Future] = []  # finished, not yet handed to the caller
+        ready: collections.deque[RunRecord] = collections.deque()  # finished, not yet handed to the caller
         try:
             while pending:
                 done, pending = wait(pending, timeout=poll, return_when=FIRST_COMPLETED)
                 if not done:
                     yield None
-                ready.extend(done)
+                for fut in done:
+                    records = fut.result()
+                    size.seen(records)
+                    ready.extend(records)
+                top_up()  # before handing records over: the workers stay busy meanwhile
                 while ready:
-                    yield ready[0].result()
-                    ready.pop(0)
-                top_up()
+                    yield ready[0]
+                    ready.popleft()
         except KeyboardInterrupt:  # raised here, or thrown in by the caller (drain_after_interrupt)
             if ready:
-                ready.pop(0)  # the caller was handling it when the interrupt came
-            finished = ready + [f for f in pending if f.done() and not f.cancelled() and f.exception() is None]
+                ready.popleft()  # the caller was handling it when the interrupt came
+            finished = [f for f in pending if f.done() and not f.cancelled() and f.exception() is None]
             _cancel(pending, pool)
+            yield from ready
             for fut in finished:
-                yield fut.result()
+                yield from fut.result()
             raise
         except BaseException:  # the caller stopped reading (an error, or close()): drop the queued runs
             _cancel(pending, pool)
@@ -297,5 +337,5 @@ def run_many(jobs: Sequence, *, backend: str = "threads", workers: int | None = 
     return [r for r in out if r is not None]
 
 
-__all__ = ["Job", "RunRecord", "run_many", "iter_runs", "execute", "decimate_result", "flatten", "BACKENDS",
-           "LOGGING"]
+__all__ = ["Job", "RunRecord", "run_many", "iter_runs", "execute", "execute_batch", "BatchSize", "decimate_result",
+           "flatten", "BACKENDS", "LOGGING"]

@@ -144,10 +144,10 @@ def summary(result: Result, *, settle_threshold: float = 1e-3, transient: float 
 
 
 def _nan_to_none(obj: Any) -> Any:
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
     if isinstance(obj, list):
-        return [_nan_to_none(v) for v in obj]
+        return [(v if math.isfinite(v) else None) if type(v) is float else _nan_to_none(v) for v in obj]
     if isinstance(obj, dict):
         return {k: _nan_to_none(v) for k, v in obj.items()}
     return obj

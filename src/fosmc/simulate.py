@@ -180,6 +180,9 @@ def simulate(scenario: Scenario, *, engine: str = "auto", progress: Callable[[fl
 
 
 MEMORY_FRACTION = 0.8  # of the memory available when the run starts
+# a run that needs less than this is not checked against the free memory (reading it was a
+# twentieth of a short study run; a machine without 16 MB to spare fails anyway)
+SMALL_RUN_BYTES = 16 * 2**20
 
 
 def memory_estimate(spec, n: int, *, thinned: bool = False) -> int:
@@ -214,7 +217,10 @@ def check_memory(spec, n: int, *, thinned: bool | None = None) -> None:
     """Refuse a run whose arrays will not fit in memory, before allocating anything."""
     if thinned is None:
         thinned = spec.log_every > 1
-    need, have = memory_estimate(spec, n, thinned=thinned), available_memory()
+    need = memory_estimate(spec, n, thinned=thinned)
+    if need <= SMALL_RUN_BYTES:
+        return
+    have = available_memory()
     if have is None or need <= MEMORY_FRACTION * have:
         return
     gib = 2**30

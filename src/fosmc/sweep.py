@@ -365,13 +365,15 @@ def check_identity(out: Path, spec: StudySpec, old) -> None:
 class _Table:
     """The study's table as runs finish: the rows since the last flush (with the study's
     identity), appended as one part every FLUSH_SECONDS, or at once by ``flush(force=True)``;
-    ``count``: the rows added so far."""
+    ``count``: the rows added so far; ``flushes``, ``longest_flush``: the parts written and the
+    longest write (s)."""
 
     def __init__(self, path: Path, identity: dict[str, str]):
         self.path, self.identity = path, identity
         self.rows: list[dict[str, Any]] = []
         self.count = 0
         self.last_flush = time.monotonic()
+        self.flushes, self.longest_flush = 0, 0.0
 
     def add(self, record) -> None:
         self.rows.append({**self.identity, **record.row()})
@@ -381,7 +383,9 @@ class _Table:
         import pandas as pd
 
         if self.rows and (force or time.monotonic() - self.last_flush >= FLUSH_SECONDS):
+            t0 = time.perf_counter()
             studytable.append(self.path, pd.DataFrame(self.rows))
+            self.flushes, self.longest_flush = self.flushes + 1, max(self.longest_flush, time.perf_counter() - t0)
             self.rows = []
             self.last_flush = time.monotonic()
 
@@ -412,7 +416,8 @@ def sweep(spec: StudySpec, out: str | Path, *, workers: int | None = None, signa
     ``"local-cluster"`` or a scheduler address. ``progress(done, todo)`` is called with 0 first,
     then as runs finish. An interrupt (KeyboardInterrupt, SIGTERM) writes every finished run to
     the table before it propagates. When the study completes, its table's parts are merged into
-    one file (``compact``)."""
+    one file (``compact``). The result also counts the table's ``flushes`` and gives the
+    ``longest_flush`` (s)."""
     from .many import Job, drain_after_interrupt, iter_runs
     from .outdir import check_target
 
@@ -463,4 +468,5 @@ def sweep(spec: StudySpec, out: str | Path, *, workers: int | None = None, signa
         status = collections.Counter(studytable.column(path, "status"))
     return {"path": str(path), "backend": scheduler or "processes", "planned": total_planned,
             "skipped": total_planned - total, "ran": finished,
-            "status": {str(k): int(v) for k, v in status.items()}, "wall_time": time.perf_counter() - t0}
+            "status": {str(k): int(v) for k, v in status.items()}, "wall_time": time.perf_counter() - t0,
+            "flushes": table.flushes, "longest_flush": table.longest_flush}

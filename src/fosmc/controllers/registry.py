@@ -65,6 +65,12 @@ def unregister(kind: str) -> None:
     _keys.cache_clear()
 
 
+def registered() -> tuple[tuple[str, type], ...]:
+    """The laws added by :func:`register`, as (kind, class) pairs in registration order: the
+    state a cache of resolved ``[controller]`` tables depends on."""
+    return tuple(_REGISTERED.items())
+
+
 def kinds() -> list[str]:
     """The known kinds: the built-in laws, then the registered ones, in registration order."""
     return [*BUILTIN, *(k for k in _REGISTERED if k not in BUILTIN)]

@@ -25,6 +25,11 @@ from ..errors import ConfigError
 
 
 def _floats(name: str, x, n: int | None = None, *, nonneg: bool = False) -> tuple[float, ...]:
+    if isinstance(x, (tuple, list)) and (n is None or len(x) == n) and all(type(v) in (float, int) for v in x):
+        # what a config gives (a tenth of the cost of the array path below, the same floats)
+        v = tuple(float(e) for e in x)
+        if all(math.isfinite(e) and (not nonneg or e >= 0) for e in v):
+            return v
     a = np.atleast_1d(np.asarray(x, dtype=float))
     if a.ndim != 1 or (n is not None and a.size != n):
         raise ConfigError(f"{name} must be a list of {n} numbers, got {np.shape(x)}")
