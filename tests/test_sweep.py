@@ -38,6 +38,9 @@ def test_plan_is_the_grid_times_seeded_draws():
     ({"random": {"a.b": {"uniform": [0, 1], "normal": [0, 1]}}, "n": 2}, "exactly one of"),
     ({"grid": {"a.b": []}}, "needs at least one value"),
     ({"grid": {"a.b": [1, 1]}}, "plans the same run twice"),
+    # equal grid points whose draws coincide, and a draw that overrides the grid's key
+    ({"grid": {"a.b": [1, 1]}, "random": {"c.d": {"choice": [1]}}, "n": 2}, "plans the same run twice"),
+    ({"grid": {"a.b": [1, 2]}, "random": {"a.b": {"choice": [1]}}, "n": 1}, "plans the same run twice"),
 ])
 def test_bad_studies_are_refused(table, match):
     with pytest.raises(ValueError, match=match):  # ConfigError from the plan, or the spec's own validation

@@ -217,16 +217,24 @@ def iter_plan(spec: StudySpec, base_noisy: bool | None = None) -> Iterator[Plann
     points = _points(spec)
     if base_noisy is None:
         base_noisy = _base_noisy(spec)
+    twice = ConfigError("the study plans the same run twice (repeated grid values or random draws)")
+    distinct = len({json.dumps(p, sort_keys=True) for p in points}) == len(points)
+    if not distinct and not spec.random:
+        raise twice
+    # distinct grid points whose keys no draw overrides give distinct runs (a draw's index is
+    # part of its run id): then no run id is kept, the plan's memory stays flat
+    grid_keys = {k for p in points for k in p}
+    seen: set[int] | None = None if distinct and not grid_keys & set(spec.random) else set()
     rng = np.random.default_rng(spec.seed)
-    seen: set[str] = set()
     for point in points:
         for i in range(spec.n if spec.random else 1):
             draw = {key: rs.draw(rng) for key, rs in spec.random.items()}
             overrides = {**spec.set, **point, **draw}
             rid = run_id({**overrides, "_draw": i if spec.random else 0})
-            if rid in seen:
-                raise ConfigError("the study plans the same run twice (repeated grid values or random draws)")
-            seen.add(rid)
+            if seen is not None:
+                if int(rid, 16) in seen:
+                    raise twice
+                seen.add(int(rid, 16))
             if "sim.noise_seed" not in overrides and _noisy(overrides, base_noisy):
                 overrides["sim.noise_seed"] = int(rid[:8], 16)
             yield PlannedRun(rid, overrides)
@@ -465,7 +473,9 @@ def sweep(spec: StudySpec, out: str | Path, *, workers: int | None = None, signa
         if compact:
             studytable.compact(path)
         finished = table.count
-        status = collections.Counter(studytable.column(path, "status"))
+        status: collections.Counter = collections.Counter()
+        for chunk in studytable.column_parts(path, "status"):  # one part at a time: 10^6 rows are 60 MB as a list
+            status.update(chunk)
     return {"path": str(path), "backend": scheduler or "processes", "planned": total_planned,
             "skipped": total_planned - total, "ran": finished,
             "status": {str(k): int(v) for k, v in status.items()}, "wall_time": time.perf_counter() - t0,
