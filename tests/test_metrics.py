@@ -57,3 +57,53 @@ def test_steady_peak_ignores_the_transient_and_xi_rate_is_the_second_half_slope(
     xi = np.column_stack([0.3 * t, np.minimum(t, 1.0), 0.1 * t**2])
     # second half [2, 4]: slopes 0.3, 0 and (0.1*16 - 0.1*4)/2 = 0.6
     np.testing.assert_allclose(metrics.xi_rate(t, xi), [0.3, 0.0, 0.6], atol=1e-12)
+
+
+# --- the fast column reductions against numpy's axis reductions, bit for bit -----------------
+def _same_bits(a, b) -> bool:
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return a.shape == b.shape and np.array_equal(a.view(np.int64), b.view(np.int64))
+
+
+def _arrays():
+    """Whole logs of every shape the metrics meet: wide dynamic range, signed zeros, NaN, inf,
+    a zero initial error (overshoot's signed-zero branch), one and several columns."""
+    rng = np.random.default_rng(7)
+    out = []
+    for rows, cols in ((2001, 2), (101, 2), (11, 6), (50_001, 3), (1, 2), (7, 1)):
+        x = rng.standard_normal((rows, cols)) * np.exp(rng.uniform(-30, 30, (rows, cols)))
+        out.append(x)
+        z = x.copy()
+        z[:, 0] = np.where(rng.random(rows) < 0.5, 0.0, -0.0)
+        z[0, :] = 0.0
+        out.append(z)
+        w = x.copy()
+        w[rows // 2:, -1] = np.nan
+        if rows > 3:
+            w[1, 0] = np.inf
+        out.append(w)
+    return out
+
+
+@pytest.mark.parametrize("k", range(18))
+def test_column_reductions_equal_numpy_axis_reductions_bit_for_bit(k):
+    x = _arrays()[k]
+    with np.errstate(invalid="ignore"):
+        assert _same_bits(metrics.rms(x), np.sqrt(np.mean(x**2, axis=0)))
+        assert _same_bits(metrics.column_max(np.abs(x)), np.max(np.abs(x), axis=0))
+        assert _same_bits(metrics.overshoot(x), np.maximum(0.0, np.max(-np.sign(x[0]) * x, axis=0)))
+        t = np.arange(x.shape[0]) * 1e-3
+        assert _same_bits(metrics.peak_after(t, x, t[len(t) // 2]), np.max(np.abs(x[t >= t[len(t) // 2]]), axis=0))
+        y = x.copy()
+        y[::3] = np.clip(y[::3], -1, 1)
+        assert _same_bits(metrics.saturation_fraction(x, y, 1.0),
+                          np.mean(~(x == y) | (np.abs(x) >= 1.0), axis=0))
+        xi = np.abs(x[:, :3]) if x.shape[1] >= 3 else np.abs(np.column_stack([x, x[:, :1]]))
+        far = np.linalg.norm(xi - xi[-1], axis=1) > 0.01 * np.linalg.norm(xi[-1])
+        idx = np.nonzero(far)[0]
+        assert metrics.xi_settled_after(t, xi) == (float(t[idx[-1]]) if idx.size else float(t[0]))
+        d = xi - xi[-1]
+        sq = d[:, 0] * d[:, 0]
+        for j in range(1, d.shape[1]):
+            sq += d[:, j] * d[:, j]
+        assert _same_bits(np.sqrt(sq), np.linalg.norm(d, axis=1))

@@ -31,9 +31,26 @@ import numpy as np
 from .result import Result
 
 
+def column_max(a: np.ndarray) -> np.ndarray:
+    """``np.max(a, axis=0)`` of a 2-D array, a column at a time: numpy reduces axis 0 of an
+    (K, n) array row by row, which costs ten times a contiguous reduction for n = 2. A maximum
+    does not depend on the order, so this is the same array, except that where a column's
+    largest value is a zero of both signs either zero may be returned (callers that keep signed
+    zeros check for it)."""
+    a = np.asarray(a, dtype=float)
+    if a.ndim != 2 or not a.shape[0]:
+        return np.max(a, axis=0)
+    return np.array([a[:, j].max() for j in range(a.shape[1])])
+
+
 def rms(e: np.ndarray) -> np.ndarray:
     e = np.asarray(e, dtype=float)
-    return np.sqrt(np.mean(e**2, axis=0))
+    if e.ndim != 2 or not e.shape[0]:
+        return np.sqrt(np.mean(e**2, axis=0))
+    # np.mean(e**2, axis=0) sums each column from its first row down, as a running sum does
+    # (a contiguous 1-D sum would add pairwise and round differently): the last running sum of
+    # a column is that sum, at a fifth of the cost for two columns (tested equal)
+    return np.sqrt(np.array([np.cumsum(e[:, j] ** 2)[-1] for j in range(e.shape[1])]) / e.shape[0])
 
 
 def settling_time(t: np.ndarray, e: np.ndarray, threshold: float) -> list[float | None]:
@@ -67,7 +84,7 @@ def peak_after(t: np.ndarray, x: np.ndarray, start: float) -> np.ndarray:
     """max |x| over t >= start, per column (NaN when no sample is that late)."""
     x = np.asarray(x, dtype=float).reshape(len(t), -1)
     keep = t >= start
-    return np.max(np.abs(x[keep]), axis=0) if keep.any() else np.full(x.shape[1], np.nan)
+    return column_max(np.abs(x[keep])) if keep.any() else np.full(x.shape[1], np.nan)
 
 
 def saturation_fraction(tau: np.ndarray, tau_cmd: np.ndarray, limit=None) -> np.ndarray:
@@ -80,19 +97,36 @@ def saturation_fraction(tau: np.ndarray, tau_cmd: np.ndarray, limit=None) -> np.
     hit = ~(tau == tau_cmd)
     if limit is not None:
         hit |= np.abs(tau) >= np.asarray(limit, dtype=float)
-    return np.mean(hit, axis=0)
+    if hit.ndim != 2:
+        return np.mean(hit, axis=0)
+    # the count of a column, exact in any order, over the samples: np.mean(hit, axis=0)
+    return np.array([np.count_nonzero(hit[:, j]) for j in range(hit.shape[1])]) / hit.shape[0]
 
 
 def overshoot(e: np.ndarray) -> np.ndarray:
     """Per joint, max(0, max_k -sign(e_0) e_k)."""
     e = np.asarray(e, dtype=float)
-    return np.maximum(0.0, np.max(-np.sign(e[0]) * e, axis=0))
+    against = -np.sign(e[0]) * e
+    peak = column_max(against)
+    if np.any(peak == 0.0):  # a zero error: np.maximum keeps the sign of the row-by-row maximum's zero
+        peak = np.max(against, axis=0)
+    return np.maximum(0.0, peak)
 
 
 def xi_settled_after(t: np.ndarray, xi: np.ndarray, tol: float = 0.01) -> float:
     """The last t_k with ||xi_k - xi_final|| > tol ||xi_final|| (t_0 when there is none)."""
     xi = np.asarray(xi, dtype=float)
-    far = np.linalg.norm(xi - xi[-1], axis=1) > tol * np.linalg.norm(xi[-1])
+    d = xi - xi[-1]
+    if d.ndim == 2 and d.shape[1]:
+        # np.linalg.norm(d, axis=1), the squares summed left to right a column at a time
+        # (numpy's order along a row; tested equal): a tenth of its cost on (K, 3)
+        sq = d[:, 0] * d[:, 0]
+        for j in range(1, d.shape[1]):
+            sq += d[:, j] * d[:, j]
+        dist = np.sqrt(sq)
+    else:
+        dist = np.linalg.norm(d, axis=1)
+    far = dist > tol * np.linalg.norm(xi[-1])
     idx = np.nonzero(far)[0]
     return float(t[idx[-1]]) if idx.size else float(t[0])
 
@@ -122,15 +156,15 @@ def summary(result: Result, *, settle_threshold: float = 1e-3, transient: float 
         "sum_rms": float(e_rms.sum()),
         "settle_threshold": settle_threshold,
         "settling_time": settling_time(t, e1, settle_threshold),
-        "tau_peak": np.max(np.abs(tau), axis=0).tolist(),
+        "tau_peak": column_max(np.abs(tau)).tolist(),
         "tau_rms": rms(tau).tolist(),
         "transient": transient,
         "chattering": chattering_index(t, tau, transient).tolist(),
         "tau_peak_steady": peak_after(t, tau, transient).tolist(),
         "xi_rate": xi_rate(t, xi).tolist(),
-        "tau_cmd_peak": np.max(np.abs(tau_cmd), axis=0).tolist(),
+        "tau_cmd_peak": column_max(np.abs(tau_cmd)).tolist(),
         "saturation_fraction": saturation_fraction(tau, tau_cmd, result.info.torque_limit).tolist(),
-        "e_peak_late": np.max(np.abs(e1[len(t) // 2 :]), axis=0).tolist(),
+        "e_peak_late": column_max(np.abs(e1[len(t) // 2 :])).tolist(),
         "overshoot": overshoot(e1).tolist(),
         "xi_settled_after": xi_settled_after(t, xi),
         "e_final": e1[-1].tolist(),
