@@ -16,6 +16,7 @@
     python benchmarks/bench_study_scale.py --case short [--baseline ../b7a71bf/src]
     python benchmarks/bench_study_scale.py --case scale --runs 100000
     python benchmarks/bench_study_scale.py --case scale --runs 1000000 --kill-at-half
+    python benchmarks/bench_study_scale.py --case scale --runs 100000 --scheduler local-cluster
 
 Each case writes JSON (benchmarks/out/study_scale_<case>.json).
 """
@@ -214,7 +215,8 @@ def case_scale(args, folder: Path) -> dict:
     study = study_file(folder, "scale", args.runs, 0.01)
     out = folder / "scale"
     warm(SRC, folder, args.workers)
-    cmd = sweep_command(study, out, args.workers, "--no-compact", "--yes")
+    cmd = sweep_command(study, out, args.workers, "--no-compact", "--yes",
+                        *(("--scheduler", args.scheduler) if args.scheduler else ()))
     table = out / "results.parquet"
     legs = [watch(cmd, environment(SRC), table, kill_at=args.runs // 2 if args.kill_at_half else None)]
     if args.kill_at_half:
@@ -231,7 +233,7 @@ def case_scale(args, folder: Path) -> dict:
     wall = sum(leg["wall_s"] for leg in legs)
     timing = loop_seconds(study, SRC)
     per_run = wall * args.workers / args.runs
-    res = {"case": "scale", "runs": args.runs, "t_final": 0.01, "workers": args.workers,
+    res = {"case": "scale", "runs": args.runs, "t_final": 0.01, "workers": args.workers, "scheduler": args.scheduler,
            "killed_at_half": args.kill_at_half, "wall_s": wall, "legs_wall_s": [leg["wall_s"] for leg in legs],
            "rss_mb_max": max(rss), "rss_mb_first": rss[0], "rss_mb_samples": [s for leg in legs for s in leg["samples"]],
            **rates, **check, "worker_s_per_run": per_run, "in_process_run_s": timing["run_s"],
@@ -257,10 +259,12 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--kill-at-half", action="store_true", help="scale: SIGKILL at half, then resume")
     ap.add_argument("--baseline", default=None, help="short: another checkout's src, timed right after")
+    ap.add_argument("--scheduler", default=None, help="scale: a Dask scheduler address or 'local-cluster' (the "
+                    "RSS sampled is the client's, with a local cluster's scheduler in it)")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="fosmc-scale-") as tmp:
         res = case_short(args, Path(tmp)) if args.case == "short" else case_scale(args, Path(tmp))
-    write(f"study_scale_{args.case}", res)
+    write(f"study_scale_{args.case}{'_dask' if args.scheduler else ''}", res)
 
 
 if __name__ == "__main__":

@@ -19,7 +19,9 @@ def main() -> None:
     env = {**os.environ, "NUMBA_NUM_THREADS": "1"}
     jobs = [["bench_fractional.py"], ["bench_paper.py"] + (["--skip-slow"] if quick else []),
             ["bench_realtime.py"], ["bench_c.py"], ["bench_implicit.py"], ["bench_robots.py"], ["bench_sweep.py"] + (["--n", "50"] if quick else []), ["bench_montecarlo.py"] + (["--n", "100"] if quick else []), ["bench_coldstart.py"], ["bench_compile.py"],
-            ["bench_study_table.py"] + (["--rows", "100000", "--old-rows", "20000"] if quick else [])]
+            ["bench_study_table.py"] + (["--rows", "100000", "--old-rows", "20000"] if quick else []),
+            ["bench_study_scale.py", "--case", "short"],
+            ["bench_study_scale.py", "--case", "scale", "--runs", "20000" if quick else "100000"]]
     for job in jobs:
         print(f"\n=== {job[0]} ===", flush=True)
         subprocess.run([sys.executable, str(HERE / job[0]), *job[1:]], check=True, env=env, cwd=HERE)

@@ -226,11 +226,13 @@ class BatchSize:
 
 def iter_runs(jobs: Iterable, *, backend: str = "threads", workers: int | None = None, scheduler: str | None = None,
               logging: str = "metrics", decimate: int = 10, save_dir: str | None = None,
-              poll: float | None = None) -> Iterator[RunRecord | None]:
+              poll: float | None = None, pool=None) -> Iterator[RunRecord | None]:
     """Run ``jobs`` (any iterable, read as workers free up) and yield each record as it
     completes (index = position in ``jobs``). With ``poll`` (seconds), also yields None
     whenever that long passes without a completion, so a caller can flush its work. Worker
     processes (``processes``, ``dask``) get the runs in batches (:class:`BatchSize`).
+    ``pool``: an :func:`executor` of ``backend`` the caller opened (and closes), for work it
+    sends the same workers first; by default the runs get their own.
 
     On an interrupt (KeyboardInterrupt) the runs already finished are yielded first, the runs
     not started are cancelled, and the interrupt propagates; local worker processes ignore
@@ -253,43 +255,52 @@ def iter_runs(jobs: Iterable, *, backend: str = "threads", workers: int | None =
     opts["catch_warnings"] = isolated
     size = BatchSize(largest=MAX_BATCH if isolated else 1)  # threads share memory: nothing to batch
     numbered = enumerate(items)
-    with executor(backend, n_workers, scheduler) as pool:
-        pending: set[Future] = set()
+    if pool is not None:
+        yield from _stream(pool, numbered, n_workers, size, opts, poll)
+        return
+    with executor(backend, n_workers, scheduler) as own:
+        yield from _stream(own, numbered, n_workers, size, opts, poll)
 
-        def top_up() -> None:
-            while len(pending) < IN_FLIGHT_PER_WORKER * n_workers:
-                batch = list(itertools.islice(numbered, size.next()))
-                if not batch:
-                    return
-                pending.add(pool.submit(execute_batch, batch, opts))
 
-        top_up()
-        ready: collections.deque[RunRecord] = collections.deque()  # finished, not yet handed to the caller
-        try:
-            while pending:
-                done, pending = wait(pending, timeout=poll, return_when=FIRST_COMPLETED)
-                if not done:
-                    yield None
-                for fut in done:
-                    records = fut.result()
-                    size.seen(records)
-                    ready.extend(records)
-                top_up()  # before handing records over: the workers stay busy meanwhile
-                while ready:
-                    yield ready[0]
-                    ready.popleft()
-        except KeyboardInterrupt:  # raised here, or thrown in by the caller (drain_after_interrupt)
-            if ready:
-                ready.popleft()  # the caller was handling it when the interrupt came
-            finished = [f for f in pending if f.done() and not f.cancelled() and f.exception() is None]
-            _cancel(pending, pool)
-            yield from ready
-            for fut in finished:
-                yield from fut.result()
-            raise
-        except BaseException:  # the caller stopped reading (an error, or close()): drop the queued runs
-            _cancel(pending, pool)
-            raise
+def _stream(pool, numbered: Iterator[tuple[int, Job]], n_workers: int, size: BatchSize, opts: dict,
+            poll: float | None) -> Iterator[RunRecord | None]:
+    """iter_runs on an open executor: batches kept IN_FLIGHT_PER_WORKER per worker ahead."""
+    pending: set[Future] = set()
+
+    def top_up() -> None:
+        while len(pending) < IN_FLIGHT_PER_WORKER * n_workers:
+            batch = list(itertools.islice(numbered, size.next()))
+            if not batch:
+                return
+            pending.add(pool.submit(execute_batch, batch, opts))
+
+    top_up()
+    ready: collections.deque[RunRecord] = collections.deque()  # finished, not yet handed to the caller
+    try:
+        while pending:
+            done, pending = wait(pending, timeout=poll, return_when=FIRST_COMPLETED)
+            if not done:
+                yield None
+            for fut in done:
+                records = fut.result()
+                size.seen(records)
+                ready.extend(records)
+            top_up()  # before handing records over: the workers stay busy meanwhile
+            while ready:
+                yield ready[0]
+                ready.popleft()
+    except KeyboardInterrupt:  # raised here, or thrown in by the caller (drain_after_interrupt)
+        if ready:
+            ready.popleft()  # the caller was handling it when the interrupt came
+        finished = [f for f in pending if f.done() and not f.cancelled() and f.exception() is None]
+        _cancel(pending, pool)
+        yield from ready
+        for fut in finished:
+            yield from fut.result()
+        raise
+    except BaseException:  # the caller stopped reading (an error, or close()): drop the queued runs
+        _cancel(pending, pool)
+        raise
 
 
 def drain_after_interrupt(runs: Iterator[RunRecord | None]) -> Iterator[RunRecord]:

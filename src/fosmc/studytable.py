@@ -75,7 +75,9 @@ def parts(path: Path) -> list[Path]:
 def _read_part(f: Path):
     import pyarrow.parquet as pq
 
-    return pq.read_table(f).replace_schema_metadata(None)
+    # ParquetFile, not read_table: read_table goes through pyarrow.dataset, whose libraries
+    # are 50 MB more of a study's main process
+    return pq.ParquetFile(f).read().replace_schema_metadata(None)
 
 
 def _write_part(table, target: Path) -> None:
@@ -151,14 +153,20 @@ def _damaged(path: Path, what: Path, err: Exception) -> OutputError:
 
 def column_parts(path: Path, name: str, *, rebuild: bool = False) -> Iterator[list]:
     """One column of the whole table (e.g. ``run_id`` for a resume, ``status`` for the counts),
-    part by part. A part that cannot be read is an OutputError saying how to recover; with
-    ``rebuild`` it is moved aside (``results.parquet.damaged-...``) and its readable row groups
-    are added back as a new part."""
+    part by part, as lists. A part that cannot be read is an OutputError saying how to recover;
+    with ``rebuild`` it is moved aside (``results.parquet.damaged-...``) and its readable row
+    groups are added back as a new part."""
+    for values in column_arrays(path, name, rebuild=rebuild):
+        yield values if isinstance(values, list) else values.to_pylist()
+
+
+def column_arrays(path: Path, name: str, *, rebuild: bool = False) -> Iterator:
+    """:func:`column_parts` as pyarrow arrays (a list for rows recovered by ``rebuild``)."""
     import pyarrow.parquet as pq
 
     for f in parts(path):
         try:
-            values = pq.read_table(f, columns=[name]).column(name).to_pylist()
+            values = pq.ParquetFile(f).read(columns=[name]).column(name).combine_chunks()
         except Exception as e:  # noqa: BLE001 - pyarrow raises several types for a damaged file
             if not rebuild:
                 raise _damaged(path, f, e) from None
@@ -227,8 +235,16 @@ class RunIds:
     8 bytes a run, so a study of 10^7 runs resumes in 80 MB. ``chunks``: iterables of ids."""
 
     def __init__(self, chunks=()) -> None:
-        keys = [np.fromiter((int(i, 16) for i in chunk), dtype=np.uint64) for chunk in chunks]
-        self._keys = np.unique(np.concatenate(keys)) if keys else np.empty(0, dtype=np.uint64)
+        parts = [_hex_keys(chunk) for chunk in chunks]
+        keys = np.concatenate(parts) if parts else np.empty(0, dtype=np.uint64)
+        del parts
+        keys.sort()  # in place, then the repeats dropped: np.unique's copies were a resume's peak
+        if keys.size > 1:
+            keep = np.empty(keys.size, dtype=bool)
+            keep[0] = True
+            np.not_equal(keys[1:], keys[:-1], out=keep[1:])
+            keys = keys[keep]
+        self._keys = keys
 
     def __len__(self) -> int:
         return int(self._keys.size)
@@ -237,3 +253,32 @@ class RunIds:
         key = np.uint64(int(run_id, 16))
         i = int(np.searchsorted(self._keys, key))
         return i < self._keys.size and self._keys[i] == key
+
+
+_HEX = np.full(256, 255, dtype=np.uint8)
+_HEX[np.frombuffer(b"0123456789", np.uint8)] = np.arange(10)
+_HEX[np.frombuffer(b"abcdef", np.uint8)] = np.arange(10, 16)
+_HEX[np.frombuffer(b"ABCDEF", np.uint8)] = np.arange(10, 16)
+
+
+def _hex_keys(chunk) -> np.ndarray:
+    """Run ids (a pyarrow string array or any iterable of str) as uint64. An array of ids of 16
+    hex digits each is decoded from its data buffer, without a Python object per id (a resume
+    of 10^6 runs held 45 MB more as strings); anything else one by one."""
+    import pyarrow as pa
+
+    if isinstance(chunk, pa.StringArray) and chunk.null_count == 0 and len(chunk):
+        _, offsets, data = chunk.buffers()
+        start = np.frombuffer(offsets, dtype=np.int32, count=len(chunk) + 1, offset=4 * chunk.offset)
+        if np.array_equal(np.diff(start), np.full(len(chunk), 16, dtype=np.int32)):
+            digits = _HEX[np.frombuffer(data, dtype=np.uint8, count=16 * len(chunk), offset=int(start[0]))]
+            if digits.max() < 16:
+                digits = digits.reshape(-1, 16)
+                keys = np.zeros(len(chunk), dtype=np.uint64)
+                for k in range(16):
+                    keys <<= np.uint64(4)
+                    keys |= digits[:, k]
+                return keys
+    if isinstance(chunk, pa.Array):
+        chunk = chunk.to_pylist()
+    return np.fromiter((int(i, 16) for i in chunk), dtype=np.uint64)

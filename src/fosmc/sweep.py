@@ -61,6 +61,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from . import studytable
 from .errors import ConfigError, OutputError
+from .many import Job, drain_after_interrupt, executor, iter_runs
 
 RESULTS = "results.parquet"
 LOCK = ".lock"
@@ -426,56 +427,67 @@ def sweep(spec: StudySpec, out: str | Path, *, workers: int | None = None, signa
     the table before it propagates. When the study completes, its table's parts are merged into
     one file (``compact``). The result also counts the table's ``flushes`` and gives the
     ``longest_flush`` (s)."""
-    from .many import Job, drain_after_interrupt, iter_runs
     from .outdir import check_target
 
     out = check_target(out)
     count(spec)  # the grid's shape first (its messages name the grid)
-    check_values(spec)
-    out.mkdir(parents=True, exist_ok=True)
+    n_workers = workers or spec.workers or os.cpu_count() or 1
+    backend = "processes" if scheduler is None else "dask"
+    with executor(backend, n_workers, scheduler) as pool:
+        # the checks build scenarios (numba, the compiled models): on a worker, which then runs
+        # the study, so the main process never loads them (110 MB of its 260)
+        pool.submit(check_values, spec).result()
+        out.mkdir(parents=True, exist_ok=True)
+        with study_lock(out):
+            return _run_study(spec, out, pool, n_workers, scheduler=scheduler, signals=signals, progress=progress,
+                              rebuild=rebuild, compact=compact)
+
+
+def _run_study(spec: StudySpec, out: Path, pool, n_workers: int, *, scheduler: str | None, signals: bool,
+               progress: Callable[[int, int], None] | None, rebuild: bool, compact: bool) -> dict[str, Any]:
+    """sweep's work under the study's lock, on the open worker pool."""
     path = out / RESULTS
-    with study_lock(out):
-        studytable.finish_moves(path)  # a swap a kill interrupted
-        done = studytable.RunIds(studytable.column_parts(path, "run_id", rebuild=rebuild))
-        check_identity(out, spec, studytable.head(path))
-        total_planned = count(spec)
-        base_noisy = _base_noisy(spec)
-        todo = (p for p in iter_plan(spec, base_noisy) if p.run_id not in done)  # drawn as the pool asks
-        identity = {"study": spec.name, "study_hash": spec_hash(spec)}
-        tmp = out / f"study.json.tmp-{os.getpid()}"
-        tmp.write_text(json.dumps({**identity, "spec_hash": identity["study_hash"],
-                                   "spec": spec.model_dump(mode="json")}, indent=2))
-        os.replace(tmp, out / "study.json")
-        n_workers = workers or spec.workers or os.cpu_count() or 1
-        table = _Table(path, identity)
-        total = total_planned - len(done)
-        if progress is not None:
-            progress(0, total)
-        t0 = time.perf_counter()
-        jobs = (Job(base=spec.base, overrides=p.overrides, key=p.run_id) for p in todo)
-        runs = iter_runs(jobs, backend="processes" if scheduler is None else "dask", workers=n_workers,
-                         scheduler=scheduler, save_dir=str(out / "signals") if signals else None, poll=FLUSH_SECONDS)
-        try:
-            with _terminate_as_interrupt():
-                try:
-                    for record in runs:
-                        if record is not None:
-                            table.add(record)
-                            if progress is not None:
-                                progress(table.count, total)
-                        table.flush(force=table.count == total)
-                except KeyboardInterrupt:  # it came while a record was handled: collect what finished
-                    for record in drain_after_interrupt(runs):
+    studytable.finish_moves(path)  # a swap a kill interrupted
+    done = studytable.RunIds(studytable.column_arrays(path, "run_id", rebuild=rebuild))
+    check_identity(out, spec, studytable.head(path))
+    total_planned = count(spec)
+    base_noisy = _base_noisy(spec)
+    todo = (p for p in iter_plan(spec, base_noisy) if p.run_id not in done)  # drawn as the pool asks
+    identity = {"study": spec.name, "study_hash": spec_hash(spec)}
+    tmp = out / f"study.json.tmp-{os.getpid()}"
+    tmp.write_text(json.dumps({**identity, "spec_hash": identity["study_hash"],
+                               "spec": spec.model_dump(mode="json")}, indent=2))
+    os.replace(tmp, out / "study.json")
+    table = _Table(path, identity)
+    total = total_planned - len(done)
+    if progress is not None:
+        progress(0, total)
+    t0 = time.perf_counter()
+    jobs = (Job(base=spec.base, overrides=p.overrides, key=p.run_id) for p in todo)
+    runs = iter_runs(jobs, backend="processes" if scheduler is None else "dask", workers=n_workers,
+                     scheduler=scheduler, save_dir=str(out / "signals") if signals else None, poll=FLUSH_SECONDS,
+                     pool=pool)
+    try:
+        with _terminate_as_interrupt():
+            try:
+                for record in runs:
+                    if record is not None:
                         table.add(record)
-                    raise
-        finally:
-            table.flush(force=True)  # an interrupt or an error: keep every run that finished
-        if compact:
-            studytable.compact(path)
-        finished = table.count
-        status: collections.Counter = collections.Counter()
-        for chunk in studytable.column_parts(path, "status"):  # one part at a time: 10^6 rows are 60 MB as a list
-            status.update(chunk)
+                        if progress is not None:
+                            progress(table.count, total)
+                    table.flush(force=table.count == total)
+            except KeyboardInterrupt:  # it came while a record was handled: collect what finished
+                for record in drain_after_interrupt(runs):
+                    table.add(record)
+                raise
+    finally:
+        table.flush(force=True)  # an interrupt or an error: keep every run that finished
+    if compact:
+        studytable.compact(path)
+    finished = table.count
+    status: collections.Counter = collections.Counter()
+    for chunk in studytable.column_parts(path, "status"):  # one part at a time: 10^6 rows are 60 MB as a list
+        status.update(chunk)
     return {"path": str(path), "backend": scheduler or "processes", "planned": total_planned,
             "skipped": total_planned - total, "ran": finished,
             "status": {str(k): int(v) for k, v in status.items()}, "wall_time": time.perf_counter() - t0,
