@@ -76,3 +76,37 @@ def test_compiled_kernels_match_the_same_code_interpreted():
     np.testing.assert_allclose(r.q, q_int, rtol=0, atol=1e-13)
     # the torque at switching instants amplifies last-bit differences (sign and s^[gamma1] near s = 0)
     np.testing.assert_allclose(r.tau, tau_int, rtol=1e-8, atol=1e-9)
+
+
+def test_a_state_stop_holds_the_controller_signals_of_the_sample_before():
+    """A run stopped by its state at sample k never reached the law there: its torque, s, e2, xi
+    (and the estimate) at k are those of k - 1 in every engine and with thinned logs, whatever
+    memory earlier runs left behind (they were never written, and changed with the process's
+    history)."""
+    from fosmc.build import run
+
+    overrides = {"uncertainty.mass": 0.3, "uncertainty.inertia": 0.3, "uncertainty.payload_com": [1.0, 0.0, 0.0],
+                 "sim.t_final": 0.3, "uncertainty.seed": 716708866, "uncertainty.payload_mass": 0.42932096608295217}
+
+    def stopped(extra=None, engine="auto"):
+        with pytest.raises(DivergenceError) as info:
+            run(load_config("paper", {**overrides, **(extra or {})}), engine=engine)
+        assert ": dq[" in str(info.value) or ": q[" in str(info.value)  # the state's bound, not the law's output
+        return info.value.result
+
+    first = stopped()
+    for name in ("tau", "s", "e2", "xi"):
+        x = getattr(first, name)
+        np.testing.assert_array_equal(x[-1], x[-2], err_msg=name)
+    run(load_config("paper", {"sim.t_final": 0.05}))  # leaves its own numbers in freed memory
+    again, python = stopped(), stopped(engine="python")
+    thinned = stopped({"sim.log_every": 7})
+    for name in ("tau", "s", "e2", "xi", "q", "dq"):
+        np.testing.assert_array_equal(getattr(again, name), getattr(first, name), err_msg=name)
+        np.testing.assert_array_equal(getattr(python, name), getattr(first, name), err_msg=name)
+        np.testing.assert_array_equal(getattr(thinned, name)[-1], getattr(first, name)[-1], err_msg=name)
+    hw = {"sensor.velocity": "none", "estimator.kind": "difference", "sim.max_abs_state": 3.0}  # stops at step 1
+    with_estimate = stopped(hw)
+    for name in ("q_hat", "dq_hat", "tau"):
+        x = getattr(with_estimate, name)
+        np.testing.assert_array_equal(x[-1], x[-2], err_msg=name)

@@ -11,7 +11,9 @@ the claims all go through here, so every run gets the same failure policy and th
 * Backends: ``serial`` (this thread), ``threads`` (the compiled loop releases the GIL, so
   compiled runs use every core without copying anything between processes; Python-driven runs,
   Pinocchio or MuJoCo, hold the GIL), ``processes`` (spawned local workers: every run on its own
-  core) and ``dask`` (``scheduler``: ``"local-cluster"`` or a scheduler address).
+  core) and ``dask`` (``scheduler``: ``"local-cluster"`` or a scheduler address). Worker
+  processes and Dask get the runs in batches of about 50 ms of work (:class:`BatchSize`), and
+  their records come back batch by batch, so neither side holds more than a few batches.
 * ``logging``: ``full`` keeps each Result, ``decimated`` every ``decimate``-th sample, ``metrics``
   only the summary, so thousands of runs fit in memory.
 * Warnings: a record holds the warnings fosmc issued for its run (ignored config keys, the

@@ -170,6 +170,7 @@ def simulate(scenario: Scenario, *, engine: str = "auto", progress: Callable[[fl
     if progress is not None and not status[0]:
         progress(1.0)
     if status[0]:
+        _hold_at_state_stop(status, int(status[1]), [a.tau, a.tau_cmd, a.s, a.e2, a.xi, a.q_hat, a.dq_hat])
         err = _divergence(a, info, status, spec)
         if spec.log_every > 1:
             err.result = err.result.thinned(spec.log_every)
@@ -277,6 +278,10 @@ def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, inf
         chunk_logs = Logs(v["q"], v["dq"], qd, dqd, ddqd, e1[k0 : k1 + 1], tau[k0 : k1 + 1], tau_cmd[k0 : k1 + 1],
                           v["s"], v["e2"], xi[k0 : k1 + 1], v.get("q_hat", empty), v.get("dq_hat", empty))
         loop_call((0, r if last else r - 1, k0), settings, law, chain, models, inputs, chunk_logs, work, status)
+        if status[0]:
+            _hold_at_state_stop(status, int(status[1]), [chunk_logs.tau, chunk_logs.tau_cmd, chunk_logs.s,
+                                                         chunk_logs.e2, chunk_logs.xi, chunk_logs.q_hat,
+                                                         chunk_logs.dq_hat])
         chunk = {**v, "qd": qd, "dqd": dqd}  # this chunk's rows of every thinned log
         end = k0 + int(status[1]) if status[0] else (k1 if last else k1 - 1)  # last sample written
         sel = keep[(keep >= k0) & (keep <= end)]
@@ -493,6 +498,21 @@ def _diverged(status: np.ndarray, signals: dict, t_k: float, step: int, spec, in
     msg = f"simulation diverged at t = {t_k:.6g} s (step {step}): {name}[{i}] {reason}"
     result = result_of(replace(info, status="diverged", message=msg))
     return DivergenceError(msg, time=float(t_k), signal=f"{name}[{i}]", result=result)
+
+
+def _hold_at_state_stop(status: np.ndarray, k: int, signals: list[np.ndarray]) -> None:
+    """A run stopped by its state at row k (q or dq beyond the bound, found after the plant's
+    step) never reached the law at that sample: the controller's signals of row k (torque,
+    command, s, e2, xi, the estimate) are set to those of row k - 1, which the zero-order hold
+    still applies, instead of whatever the log's memory held (they were never written, so a
+    diverged run's last torque, xi_final and tau_rms changed with the process's history). A stop
+    by the law's own output (tau or s) leaves the offending row as the law wrote it."""
+    from .engines.step import SIGNAL_NAMES
+
+    if SIGNAL_NAMES[int(status[2])] not in ("q", "dq") or k < 1:
+        return
+    for x in {id(x): x for x in signals if x.shape[0] > k}.values():  # tau_cmd may be tau itself
+        x[k] = x[k - 1]
 
 
 def _divergence(a: LoopArrays, info: RunInfo, status: np.ndarray, spec) -> DivergenceError:
