@@ -4,6 +4,8 @@
   payload draw, AFoIFxTSM and AFTFOSMC) timed for this checkout and, with ``--baseline SRC``,
   for another checkout's ``src`` right after it (the same study file: it sets sim.t_final in
   study.set, which every fosmc reads).
+* ``--case overhead``: a run's wall time in-process (``fosmc.many.execute``) against its loop,
+  for 0.2 s and 0.01 s runs, this checkout and ``--baseline`` alternately.
 * ``--case scale``: ``--runs`` runs of 0.01 s (101 steps: the per-run overhead is nearly all of a
   run) with ``--no-compact``, so the table's parts date its rows: rows/s over the first and the
   last tenth of the rows, the main process's RSS sampled every half second, the flush time (the
@@ -17,6 +19,7 @@
     python benchmarks/bench_study_scale.py --case scale --runs 100000
     python benchmarks/bench_study_scale.py --case scale --runs 1000000 --kill-at-half
     python benchmarks/bench_study_scale.py --case scale --runs 100000 --scheduler local-cluster
+    python benchmarks/bench_study_scale.py --case overhead [--baseline ../b7a71bf/src]
 
 Each case writes JSON (benchmarks/out/study_scale_<case>.json).
 """
@@ -252,9 +255,29 @@ def case_scale(args, folder: Path) -> dict:
     return res
 
 
+def case_overhead(args, folder: Path) -> dict:
+    """A run's wall time in-process against its loop, for 0.2 s and 0.01 s runs of the study,
+    this checkout and the baseline alternately (three rounds, the best of each)."""
+    res = {"case": "overhead"}
+    sources = [("this", SRC)] + ([("baseline", Path(args.baseline).resolve())] if args.baseline else [])
+    for t_final in (0.2, 0.01):
+        study = study_file(folder, f"overhead-{t_final}", 2000, t_final)
+        best: dict = {}
+        for _ in range(3):
+            for label, src in sources:
+                got = loop_seconds(study, src)
+                if label not in best or got["run_s"] < best[label]["run_s"]:
+                    best[label] = got
+        res[str(t_final)] = best
+        for label, got in best.items():
+            print(f"{label}: a {t_final:g} s run {got['run_s'] * 1e3:.2f} ms in-process, of which the loop "
+                  f"{got['loop_s'] * 1e3:.3f} ms: overhead {(got['run_s'] - got['loop_s']) * 1e3:.2f} ms")
+    return res
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--case", choices=("short", "scale"), required=True)
+    ap.add_argument("--case", choices=("short", "scale", "overhead"), required=True)
     ap.add_argument("--runs", type=int, default=100_000, help="scale: runs (even)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--kill-at-half", action="store_true", help="scale: SIGKILL at half, then resume")
@@ -263,7 +286,8 @@ def main() -> None:
                     "RSS sampled is the client's, with a local cluster's scheduler in it)")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="fosmc-scale-") as tmp:
-        res = case_short(args, Path(tmp)) if args.case == "short" else case_scale(args, Path(tmp))
+        case = {"short": case_short, "scale": case_scale, "overhead": case_overhead}[args.case]
+        res = case(args, Path(tmp))
     write(f"study_scale_{args.case}{'_dask' if args.scheduler else ''}", res)
 
 
