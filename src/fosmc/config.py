@@ -274,7 +274,7 @@ class _TableKey:
 
 @functools.lru_cache(maxsize=64)
 def _resolved_once(key: _TableKey, laws: tuple, warn: bool) -> tuple[dict[str, Any], Any]:
-    return _resolve(copy.deepcopy(key.table), warn)
+    return _resolve(_copied(key.table), warn)
 
 
 def _resolve(table: dict[str, Any], warn: bool) -> tuple[dict[str, Any], Any]:
