@@ -1,10 +1,18 @@
 """mkdocs hook: tables written from the code when the site is built (``hooks:`` in mkdocs.yml).
 
 * ``<!-- fosmc:laws -->`` becomes the table of every known control law
-  (:func:`fosmc.controllers.registry.markdown_table`), so a law's docs row lives in its module;
+  (``fosmc.controllers.registry.markdown_table``), so a law's docs row lives in its module;
 * ``<!-- fosmc:io -->`` becomes the layout of a law step's vector X
-  (:data:`fosmc.controllers.layout.IO`).
+  (``fosmc.controllers.layout.IO``);
+* ``<!-- fosmc:api -->`` becomes the API overview: every module the reference pages render
+  (their ``::: module`` lines), with the first sentence of its docstring and a link to it.
 """
+
+import ast
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
 
 
 def _laws() -> str:
@@ -19,7 +27,31 @@ def _io() -> str:
     return IO.markdown()
 
 
-TABLES = {"<!-- fosmc:laws -->": _laws, "<!-- fosmc:io -->": _io}
+def _summary(module: str) -> str:
+    """The first sentence of a module's docstring, read from its source (nothing imported)."""
+    path = ROOT / "src" / Path(*module.split("."))
+    path = path / "__init__.py" if path.is_dir() else path.with_suffix(".py")
+    doc = ast.get_docstring(ast.parse(path.read_text())) or ""
+    text = " ".join(doc.split("\n\n")[0].split())
+    first = re.split(r"(?<=[.:;])\s", text, maxsplit=1)[0].rstrip(".:;")
+    return first.replace("|", "\\|")
+
+
+def _api() -> str:
+    rows = ["| module | what it holds | page |", "|---|---|---|"]
+    nav = {"config": "Configs", "run": "Building and running", "many": "Many runs", "results": "Results and metrics",
+           "controllers": "Control laws", "models": "Models and plants", "fractional": "Fractional operators",
+           "realtime": "Real-time controller and C export", "studies": "Studies, tuning, experiments",
+           "errors": "Errors"}
+    for stem, title in nav.items():
+        for line in (ROOT / "docs" / "api" / f"{stem}.md").read_text().splitlines():
+            if line.startswith("::: "):
+                module = line[4:].strip()
+                rows.append(f"| [`{module}`][{module}] | {_summary(module)} | [{title}]({stem}.md) |")
+    return "\n".join(rows)
+
+
+TABLES = {"<!-- fosmc:laws -->": _laws, "<!-- fosmc:io -->": _io, "<!-- fosmc:api -->": _api}
 
 
 def on_page_markdown(markdown, page, config, files):

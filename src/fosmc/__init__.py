@@ -7,7 +7,7 @@ A run flows through four steps, each importable from here::
     result = fosmc.simulate(sc)                                   # fosmc.simulate: Scenario -> Result
     result = fosmc.run(cfg)                                       # the two last steps in one call
 
-and many runs through :func:`run_many`. Names are loaded on first use, so ``import fosmc``
+and many runs through [`run_many`][fosmc.many.run_many]. Names are loaded on first use, so ``import fosmc``
 costs nothing.
 
 Conventions used throughout:
@@ -16,7 +16,7 @@ Conventions used throughout:
 * SI units, angles in radians;
 * the paper's symbols are spelled in ASCII: ``sigma1``, ``alpha1``, ``mu11``, ``beta``,
   ``gamma1``, ``eta1`` (the paper's eta-bar), ``xi`` (bounds) and ``xi0`` (initial estimates);
-* ``x^[a] = |x|^a sign(x)`` element-wise (:func:`fosmc.signed_power.sig`), ``sign(0) = 0``;
+* ``x^[a] = |x|^a sign(x)`` element-wise ([`fosmc.signed_power.sig`][fosmc.signed_power.sig]), ``sign(0) = 0``;
 * fractional operators are Riemann-Liouville with zero history before t = 0.
 """
 

@@ -5,9 +5,11 @@ inlines kernels from other files, so editing (or upgrading) one of them could le
 caller with stale machine code. At import we hash every kernel file (``_CORE_FILES`` and the
 module of every built-in law, read from the registry's table); when the hash differs from the
 one recorded beside the cache, the package's ``*.nbi``/``*.nbc`` files are removed and numba
-recompiles. A law registered from a package of its own (:func:`fosmc.controllers.registry.register`)
+recompiles. A law registered from a package of its own
+([`fosmc.controllers.registry.register`][fosmc.controllers.registry.register])
 inlines fosmc's blocks too: its module's cache gets a stamp of its own
-(:func:`ensure_fresh_law_cache`), so an upgrade of fosmc drops it without touching fosmc's.
+([`ensure_fresh_law_cache`][fosmc._cache_guard.ensure_fresh_law_cache]), so an upgrade of fosmc drops it without
+touching fosmc's.
 Failures (read-only installs) are ignored: numba then uses its own user-level cache location,
 keyed by the installed files.
 """

@@ -29,7 +29,7 @@ Kernel options (``kernel``):
 
 Control laws, compiled models and the plant's step (``compile_law``, ``handle``, ``call_law``, ``call_mass_bias``,
 ``call_plant_period``): a law's kernel is a plain Python
-function ``step(P, L, S, X)`` (see :mod:`fosmc.controllers.law`) compiled here with one fixed
+function ``step(P, L, S, X)`` (see [`fosmc.controllers.law`][fosmc.controllers.law]) compiled here with one fixed
 signature. Compiled code calls it, and a compiled model's ``mass_bias`` kernel, through its
 address, an integer: the loops are compiled once for every law and model (a function passed as a numba argument would make numba compile the loop
 again for each law and in each process), and crossing from Python costs nothing extra (a
@@ -106,7 +106,7 @@ def kernel(fn=None, *, inline: bool = False, fast: bool = False):
 @kernel(inline=True)
 def at(c, n):
     """The offset a n + b n^2 + c of a slot, from its coefficients c = (a, b, c) (the ``at``
-    tuples of :class:`fosmc.slots.VectorLayout`: compile-time constants, so this folds away)."""
+    tuples of [`fosmc.slots.VectorLayout`][fosmc.slots.VectorLayout]: compile-time constants, so this folds away)."""
     return c[0] * n + c[1] * n * n + c[2]
 
 

@@ -2,7 +2,7 @@
 no display, no OpenGL).
 
 The arm is a stick figure from forward kinematics: the planar two-link arm of the paper (links
-l1 and 2 r2 long), or, for a URDF/MJCF robot, the kinematic tree of :mod:`fosmc.models.tree`
+l1 and 2 r2 long), or, for a URDF/MJCF robot, the kinematic tree of [`fosmc.models.tree`][fosmc.models.tree]
 in 3-D (a segment from each joint to its children's joints, and from each leaf joint to twice
 its link's centre of mass). The reference pose q_d(t) is drawn as a faint ghost; each frame
 shows the time and the tracking error ||q - q_d||.
@@ -234,6 +234,6 @@ def animate_run(run_dir: str | Path, out: str | Path, *, fps: float = 30.0, ever
 
 def animate_result(result, cfg, out: str | Path, *, fps: float = 30.0, every: int | None = None,
                    progress: Callable[[int, int], None] | None = None) -> dict:
-    """The animation of ``result``, a run of ``cfg`` (see :func:`render`)."""
+    """The animation of ``result``, a run of ``cfg`` (see [`render`][fosmc.animate.render])."""
     return render(result, skeleton_of(cfg), out, fps=fps, every=every, title=f"{cfg.name} (dashed: reference)",
                   progress=progress)

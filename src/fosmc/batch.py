@@ -1,5 +1,5 @@
 """Many closed-loop runs of configs in this process: ``simulate_batch`` (threads over
-:func:`fosmc.many.run_many`) and seeded perturbations of one config (``perturbed_configs``).
+[`fosmc.many.run_many`][fosmc.many.run_many]) and seeded perturbations of one config (``perturbed_configs``).
 
 The compiled loop releases the GIL, so threads use every core without copying models between
 processes. A run that diverges or fails is recorded with its message and the others go on.

@@ -211,7 +211,7 @@ def _nearest_point(reference, t: float) -> str:
 
 def build_scenario(cfg: Config) -> Scenario:
     """Plant, controller, reference, disturbance and run settings of ``cfg``, checked before the
-    first step (:func:`check_physics`)."""
+    first step ([`check_physics`][fosmc.build.check_physics])."""
     true_model, plant, nominal = build_models(cfg)
     spec = run_spec(cfg, true_model)
     check_physics(cfg, true_model, nominal, spec)
@@ -230,8 +230,8 @@ def build_scenario(cfg: Config) -> Scenario:
 
 def check_config(cfg: Config) -> Scenario:
     """Every check a run makes before its first step, without running it (``fosmc config show``):
-    the scenario's (:func:`check_physics`) and the memory check of
-    :func:`fosmc.simulate.simulate`."""
+    the scenario's ([`check_physics`][fosmc.build.check_physics]) and the memory check of
+    [`fosmc.simulate.simulate`][fosmc.simulate.simulate]."""
     from .simulate import check_memory, compiled_unavailable
 
     sc = build_scenario(cfg)

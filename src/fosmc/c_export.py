@@ -1,6 +1,7 @@
 """``fosmc export c``: a config's controller as a self-contained C99 library.
 
-The library is :class:`fosmc.realtime.RealTimeController` of the config, in C: the same step
+The library is [`fosmc.realtime.RealTimeController`][fosmc.realtime.RealTimeController] of the config, in C: the
+same step
 (estimator, reference, nominal model, law, actuator box) on the same packed vectors. Three
 parts, written into one directory:
 
@@ -14,7 +15,7 @@ parts, written into one directory:
 
 Besides them: ``config.toml`` (the resolved config) and ``export.json`` (what was exported:
 law, joints, period, sizes). What the C runtime cannot express is refused before anything is
-written (:class:`~fosmc.errors.ConfigError`, one line naming the key).
+written ([`ConfigError`][fosmc.errors.ConfigError], one line naming the key).
 """
 
 from __future__ import annotations

@@ -1,14 +1,14 @@
 """Frozen, validated run configurations, loaded from TOML: the only place that speaks dotted
-keys (``controller.beta``) and turns lower-level errors into a :class:`~fosmc.errors.ConfigError`
+keys (``controller.beta``) and turns lower-level errors into a [`ConfigError`][fosmc.errors.ConfigError]
 naming the key. It imports nothing that builds or runs a simulation (nor numba).
 
 Unknown keys are rejected. Built-in configs (``paper``, ...) live in ``fosmc/configs/*.toml``
 and are addressed by name wherever a path is accepted.
 
 One flat ``[controller]`` table serves every ``controller.kind``: each control law reads the
-keys it needs through its own ``from_config`` (:mod:`fosmc.controllers.registry`). A key no law
+keys it needs through its own ``from_config`` ([`fosmc.controllers.registry`][fosmc.controllers.registry]). A key no law
 reads is an error; a key the chosen law does not read, given a value other than its default,
-is a :class:`~fosmc.errors.ConfigWarning` naming the key and the law (switching
+is a [`ConfigWarning`][fosmc.errors.ConfigWarning] naming the key and the law (switching
 ``controller.kind`` on a config written for another law works, and says what no longer
 applies). The validated table holds every key the chosen law reads, defaults filled in, plus the
 other keys as given.
@@ -52,7 +52,7 @@ class _Strict(BaseModel):
 
     def notes(self) -> tuple[str, ...]:
         """What this table is warned about (keys that have no effect), given once per load by
-        :func:`config_from_dict` and :func:`load_config`."""
+        [`config_from_dict`][fosmc.config.config_from_dict] and [`load_config`][fosmc.config.load_config]."""
         return ()
 
 
@@ -465,7 +465,7 @@ def _overlay(base: Config, tables: Callable[[str], Any], overrides: dict[str, An
     a top-level entry, or _ABSENT): the tables an override touches are validated again from that
     data, the others are ``base``'s own (already valid; the config-wide checks run again). The
     same Config and the same errors as validating the whole data with the overrides set (the
-    caller gives the warnings, :func:`_announced`)."""
+    caller gives the warnings, [`_announced`][fosmc.config._announced])."""
     touched = {key.split(".")[0] for key in overrides}
     data: dict[str, Any] = {}
     for name in Config.model_fields:
@@ -549,7 +549,7 @@ def dotted(loc: tuple) -> str:
 
 def config_from_dict(data: dict[str, Any]) -> Config:
     """Validate a nested dict (as read from TOML) into a Config; raises ConfigError; warns
-    (ConfigWarning) about keys that have no effect (:meth:`Config.notes`)."""
+    (ConfigWarning) about keys that have no effect ([`Config.notes`][fosmc.config.Config.notes])."""
     return _announced(_validated(data))
 
 
@@ -675,7 +675,7 @@ def load_config(source: str | Path, overrides: dict[str, Any] | None = None) -> 
     """A validated Config from a TOML path or built-in name, with ``--set``-style overrides
     (model paths in overrides are relative to the working directory). The file is parsed and
     validated once per process and text; the overrides are applied to that validated base
-    (:func:`_overlay`), so the runs of a study validate only the tables they change."""
+    (`_overlay`), so the runs of a study validate only the tables they change."""
     text = _source_text(source, "config")
     folder = str(Path(source).resolve().parent) if Path(source).is_file() else None
     data, base = _base(source, text, folder)

@@ -2,8 +2,8 @@
 perhaps noisy, perhaps without a velocity) into the q and dq the law reads.
 
 It runs on the controller's clock, after the sensor and before the nominal model and the law,
-in every engine and in :class:`fosmc.realtime.RealTimeController` (the kernels are in
-:mod:`fosmc.engines.estimate`). Kinds (``[estimator] kind``):
+in every engine and in [`fosmc.realtime.RealTimeController`][fosmc.realtime.RealTimeController] (the kernels are in
+[`fosmc.engines.estimate`][fosmc.engines.estimate]). Kinds (``[estimator] kind``):
 
 * ``none``: the law reads the sensor's output as it is.
 * ``difference``: q as measured; dq the backward difference of the measured q over the control

@@ -1,5 +1,6 @@
 """Results in the formats the field exchanges: a pandas table, CSV, MATLAB ``.mat`` and Parquet
-(``fosmc export data``, :meth:`fosmc.result.Result.to_pandas`, :meth:`~fosmc.result.Result.to_mat`).
+(``fosmc export data``, [`fosmc.result.Result.to_pandas`][fosmc.result.Result.to_pandas],
+[`to_mat`][fosmc.result.Result.to_mat]).
 
 A run becomes one row per logged sample: ``t`` and, per signal, one column per joint named
 ``<signal>.<joint name>`` (``xi.1`` … ``xi.3`` for the three robust-gain estimates); the units

@@ -1,8 +1,8 @@
 """Many runs, one API: ``run_many(jobs, *, backend, logging, ...)`` and its streaming form
-``iter_runs``. Batches (:mod:`fosmc.batch`), studies (:mod:`fosmc.sweep`), the reproduction and
+``iter_runs``. Batches ([`fosmc.batch`][fosmc.batch]), studies ([`fosmc.sweep`][fosmc.sweep]), the reproduction and
 the claims all go through here, so every run gets the same failure policy and the same record.
 
-* A job is a :class:`~fosmc.config.Config`, or a :class:`Job` naming a config source and its
+* A job is a [`Config`][fosmc.config.Config], or a [`Job`][fosmc.many.Job] naming a config source and its
   overrides; the config is then read inside the worker, so a bad key is a failed run, not a
   failed batch.
 * Failure policy: a run that diverges is a record with status ``diverged``, its message and the
@@ -12,7 +12,7 @@ the claims all go through here, so every run gets the same failure policy and th
   compiled runs use every core without copying anything between processes; Python-driven runs,
   Pinocchio or MuJoCo, hold the GIL), ``processes`` (spawned local workers: every run on its own
   core) and ``dask`` (``scheduler``: ``"local-cluster"`` or a scheduler address). Worker
-  processes and Dask get the runs in batches of about 50 ms of work (:class:`BatchSize`), and
+  processes and Dask get the runs in batches of about 50 ms of work ([`BatchSize`][fosmc.many.BatchSize]), and
   their records come back batch by batch, so neither side holds more than a few batches.
 * ``logging``: ``full`` keeps each Result, ``decimated`` every ``decimate``-th sample, ``metrics``
   only the summary, so thousands of runs fit in memory.
@@ -204,7 +204,7 @@ MAX_BATCH = 256
 
 
 def execute_batch(items: Sequence[tuple[int, Job]], opts: dict[str, Any]) -> list[RunRecord]:
-    """:func:`execute` of each (index, job), in order: one task of a worker process."""
+    """[`execute`][fosmc.many.execute] of each (index, job), in order: one task of a worker process."""
     return [execute(job, i, **opts) for i, job in items]
 
 
@@ -232,8 +232,8 @@ def iter_runs(jobs: Iterable, *, backend: str = "threads", workers: int | None =
     """Run ``jobs`` (any iterable, read as workers free up) and yield each record as it
     completes (index = position in ``jobs``). With ``poll`` (seconds), also yields None
     whenever that long passes without a completion, so a caller can flush its work. Worker
-    processes (``processes``, ``dask``) get the runs in batches (:class:`BatchSize`).
-    ``pool``: an :func:`executor` of ``backend`` the caller opened (and closes), for work it
+    processes (``processes``, ``dask``) get the runs in batches ([`BatchSize`][fosmc.many.BatchSize]).
+    ``pool``: an [`executor`][fosmc.many.executor] of ``backend`` the caller opened (and closes), for work it
     sends the same workers first; by default the runs get their own.
 
     On an interrupt (KeyboardInterrupt) the runs already finished are yielded first, the runs
@@ -306,7 +306,7 @@ def _stream(pool, numbered: Iterator[tuple[int, Job]], n_workers: int, size: Bat
 
 
 def drain_after_interrupt(runs: Iterator[RunRecord | None]) -> Iterator[RunRecord]:
-    """After a KeyboardInterrupt reached the caller of :func:`iter_runs` (while it handled a
+    """After a KeyboardInterrupt reached the caller of [`iter_runs`][fosmc.many.iter_runs] (while it handled a
     record), the records that had finished meanwhile; the caller then re-raises."""
     try:
         record = runs.throw(KeyboardInterrupt())

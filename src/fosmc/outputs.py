@@ -24,7 +24,7 @@ def write_run(result: Result, cfg: Config, out: str | Path, *, with_plots: bool 
               summary: dict[str, Any] | None = None, plot_processes: int = 1) -> dict[str, Any]:
     """Save result, summary.json, config.toml and (optionally) the standard PNG plots into
     ``out``; returns the summary (``summary`` if given, else computed). ``plot_processes``: see
-    :func:`fosmc.plots.save_figures`."""
+    [`fosmc.plots.save_figures`][fosmc.plots.save_figures]."""
     out = Path(out)
     result.save(out)
     (out / "config.toml").write_text(cfg.to_toml())

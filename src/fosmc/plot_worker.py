@@ -4,7 +4,7 @@ matplotlib (0.4 s to import) loads while the run computes.
 
 ``fosmc run`` starts a PlotWorker first thing; after the run it saves the result and calls
 ``draw(directory)``: the worker loads the result and draws the standard plots (itself in two
-processes, :func:`fosmc.plots.save_figures`), and ``draw`` waits for it. Without a POSIX
+processes, [`fosmc.plots.save_figures`][fosmc.plots.save_figures]), and ``draw`` waits for it. Without a POSIX
 ``fork`` (or with other threads running, which a fork would leave stranded) nothing is forked:
 ``PlotWorker.draw`` returns False and ``save_figures`` draws in this process. This module
 imports nothing heavy.

@@ -1,7 +1,7 @@
 """A controller for real-time loops: ``tau = rt.step(t, q, dq)``, one compiled call per sample.
 
 The step runs the same pieces as a simulation: the estimator (if any) on the measured q, the
-law's kernel on its own P, L and S vectors (:mod:`fosmc.controllers.layout`) with the
+law's kernel on its own P, L and S vectors ([`fosmc.controllers.layout`][fosmc.controllers.layout]) with the
 input/output vector X, the compiled reference, the nominal model (compiled where it has a
 compiled form; otherwise evaluated from Python into X, e.g. Pinocchio or MuJoCo with n joints)
 and the actuator's box. A call allocates no arrays: the returned torque is an internal buffer
@@ -10,7 +10,8 @@ that the next call overwrites (copy it to keep it). Call ``step`` once per contr
 reference sample. ``save()``/``restore()`` snapshot the state, ``reset()`` returns to t = 0.
 Needs a compiled reference.
 
-:meth:`RealTimeController.from_config` builds the controller of a config as deployed: its law,
+[`RealTimeController.from_config`][fosmc.realtime.RealTimeController.from_config] builds the controller of a config
+as deployed: its law,
 reference, torque box and rate limit, and its ``[estimator]`` (with the ``[sensor]`` settings
 the estimator reads: the delay of the measurement, the encoder step, the noise); then
 ``step(t, q)`` takes the measured q alone.
@@ -122,7 +123,7 @@ class RealTimeController:
     and ``tau_cmd`` is then the law's command. A law built with the implicit discretisation
     projects onto its own box (``[actuator]`` of its config) before this.
 
-    ``estimator`` (:class:`fosmc.estimator.EstimatorSpec`; None: none) makes the q and dq the
+    ``estimator`` ([`fosmc.estimator.EstimatorSpec`][fosmc.estimator.EstimatorSpec]; None: none) makes the q and dq the
     law reads from the measured q; it needs the sensor's ``delay`` (whole control periods
     between the measurement and now), ``q_resolution`` and ``noise_q`` (its measurement
     variance). With an estimator, ``step(t, q)`` without dq is the usual call. The sensor
@@ -166,7 +167,7 @@ class RealTimeController:
 
     @classmethod
     def from_config(cls, cfg) -> "RealTimeController":
-        """The controller of ``cfg`` (a :class:`fosmc.config.Config` or a config name/path) as
+        """The controller of ``cfg`` (a [`fosmc.config.Config`][fosmc.config.Config] or a config name/path) as
         it would run on the arm: law, reference, torque box and rate limit, estimator."""
         from .build import build_scenario
         from .config import Config, load_config
@@ -175,7 +176,8 @@ class RealTimeController:
 
     @classmethod
     def from_scenario(cls, sc) -> "RealTimeController":
-        """The controller of a built :class:`fosmc.scenario.Scenario`, as ``from_config`` makes it."""
+        """The controller of a built [`fosmc.scenario.Scenario`][fosmc.scenario.Scenario], as ``from_config`` makes
+        it."""
         spec = sc.spec
         act, sensor = spec.actuator, spec.sensor
         return cls(sc.controller, sc.reference, torque_limit=act.torque_limit, rate_limit=act.rate_limit,

@@ -179,7 +179,7 @@ def waypoint_reference(times, positions, *, max_velocity=None, max_acceleration=
                        ) -> SplineReference:
     """Through every waypoint at its time, a quintic spline (continuous jerk) starting and ending
     at rest (zero rate and acceleration). Without ``times``, the times are the fastest the limits
-    allow for that spline (:func:`waypoint_times`)."""
+    allow for that spline ([`waypoint_times`][fosmc.references.waypoint_times])."""
     if times is None:
         times = waypoint_times(positions, max_velocity, max_acceleration, max_jerk)
     t, q = _profile_points("reference.times", times, "reference.positions", positions)

@@ -2,7 +2,7 @@
 
 A result directory holds ``result.npz`` (every logged signal, time-major, uncompressed: a
 10 s paper run is 20 MB and saves in about 20 ms, where compression took 0.65 s for a third
-of the size) and ``result.json`` (the :class:`RunInfo`: status, message, engine, the full
+of the size) and ``result.json`` (the [`RunInfo`][fosmc.result.RunInfo]: status, message, engine, the full
 config, seed, package versions, label). Signals:
 
 ===========  ===========  ===========================================
@@ -98,7 +98,7 @@ class MetricSignals:
 
 @dataclass(frozen=True, eq=False)
 class Result:
-    """Every logged signal of one run (see the module docstring) and its :class:`RunInfo`.
+    """Every logged signal of one run (see the module docstring) and its [`RunInfo`][fosmc.result.RunInfo].
     ``full``: when the logs keep only every K-th sample, the signals the metrics need at every
     sample (in memory only; a saved and reloaded result has none)."""
 
@@ -154,13 +154,13 @@ class Result:
 
     def to_pandas(self):
         """Every logged signal as a DataFrame, one column per signal and joint
-        (:mod:`fosmc.export`; needs pandas, ``fosmc[studies]``)."""
+        ([`fosmc.export`][fosmc.export]; needs pandas, ``fosmc[studies]``)."""
         from .export import to_pandas
 
         return to_pandas(self)
 
     def to_mat(self, path: str | Path, **extra) -> Path:
-        """Write a MATLAB ``.mat`` file holding the struct ``fosmc`` (:func:`fosmc.export.to_mat`)."""
+        """Write a MATLAB ``.mat`` file holding the struct ``fosmc`` ([`fosmc.export.to_mat`][fosmc.export.to_mat])."""
         from .export import to_mat
 
         return to_mat(self, path, **extra)

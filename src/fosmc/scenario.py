@@ -1,8 +1,9 @@
-"""What one run is made of: the objects (:class:`Scenario`) and the run's settings (:class:`RunSpec`).
+"""What one run is made of: the objects ([`Scenario`][fosmc.scenario.Scenario]) and the run's settings
+([`RunSpec`][fosmc.scenario.RunSpec]).
 
 ``fosmc.build.build_scenario(config)`` makes both from a config; code that assembles its own
 plant or controller makes them directly and passes the scenario to
-:func:`fosmc.simulate.simulate`.
+[`fosmc.simulate.simulate`][fosmc.simulate.simulate].
 """
 
 from __future__ import annotations
@@ -131,18 +132,19 @@ class SensorSpec:
 @dataclass(frozen=True)
 class RunSpec:
     """The settings of one run, by concern: the simulation's (below), the ``actuator``
-    (:class:`ActuatorSpec`), the ``sensor`` (:class:`SensorSpec`) and the controller's state
-    ``estimator`` (:class:`fosmc.estimator.EstimatorSpec`).
+    ([`ActuatorSpec`][fosmc.scenario.ActuatorSpec]), the ``sensor`` ([`SensorSpec`][fosmc.scenario.SensorSpec]) and
+    the controller's state
+    ``estimator`` ([`fosmc.estimator.EstimatorSpec`][fosmc.estimator.EstimatorSpec]).
 
     plant_dt: the plant's integration step (s, config key ``sim.dt``); control_dt: the
     controller's period (``sim.control_dt``), an integer multiple of plant_dt (None: plant_dt;
     always a number once built); t_final: horizon (s); q0, dq0: initial state.
     max_abs_state, max_abs_torque: a run whose |q|, |dq| or |tau| exceed these (or turn
-    non-finite) stops with :class:`~fosmc.errors.DivergenceError`.
+    non-finite) stops with [`DivergenceError`][fosmc.errors.DivergenceError].
     disturbance_hold: ``stage`` (tau_d at the RK4 stage times), ``step`` (tau_d(t_k) held over
     the step, what a MuJoCo plant does) or ``auto`` (the plant's first supported hold).
     log_every: keep every log_every-th sample (and the last) in the result; the metrics still
-    see every sample (:attr:`fosmc.result.Result.full`).
+    see every sample (`fosmc.result.Result.full`).
     """
 
     plant_dt: float
@@ -195,14 +197,15 @@ class RunSpec:
         return int(round(self.t_final / self.control_dt))
 
     def loop_params(self) -> np.ndarray:
-        """The loop's settings, the vector ``lp`` (layout :class:`fosmc.engines.bundles.LoopParam`)."""
+        """The loop's settings, the vector ``lp`` (layout
+        [`fosmc.engines.bundles.LoopParam`][fosmc.engines.bundles.LoopParam])."""
         from .engines.bundles import loop_params  # not at import: reading a config imports no engine
 
         return loop_params(self.control_dt, self.sensor, self.estimator, rate_limit=self.actuator.rate_limit,
                            max_abs_state=self.max_abs_state, max_abs_torque=self.max_abs_torque)
 
     def loop_state(self, n: int) -> np.ndarray:
-        """The loop's own state, carried across chunks (:func:`fosmc.engines.bundles.loop_state`)."""
+        """The loop's own state, carried across chunks (`fosmc.engines.bundles.loop_state`)."""
         from .engines.bundles import loop_state
 
         return loop_state(n, self.sensor.delay)

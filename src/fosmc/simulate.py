@@ -6,12 +6,12 @@ steps of plant_dt by RK4 with tau_k
 held (zero-order hold) and tau_d at the RK4 stage times (or held, see ``disturbance_hold``).
 The controller also runs at the last sample so that every signal has K = N + 1 samples.
 
-Engines (the per-sample steps are shared, :mod:`fosmc.engines.step`):
+Engines (the per-sample steps are shared, [`fosmc.engines.step`][fosmc.engines.step]):
 
-* ``compiled``: the whole loop in one compiled function (:mod:`fosmc.engines.compiled`), when
+* ``compiled``: the whole loop in one compiled function ([`fosmc.engines.compiled`][fosmc.engines.compiled]), when
   the plant and the controller's nominal model both declare a compiled form;
 * ``python``: the same steps called once per sample from Python around a Python plant or
-  nominal model (:mod:`fosmc.engines.python`);
+  nominal model ([`fosmc.engines.python`][fosmc.engines.python]);
 * ``auto`` (default): ``compiled`` where possible. Both give the same numbers.
 """
 
@@ -107,12 +107,12 @@ def versions() -> dict[str, str]:
 
 
 def simulate(scenario: Scenario, *, engine: str = "auto", progress: Callable[[float], None] | None = None) -> Result:
-    """Run one closed loop and return its :class:`~fosmc.result.Result`.
+    """Run one closed loop and return its [`Result`][fosmc.result.Result].
 
-    Raises :class:`~fosmc.errors.DivergenceError` (with ``.result`` holding everything computed
+    Raises [`DivergenceError`][fosmc.errors.DivergenceError] (with ``.result`` holding everything computed
     so far) when q, dq, tau or s becomes non-finite, or |q|, |dq| exceed
     ``scenario.spec.max_abs_state`` or |tau| exceeds ``max_abs_torque``. Warns
-    (:class:`~fosmc.errors.StepSizeWarning`) when the step is in the region where the
+    ([`StepSizeWarning`][fosmc.errors.StepSizeWarning]) when the step is in the region where the
     controller's sampled loop is known to ring or diverge. ``progress`` is called with the
     completed fraction about every 2 % of the run. ``engine``: see the module docstring.
     """

@@ -3,18 +3,20 @@
 A compiled kernel reads a flat float vector (the law's input/output vector X, the loop's sensor
 settings, a gain vector, ...). Spelling an offset by hand (``5 * n + n * n``) in every reader
 makes reordering a slot a silent change of the numbers, so each such vector has one
-:class:`VectorLayout`: an ordered list of named :class:`Slot` s whose sizes are polynomials in
+[`VectorLayout`][fosmc.slots.VectorLayout]: an ordered list of named [`Slot`][fosmc.slots.Slot] s whose sizes are
+polynomials in
 the joint count n. From it come
 
 * ``layout.at``: a named tuple of offset coefficients ``(a, b, c)`` (offset = a n + b n^2 + c),
   which kernels read as ``view1(X, at(IO_AT.tau, n), n)``: a global tuple is a compile-time
   constant for numba, so a named offset costs what the hand-written one did;
-* :meth:`VectorLayout.offset`, :meth:`~VectorLayout.size`, :meth:`~VectorLayout.view`,
-  :meth:`~VectorLayout.pack` for Python code;
-* :meth:`VectorLayout.markdown`: the table the docs print (and, later, a C struct).
+* [`VectorLayout.offset`][fosmc.slots.VectorLayout.offset], [`size`][fosmc.slots.VectorLayout.size],
+[`view`][fosmc.slots.VectorLayout.view],
+  [`pack`][fosmc.slots.VectorLayout.pack] for Python code;
+* [`VectorLayout.markdown`][fosmc.slots.VectorLayout.markdown]: the table the docs print (and, later, a C struct).
 
 A fixed-size vector of scalars (a dataclass's fields in order, the loop's settings) is an
-:class:`enum.IntEnum` made by :func:`field_slots`; kernels index it by member
+[`enum.IntEnum`][fosmc.slots.enum.IntEnum] made by [`field_slots`][fosmc.slots.field_slots]; kernels index it by member
 (``g[SurfaceSlot.SIGMA1]``), which numba also folds to a constant.
 
 This module imports nothing heavy: configs and docs read layouts without numba.

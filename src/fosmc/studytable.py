@@ -161,7 +161,7 @@ def column_parts(path: Path, name: str, *, rebuild: bool = False) -> Iterator[li
 
 
 def column_arrays(path: Path, name: str, *, rebuild: bool = False) -> Iterator:
-    """:func:`column_parts` as pyarrow arrays (a list for rows recovered by ``rebuild``)."""
+    """[`column_parts`][fosmc.studytable.column_parts] as pyarrow arrays (a list for rows recovered by ``rebuild``)."""
     import pyarrow.parquet as pq
 
     for f in parts(path):
@@ -231,7 +231,7 @@ def read(path: Path):
 
 
 class RunIds:
-    """A set of run ids (16 hex digits, :func:`fosmc.sweep.run_id`) as sorted 64-bit integers:
+    """A set of run ids (16 hex digits, `fosmc.sweep.run_id`) as sorted 64-bit integers:
     8 bytes a run, so a study of 10^7 runs resumes in 80 MB. ``chunks``: iterables of ids."""
 
     def __init__(self, chunks=()) -> None:

@@ -22,7 +22,7 @@ Results go to one table, ``DIR/results.parquet`` (one row per run: run_id, the s
 and spec hash, the overridden keys, status, message, the run's warnings, wall time and every
 metric of the summary, per joint in columns ``e_rms_1``, ...). Runs are appended to it as they
 finish and when the study is interrupted (SIGINT, SIGTERM), one Parquet part per flush
-(:mod:`fosmc.studytable`: a flush costs what it adds; the parts are merged into one file when
+([`fosmc.studytable`][fosmc.studytable]: a flush costs what it adds; the parts are merged into one file when
 the study completes), so nothing that finished is lost; running the same study again skips the
 run_ids already in it (read as one column, kept as 8 bytes a run). A run that
 diverges or fails is a row with its status and message; the study goes on.
@@ -242,7 +242,7 @@ def iter_plan(spec: StudySpec, base_noisy: bool | None = None) -> Iterator[Plann
 
 
 def plan(spec: StudySpec) -> list[PlannedRun]:
-    """:func:`iter_plan` as a list."""
+    """[`iter_plan`][fosmc.sweep.iter_plan] as a list."""
     return list(iter_plan(spec))
 
 
@@ -421,7 +421,7 @@ def sweep(spec: StudySpec, out: str | Path, *, workers: int | None = None, signa
           scheduler: str | None = None, progress: Callable[[int, int], None] | None = None,
           rebuild: bool = False, compact: bool = True) -> dict[str, Any]:
     """Run (or resume) ``spec`` into ``out``; returns counts and the table path. Runs go through
-    :func:`fosmc.many.iter_runs`: local worker processes, or Dask when ``scheduler`` is
+    [`fosmc.many.iter_runs`][fosmc.many.iter_runs]: local worker processes, or Dask when ``scheduler`` is
     ``"local-cluster"`` or a scheduler address. ``progress(done, todo)`` is called with 0 first,
     then as runs finish. An interrupt (KeyboardInterrupt, SIGTERM) writes every finished run to
     the table before it propagates. When the study completes, its table's parts are merged into

@@ -5,10 +5,11 @@ machine and install. A first ``fosmc run paper`` compiles for about half a minut
 (the closed loop, its plant step, the law); after that a run loads its kernels in well under a
 second. Two things make the wait visible:
 
-* :func:`announce_compiles`: while it is active, the first compile (a cache miss) prints one line
+* [`announce_compiles`][fosmc.warmup.announce_compiles]: while it is active, the first compile (a cache miss) prints
+one line
   on stderr, naming the kernel, saying that it happens once per install and how to do it ahead.
   The CLI's commands that run simulations use it.
-* :func:`warmup` (``fosmc warmup [--all]``): runs the short simulations that compile what a user
+* [`warmup`][fosmc.warmup.warmup] (``fosmc warmup [--all]``): runs the short simulations that compile what a user
   will need: by default what ``fosmc run paper`` and ``fosmc reproduce`` compile first (the
   compiled loop, AFoIFxTSM, the AFTFOSMC baseline); with ``all_laws`` also the ``hardware`` run
   (the semi-implicit law, the observer), every built-in law in both discretisations, the
@@ -115,7 +116,7 @@ def _run(task: Task) -> None:
 
 def warmup(all_laws: bool = False, progress: Callable[[Task, int, int], None] | None = None
            ) -> list[tuple[str, float]]:
-    """Compile (or load from the cache) the kernels of :func:`tasks`; (label, seconds) per task.
+    """Compile (or load from the cache) the kernels of [`tasks`][fosmc.warmup.tasks]; (label, seconds) per task.
     ``progress(task, i, total)`` is called before each."""
     todo = tasks(all_laws)
     out = []

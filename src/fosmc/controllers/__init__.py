@@ -1,7 +1,7 @@
 """Control laws: FoIFxTSM, AFoIFxTSM (the paper), AFTFOSMC (R-B) and the ablation R-A.
 
-Each law is one module (gains, config mapping, kernel); :mod:`fosmc.controllers.registry`
-maps ``controller.kind`` to it; :mod:`fosmc.controllers.law` says what a law provides.
+Each law is one module (gains, config mapping, kernel); [`fosmc.controllers.registry`][fosmc.controllers.registry]
+maps ``controller.kind`` to it; [`fosmc.controllers.law`][fosmc.controllers.law] says what a law provides.
 """
 
 from .aftfosmc import AFTFOSMC, AFTFOSMCGains

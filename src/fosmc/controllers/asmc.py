@@ -1,4 +1,4 @@
-"""Adaptive sliding mode: the boundary-layer law of :mod:`fosmc.controllers.smc` with a gain that
+"""Adaptive sliding mode: the boundary-layer law of [`fosmc.controllers.smc`][fosmc.controllers.smc] with a gain that
 finds the uncertainty bound itself (Plestan, Shtessel, Brégeault & Poznyak, "New methodologies
 for adaptive sliding mode control", Int. J. Control 83(9), 2010):
 

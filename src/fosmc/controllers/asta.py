@@ -1,6 +1,6 @@
 """Adaptive-gain super-twisting (Shtessel, Taleb & Plestan, "A novel adaptive-gain supertwisting
 sliding mode controller: methodology and application", Automatica 48(5), 2012): the law of
-:mod:`fosmc.controllers.sta` with gains that adapt instead of being sized from a known bound on
+[`fosmc.controllers.sta`][fosmc.controllers.sta] with gains that adapt instead of being sized from a known bound on
 the uncertainty's derivative:
 
     u = -alpha_i |s_i|^(1/2) sign(s_i) + v_i,   v_i' = -beta_i sign(s_i),   beta_i = 2 eps alpha_i,
@@ -16,7 +16,7 @@ step k frozen over the step and then advanced, alpha_{k+1} = max(alpha_min, alph
 h omega sign(|s_k| - mu)):
 
 * ``explicit``: u_k = -alpha_k |s_k|^(1/2) sign(s_k) + v_k, v_{k+1} = v_k - h beta_k sign(s_k);
-* ``implicit``: the implicit super-twisting step of :mod:`fosmc.controllers.sta` with
+* ``implicit``: the implicit super-twisting step of [`fosmc.controllers.sta`][fosmc.controllers.sta] with
   k1 = alpha_k, k2 = beta_k.
 
 Both read the torque box: the torque is clipped to it, and a clipped joint neither integrates v

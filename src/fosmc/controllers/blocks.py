@@ -1,13 +1,13 @@
 """Compiled building blocks of the control-law kernels (imports numba).
 
-Law modules reach these as ``K.<name>`` through a lazily imported module (:mod:`fosmc._lazy`),
+Law modules reach these as ``K.<name>`` through a lazily imported module (`fosmc._lazy`),
 so that reading a config never imports numba.
 
-Views into the law's vectors (layout: :mod:`fosmc.controllers.layout`):
+Views into the law's vectors (layout: [`fosmc.controllers.layout`][fosmc.controllers.layout]):
 
 * ``code(L, i)``, ``param(P, L, i)``, ``state(S, L, i)`` (1-D), ``state2(S, L, i)`` (2-D);
 * ``io(X, n)``: the step's inputs and outputs (the layout ``IO`` of
-  :mod:`fosmc.controllers.layout`) as named views: ``x.q``, ``x.dq``, ``x.qd``, ``x.dqd``,
+  [`fosmc.controllers.layout`][fosmc.controllers.layout]) as named views: ``x.q``, ``x.dq``, ``x.qd``, ``x.dqd``,
   ``x.ddqd``, ``x.M0`` (n x n), ``x.b0`` (= C0 dq + G0), then what the law writes: ``x.tau``,
   ``x.s``, ``x.e2`` (NaN for laws without it) and ``x.xi`` (the three robust-gain estimates used,
   zeros for laws without them);

@@ -2,7 +2,7 @@
 (``controller.ctc_kp``, ``controller.sta_k1``, ...; the prefix keeps one flat ``[controller]``
 table unambiguous across laws), the nominal inverse-dynamics form tau = M0 a + b0 of the
 commanded acceleration a, and one kernel layout (``Params``, ``State``), unpacked by
-``C.classic_blocks`` (:mod:`fosmc.controllers.classic_blocks`).
+``C.classic_blocks`` (`fosmc.controllers.classic_blocks`).
 
 Laws without adaptive estimates log xi = 0; the adaptive ones (asmc, asta) log the adapted gain
 of joints 1-3 there. Laws without the paper's e2 log NaN there.

@@ -1,7 +1,7 @@
 """What the fractional sliding-mode laws (FoIFxTSM, AFoIFxTSM, R-A, AFTFOSMC R-B) share: the
 RL operator pair at the control period, the switching and operator options, the adaptive law,
 and one layout of their kernel's vectors (``Codes``, ``Params``, ``State``), which the kernels
-unpack with ``K.fractional_smc_blocks`` (:mod:`fosmc.controllers.blocks`).
+unpack with ``K.fractional_smc_blocks`` ([`fosmc.controllers.blocks`][fosmc.controllers.blocks]).
 """
 
 from __future__ import annotations
@@ -58,7 +58,7 @@ class State(enum.IntEnum):
 
 class FractionalSMC(Controller):
     """What the fractional sliding-mode laws share: the RL operator pair of order ``order`` at
-    the control period, the options, and the state of :class:`State`."""
+    the control period, the options, and the state of [`State`][fosmc.controllers.fractional_smc.State]."""
 
     adaptive: bool = True
     implicit_kernel = None  # the step of discretization = "implicit", for the laws that have one

@@ -14,14 +14,15 @@ the implicit sliding-mode discretisation of Acary & Brogliato (Syst. Control Let
 2010): when |s_k| <= h K_k the solution is s_{k+1} = 0 with zeta = s_k / (h K_k) (the
 projection onto [-1, 1]), so the switching term is continuous in the state and the loop does
 not chatter; otherwise zeta = sign(s_k) and |s_{k+1}| solves a scalar monotone equation
-(Newton, :func:`fosmc.controllers.implicit_blocks.reaching`).
+(Newton, [`fosmc.controllers.implicit_blocks.reaching`][fosmc.controllers.implicit_blocks.reaching]).
 
 The prediction: e2_{k+1} = e2_k + Delta with Delta = h (a_k - qdd_r + P_k) (P_k the mu-terms of
 e2'), the integrals of e2^[alpha] advanced explicitly (z_{k+1} = z_k + h e2_k^[alpha]), and the
 fractional integral split exactly into the part the next sample changes and the history,
 I_{k+1} = I^ + c_I Delta, with I^ the next integral if e2 stayed at e2_k (read from the
 operator's advanced history) and c_I the operator's weight of its newest sample
-(:meth:`fosmc.fractional.operator.FractionalOperator.integral_weight`; h^(1-beta)/Gamma(3-beta)
+([`FractionalOperator.integral_weight`][fosmc.fractional.operator.FractionalOperator.integral_weight];
+h^(1-beta)/Gamma(3-beta)
 for ``soe``). Solving s_{k+1} - s_k = -h R* for Delta:
 
     Delta = -[h R* + h (sigma1 e2^[alpha1] + sigma2 e2^[alpha2]) + sigma3 (I^ - I_k)] / (1 + sigma3 c_I),
@@ -50,7 +51,7 @@ Around it, each a key of ``[controller]`` (read only when ``discretization = "im
 * a reference governor for errors the box cannot remove quickly (``governor_acceleration`` >
   0): the law tracks q_r = q_d + e_g, where the offset e_g starts at the measured error and is
   steered to 0 with |e_g''| <= governor_acceleration and |e_g'| <= governor_velocity
-  (:func:`fosmc.controllers.implicit_blocks.governed_reference`).
+  ([`fosmc.controllers.implicit_blocks.governed_reference`][fosmc.controllers.implicit_blocks.governed_reference]).
 """
 
 from __future__ import annotations

@@ -1,5 +1,6 @@
 """Compiled pieces of the semi-implicit discretisation (imports numba; the law module reaches
-them as ``KI.<name>``). The equations and their sources are in :mod:`fosmc.controllers.implicit`.
+them as ``KI.<name>``). The equations and their sources are in
+[`fosmc.controllers.implicit`][fosmc.controllers.implicit].
 All work in the law's own blocks: nothing is allocated.
 """
 

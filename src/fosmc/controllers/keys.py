@@ -1,7 +1,8 @@
 """The flat ``[controller]`` table as a control law reads it.
 
 A law's ``from_config(keys)`` (one named function per law) builds its parameter dataclasses
-with :meth:`ControllerKeys.build`: each dataclass field is read from the key of the same name
+with [`ControllerKeys.build`][fosmc.controllers.keys.ControllerKeys.build]: each dataclass field is read from the
+key of the same name
 (or an older spelling the law accepts), converted strictly by the field's annotation (a quoted
 number is not a number), and range errors raised by the dataclass are reported under the key
 that set the value. The reader remembers what it read, so the config layer can tell a key no

@@ -1,26 +1,27 @@
-"""What every control law is: a :class:`Controller` subclass in one module, plus one line in
-:mod:`fosmc.controllers.registry`.
+"""What every control law is: a [`Controller`][fosmc.controllers.law.Controller] subclass in one module, plus one
+line in
+[`fosmc.controllers.registry`][fosmc.controllers.registry].
 
 A law module defines
 
 * its gains as frozen dataclasses whose ``__post_init__`` checks the ranges the law's proof
-  needs (raising :class:`~fosmc.errors.GainError`; settings that are not gains raise
-  :class:`~fosmc.errors.OptionError`);
+  needs (raising [`GainError`][fosmc.errors.GainError]; settings that are not gains raise
+  [`OptionError`][fosmc.errors.OptionError]);
 * ``from_config(keys)``: how the flat ``[controller]`` table maps onto those dataclasses
-  (:class:`~fosmc.controllers.keys.ControllerKeys`), returning the keyword arguments of the
+  ([`ControllerKeys`][fosmc.controllers.keys.ControllerKeys]), returning the keyword arguments of the
   constructor;
 * the Controller subclass: ``kind`` (the config name), ``label``, ``source`` (where the law
   comes from, for the docs' table of laws), ``codes()``, ``parameters()`` and
-  ``initial_state()`` (what its kernel needs, see :mod:`fosmc.controllers.layout`), what the
+  ``initial_state()`` (what its kernel needs, see [`fosmc.controllers.layout`][fosmc.controllers.layout]), what the
   tools read about it (``search_space`` and ``tuned_by_default`` for ``fosmc tune``,
   ``compare_entries`` for ``fosmc compare``), and ``kernel``: a plain function
   ``step(P, L, S, X)`` that fosmc compiles with numba on first use. The kernel reads its blocks
-  with the views of :mod:`fosmc.controllers.blocks` (reached as ``K.<name>``, a lazily
+  with the views of [`fosmc.controllers.blocks`][fosmc.controllers.blocks] (reached as ``K.<name>``, a lazily
   imported module, so that the law module itself never imports numba), reads the measured
   state, the reference and the nominal model from ``X``, and writes tau, s, e2 and xi into it.
 
 Everything else (engines, the real-time controller, configs) works for every law. A
-controller is immutable: its working data lives in a :class:`ControllerState` that the
+controller is immutable: its working data lives in a [`ControllerState`][fosmc.controllers.law.ControllerState] that the
 caller creates with ``init_state()`` and passes to every ``step``.
 """
 
@@ -138,7 +139,7 @@ class Controller:
 
     @functools.cached_property
     def handle(self) -> int:
-        """What compiled loops call the kernel through (see :func:`fosmc._jit.law_handle`)."""
+        """What compiled loops call the kernel through (see `fosmc._jit.law_handle`)."""
         from .._jit import handle
 
         return handle(self.compiled)

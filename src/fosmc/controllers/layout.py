@@ -4,14 +4,14 @@
 * ``S`` (float): the working state, created per run and advanced by every step;
 * ``L`` (int): the layout of both and the law's integer options.
 
-A law names its blocks with two :class:`enum.IntEnum` classes, one for ``P`` and one for
-``S``, and its integer options with a third; :class:`Layout` packs a value for every member,
+A law names its blocks with two `enum.IntEnum` classes, one for ``P`` and one for
+``S``, and its integer options with a third; [`Layout`][fosmc.controllers.layout.Layout] packs a value for every member,
 in member order, and writes the table the kernel reads::
 
     L = [n, n_codes, n_params, n_state, codes..., (offset, rows, cols) per P block, ... per S block]
 
 The kernel gets block views by member (``K.param(P, L, Params.GAINS)``,
-``K.state2(S, L, State.WORK)``, see :mod:`fosmc.controllers.blocks`), so adding a block is one
+``K.state2(S, L, State.WORK)``, see [`fosmc.controllers.blocks`][fosmc.controllers.blocks]), so adding a block is one
 enum member, its value in the law's ``parameters()`` or ``initial_state()``, and its use in the
 kernel.
 """

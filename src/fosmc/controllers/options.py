@@ -15,7 +15,7 @@ class ControllerOptions:
     """Implementation choices that are not gains of the paper.
 
     switching: ``sign`` (the paper), ``sat`` or ``tanh`` with ``boundary_layer`` width.
-    fractional_method: see :mod:`fosmc.fractional.operator`. caputo: use the Caputo derivative
+    fractional_method: see [`fosmc.fractional.operator`][fosmc.fractional.operator]. caputo: use the Caputo derivative
     in the control law (breaks D = dI/dt when the first sample is nonzero; the paper uses RL).
     soe_tolerance: relative error of the sum-of-exponentials kernels.
     """

@@ -2,9 +2,10 @@
 
 One line per built-in law (``"kind": "module:Class"``); the module is imported when the law is
 first asked for, and law modules import no numba, so reading a config stays fast.
-:func:`register` adds a law of your own (a :class:`~fosmc.controllers.law.Controller`
+[`register`][fosmc.controllers.registry.register] adds a law of your own (a
+[`Controller`][fosmc.controllers.law.Controller]
 subclass); from then on ``controller.kind = "<its kind>"`` works in configs, studies, every
-engine and :class:`~fosmc.realtime.RealTimeController`. Registering is the one piece of
+engine and [`RealTimeController`][fosmc.realtime.RealTimeController]. Registering is the one piece of
 process-wide state in fosmc, like an import: do it once, before configs that name the law are
 read.
 """
@@ -58,7 +59,8 @@ def register(law: type) -> type:
 
 
 def unregister(kind: str) -> None:
-    """Forget a law added by :func:`register` (built-in laws stay); for tests and notebooks."""
+    """Forget a law added by [`register`][fosmc.controllers.registry.register] (built-in laws stay); for tests and
+    notebooks."""
     if kind in BUILTIN:
         raise ConfigError(f"controller.kind = {kind!r} is built in and cannot be unregistered")
     _REGISTERED.pop(kind, None)
@@ -66,7 +68,8 @@ def unregister(kind: str) -> None:
 
 
 def registered() -> tuple[tuple[str, type], ...]:
-    """The laws added by :func:`register`, as (kind, class) pairs in registration order: the
+    """The laws added by [`register`][fosmc.controllers.registry.register], as (kind, class) pairs in registration
+    order: the
     state a cache of resolved ``[controller]`` tables depends on."""
     return tuple(_REGISTERED.items())
 

@@ -1,2 +1,2 @@
 """The engines that run the sampled-data loop: ``compiled`` (one compiled function) and
-``python`` (compiled steps around a Python plant); :func:`fosmc.simulate.simulate` picks one."""
+``python`` (compiled steps around a Python plant); [`fosmc.simulate.simulate`][fosmc.simulate.simulate] picks one."""

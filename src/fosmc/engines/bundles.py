@@ -2,14 +2,16 @@
 the layouts of its two small vectors (imports nothing heavy; the loops' kernels read these
 names as compile-time constants).
 
-* :class:`LoopParam`: the actuator's, sensor's and estimator's settings vector ``lp``
-  (:func:`loop_params`, :meth:`fosmc.scenario.RunSpec.loop_params`);
+* [`LoopParam`][fosmc.engines.bundles.LoopParam]: the actuator's, sensor's and estimator's settings vector ``lp``
+  ([`loop_params`][fosmc.engines.bundles.loop_params],
+  [`fosmc.scenario.RunSpec.loop_params`][fosmc.scenario.RunSpec.loop_params]);
 * ``LOOP_STATE``: the loop's own state vector ``ls`` (the rate limit's last torque, the
-  estimator, the delay line), carried across chunks (:func:`loop_state`);
-* the bundles of :func:`fosmc.engines.compiled.closed_loop`: :class:`LoopSettings` (scalars),
-  :class:`LawArrays`, :class:`Chain` (actuator and sensor), :class:`Models`, :class:`Inputs`,
-  :class:`Logs`,
-  :class:`Scratch`.
+  estimator, the delay line), carried across chunks (`loop_state`);
+* the bundles of `fosmc.engines.compiled.closed_loop`: [`LoopSettings`][fosmc.engines.bundles.LoopSettings] (scalars),
+  `LawArrays`, [`Chain`][fosmc.engines.bundles.Chain] (actuator and sensor),
+  [`Models`][fosmc.engines.bundles.Models], [`Inputs`][fosmc.engines.bundles.Inputs],
+  [`Logs`][fosmc.engines.bundles.Logs],
+  [`Scratch`][fosmc.engines.bundles.Scratch].
 """
 
 from __future__ import annotations
@@ -74,8 +76,9 @@ LINE_ENTRY = 3  # an entry of the delay line is 3 n numbers: q, dq, the accelera
 
 def loop_params(control_dt: float, sensor, estimator, *, rate_limit: float | None = None,
                 max_abs_state: float = math.inf, max_abs_torque: float = math.inf) -> np.ndarray:
-    """The vector ``lp`` (layout :class:`LoopParam`) of a sensor (:class:`fosmc.scenario.SensorSpec`),
-    an estimator (:class:`fosmc.estimator.EstimatorSpec`) and these settings."""
+    """The vector ``lp`` (layout [`LoopParam`][fosmc.engines.bundles.LoopParam]) of a sensor
+    ([`fosmc.scenario.SensorSpec`][fosmc.scenario.SensorSpec]),
+    an estimator ([`fosmc.estimator.EstimatorSpec`][fosmc.estimator.EstimatorSpec]) and these settings."""
     h, est = control_dt, estimator
     lp = np.empty(len(LoopParam))
     lp[LoopParam.REAL_SENSOR] = float(not sensor.exact)

@@ -4,20 +4,21 @@ a compiled form (the closed-form two-link arm, a CompiledModel) and any control 
 ``closed_loop(span, settings, law, chain, models, inputs, logs, scratch, status)`` runs control
 samples ``k_start .. k_end - 1`` (``span = (k_start, k_end, k0)``) of the sampled-data loop
 (control period ``chain.lp[PERIOD]``; the plant integrates ``settings.m`` steps of
-``settings.hp`` per period) (the steps of :mod:`fosmc.engines.step`) and writes every
+``settings.hp`` per period) (the steps of [`fosmc.engines.step`][fosmc.engines.step]) and writes every
 signal into the caller's arrays; row k is sample ``k0 + k`` (``k0`` > 0 when the arrays hold one
 chunk of a longer run; the disturbance, noise and precomputed-reference arrays are then passed
-from row ``k0`` on). The bundles are the named tuples of :mod:`fosmc.engines.bundles`, passed as
+from row ``k0`` on). The bundles are the named tuples of [`fosmc.engines.bundles`][fosmc.engines.bundles], passed as
 plain tuples (``loop_call``). All state
 lives in arrays, so the loop can run in chunks (for progress reports) and resume. The law is
-called by address and the models by code or address (:mod:`fosmc._jit`), so this one function
+called by address and the models by code or address (`fosmc._jit`), so this one function
 is compiled and cached once for every law and model. It releases the GIL.
 
 When plant and nominal model are both the closed-form arm and the law reads the exact state
 (``settings.shared``), the nominal model at the measured state and the plant's first RK4 stage
 are evaluated at the same configuration q_k: its trigonometric terms are computed once for both
 (the values are the ones each would compute; this saves 6 % of the paper run). Every other run
-calls the plant's step (:func:`fosmc.engines.step.plant_period`) by address, once per control
+calls the plant's step ([`fosmc.engines.step.plant_period`][fosmc.engines.step.plant_period]) by address, once per
+control
 period: a run that does not need it does not compile it.
 """
 

@@ -1,4 +1,4 @@
-"""The estimator's kernels (what each kind computes: :mod:`fosmc.estimator`).
+"""The estimator's kernels (what each kind computes: [`fosmc.estimator`][fosmc.estimator]).
 
 ``estimate(kg, n, X, lp, ls)`` runs at sample kg after the sensor has written its output into X.q
 and X.dq, and replaces them with the estimate the law reads. ``record_acceleration(kg, tau, X,

@@ -1,7 +1,7 @@
 """The sampled-data loop driven from Python, for plants or nominal models that run in Python
 (Pinocchio, MuJoCo, any RigidBodyModel through numpy RK4).
 
-Each sample calls the compiled steps of :mod:`fosmc.engines.step` (the same code the compiled
+Each sample calls the compiled steps of [`fosmc.engines.step`][fosmc.engines.step] (the same code the compiled
 loop inlines) around the Python parts: the nominal model, when it has no compiled form, and the
 plant's ``step``. On a plant that can also run compiled, both engines give the same numbers.
 """
@@ -16,7 +16,7 @@ from .step import control_step, inputs_step, sense_step, state_step, step_ids
 
 
 def run(sc, arrays, hold: int, status: np.ndarray, progress=None) -> None:
-    """Advance ``arrays`` (a :class:`fosmc.simulate.LoopArrays`) from sample 0; stops early with
+    """Advance ``arrays`` (a `fosmc.simulate.LoopArrays`) from sample 0; stops early with
     ``status`` set when a bound is crossed."""
     a, ctrl, run_spec = arrays, sc.controller, sc.spec
     n, N, h = ctrl.n, a.q.shape[0] - 1, run_spec.control_dt

@@ -1,6 +1,6 @@
 """The paper's claims, each tested by a study with a plot and a measured verdict.
 
-``run_claims(out)`` runs every claim as a :mod:`fosmc.sweep` study into ``out/<name>/`` (so each
+``run_claims(out)`` runs every claim as a [`fosmc.sweep`][fosmc.sweep] study into ``out/<name>/`` (so each
 resumes like any study), draws its figure, and writes ``out/report.md`` with the verdicts:
 
 * ``fixed_time``  settling time vs the size of the initial error (1e-3 ... 10 rad), against the
@@ -9,19 +9,21 @@ resumes like any study), draws its figure, and writes ``out/report.md`` with the
 * ``chattering``  chattering index and drift of the adaptive estimates vs eta_bar (0.1 ... 20)
   and the switching function (sign, sat, tanh);
 * ``step_map``    converged / ringing / diverged over (h, sigma3), against the step-size
-  heuristic of :mod:`fosmc.controllers.integral_surface`;
+  heuristic of [`fosmc.controllers.integral_surface`][fosmc.controllers.integral_surface];
 * ``robustness``  Monte Carlo of +-30 % mass/inertia and payloads, AFoIFxTSM vs AFTFOSMC;
 * ``hardware``    the real loop (control period, torque box, model error, large initial errors,
   sign switching, a Monte Carlo on the ``hardware`` config): the published law, the
-  semi-implicit one and AFTFOSMC in both forms (:mod:`fosmc.experiments.hardware`).
+  semi-implicit one and AFTFOSMC in both forms ([`fosmc.experiments.hardware`][fosmc.experiments.hardware]).
 
 Each study is a built-in study file (``fosmc sweep NAME`` runs the same table without the analysis).
-Each analysis is three steps (:func:`staged`): the facts (a typed object read from the table), the
+Each analysis is three steps ([`staged`][fosmc.experiments.claims.staged]): the facts (a typed object read from the
+table), the
 figure drawn from them, and the verdict written from them; its thresholds are named constants.
 Verdicts are computed from the tables, whichever way they come out; nothing is hard-coded: the
 formulas (bounds, the step-size ratio) are the library's, and every scenario constant (the
 reference, initial state, gains, step, nominal model) is read from the config each row ran
-(:func:`row_configs`), so a ``study.set`` override cannot silently invalidate a verdict.
+([`row_configs`][fosmc.experiments.claims.row_configs]), so a ``study.set`` override cannot silently invalidate a
+verdict.
 """
 
 from __future__ import annotations
@@ -311,7 +313,7 @@ def _step_map_study(quick: bool) -> StudySpec:
 
 
 def predicted_ratio(cfg) -> float:
-    """The step-size ratio r of :func:`~fosmc.controllers.integral_surface.feedthrough_ratio`
+    """The step-size ratio r of [`feedthrough_ratio`][fosmc.controllers.integral_surface.feedthrough_ratio]
     for the gains and step of ``cfg`` (inf when a >= 1)."""
     g = _gains(cfg).gains
     return feedthrough_ratio(g.sigma3, g.beta, g.sigma5, g.gamma2, cfg.sim.dt)[1]

@@ -2,7 +2,7 @@
 
 Four laws: AFoIFxTSM as published (explicit), AFoIFxTSM semi-implicit, the AFTFOSMC
 reconstruction R-B as it is (explicit), and R-B with the same semi-implicit treatment. Seven
-studies, each a resumable :mod:`fosmc.sweep` study in ``<out>/hardware/<name>/``:
+studies, each a resumable [`fosmc.sweep`][fosmc.sweep] study in ``<out>/hardware/<name>/``:
 
 * ``step``        the control period h in {1e-4 ... 5e-3} s (plant at 1e-4 s), no limits;
 * ``limit``       the torque box |tau| <= {none, 40, 30, 20} N m at h = 1e-4 s;

@@ -2,7 +2,7 @@
 
 Conventions: lower terminal 0, zero history before t = 0 (RL, not Caputo: the paper's step
 (9) -> (10) needs D^beta = d/dt I^{1-beta}); time-major arrays; the step-0 value of the
-derivative is ``h^-beta f_0`` (see :mod:`fosmc.fractional.operator` for each method).
+derivative is ``h^-beta f_0`` (see [`fosmc.fractional.operator`][fosmc.fractional.operator] for each method).
 
 >>> import numpy as np, fosmc.fractional as fr
 >>> t = np.arange(0, 1.0001, 1e-3)

@@ -1,6 +1,7 @@
 """Frozen designs of the streaming RL operator pair and their explicit state.
 
-A :class:`FractionalOperator` computes, sample by sample and for any number of channels,
+A [`FractionalOperator`][fosmc.fractional.operator.FractionalOperator] computes, sample by sample and for any number
+of channels,
 
 * ``I = I^{1-beta} f`` (the RL integral of order ``1 - beta``; the paper's ``D^{beta-1}``), and
 * ``D = D^beta f`` (the RL derivative of order ``beta``),

@@ -22,7 +22,7 @@ MASS_BIAS_KERNEL = 1  # a mass_bias(p, q, dq, M, b) kernel called by address (fo
 @dataclass(frozen=True, eq=False)
 class CompiledForm:
     """What a model offers a compiled loop: ``code`` (TWO_LINK or MASS_BIAS_KERNEL), its packed
-    parameters and, for MASS_BIAS_KERNEL, the kernel's handle (:func:`fosmc._jit.handle`)."""
+    parameters and, for MASS_BIAS_KERNEL, the kernel's handle (`fosmc._jit.handle`)."""
 
     code: int
     params: np.ndarray
@@ -32,7 +32,7 @@ class CompiledForm:
 @runtime_checkable
 class RigidBodyModel(Protocol):
     """``compiled_form`` is the model's capability to run inside a compiled loop: a
-    :class:`CompiledForm`, or None for models evaluated from Python (Pinocchio, MuJoCo)."""
+    [`CompiledForm`][fosmc.models.base.CompiledForm], or None for models evaluated from Python (Pinocchio, MuJoCo)."""
 
     n: int
     joint_names: tuple[str, ...]

@@ -3,7 +3,7 @@
 The kernel interface is a numba function ``mass_bias(p, q, dq, M, b)`` that fills the mass
 matrix ``M`` (n x n) and the bias ``b = C(q, dq) dq + G(q)`` (n,) for the parameter vector ``p``
 (read-only), allocating nothing. ``CompiledModel(kernel, params, n)`` turns such a kernel into a
-full :class:`~fosmc.models.base.RigidBodyModel` (the Coriolis matrix, which the kernel does not
+full [`RigidBodyModel`][fosmc.models.base.RigidBodyModel] (the Coriolis matrix, which the kernel does not
 provide, comes from Christoffel symbols of finite differences of M) whose compiled form the
 compiled loop calls by address, so one compiled loop (cached on disk once) serves every such
 model.

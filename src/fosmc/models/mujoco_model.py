@@ -2,7 +2,8 @@
 
 M comes from ``mj_fullM`` and the bias C dq + G from ``qfrc_bias`` (MuJoCo's RNE without
 acceleration), both after ``mj_fwdPosition`` / ``mj_fwdVelocity`` at the given state. MuJoCo has
-no Coriolis matrix; :meth:`MujocoModel.coriolis_matrix` recovers the one of Christoffel symbols
+no Coriolis matrix; [`MujocoModel.coriolis_matrix`][fosmc.models.mujoco_model.MujocoModel.coriolis_matrix] recovers
+the one of Christoffel symbols
 exactly from the velocity-quadratic part c(v) = bias(q, v) - G(q): the symbols c_ijk are
 symmetric in (j, k), so c_ijj = c_i(e_j) and 2 c_ijk = c_i(e_j + e_k) - c_i(e_j) - c_i(e_k),
 and C_ij = sum_k c_ijk dq_k. Passive forces (damping, springs) are not part of the bias; the
@@ -13,10 +14,10 @@ contacts are disabled unless ``contacts=True``. A model object owns one ``MjData
 one per thread.
 
 ``dynamics = "compiled"`` (the default) gives the model a compiled form, its kinematic tree run
-by fosmc's compiled CRBA/RNEA kernel (:mod:`fosmc.models.tree`; M with the armature, the bias
+by fosmc's compiled CRBA/RNEA kernel ([`fosmc.models.tree`][fosmc.models.tree]; M with the armature, the bias
 without passive forces, as here), so a controller built on it evaluates its nominal model
 without Python; ``"engine"``: through MuJoCo from Python. A MuJoCo *plant* is always stepped by
-MuJoCo (:class:`~fosmc.plants.mujoco_plant.MujocoPlant`).
+MuJoCo ([`MujocoPlant`][fosmc.plants.mujoco_plant.MujocoPlant]).
 """
 
 from __future__ import annotations
@@ -52,7 +53,7 @@ def _quat_to_mat(mujoco, quat) -> np.ndarray:
 
 
 class MujocoModel:
-    """A :class:`~fosmc.models.base.RigidBodyModel` backed by a ``mujoco.MjModel``."""
+    """A [`RigidBodyModel`][fosmc.models.base.RigidBodyModel] backed by a ``mujoco.MjModel``."""
 
     def __init__(self, model: Any, *, source: str = "", friction: Friction | None = None, dynamics: str = "compiled",
                  locked: dict[str, float] | None = None):
@@ -85,7 +86,7 @@ class MujocoModel:
         return self.tree().compiled_form if self.dynamics == "compiled" else None
 
     def tree(self):
-        """This model as a :class:`~fosmc.models.compiled.CompiledModel` of its kinematic tree."""
+        """This model as a [`CompiledModel`][fosmc.models.compiled.CompiledModel] of its kinematic tree."""
         from .tree import joints_of_mujoco, tree_model
 
         return tree_model(joints_of_mujoco(self._model), self.gravity_vector)

@@ -4,12 +4,14 @@ M comes from ``crba``, the Coriolis matrix from ``computeCoriolisMatrix``, G fro
 ``computeGeneralizedGravity`` and the bias C dq + G from ``nonLinearEffects``; forward dynamics
 (for the plant) from ``aba``. Fixed joints are merged by Pinocchio's URDF parser; revolute,
 prismatic and continuous joints are supported, anything else (floating, planar, spherical) is
-rejected by name; a ``<mimic>`` pair is frozen (:mod:`fosmc.models.locking`).
+rejected by name; a ``<mimic>`` pair is frozen (`fosmc.models.locking`).
 
 A ``continuous`` joint is an unbounded revolute joint, which Pinocchio represents by two
 coordinates (cos, sin) for its one velocity. fosmc uses the joint angle as the coordinate
-everywhere (configs, references, ``model inspect --q``, results): :meth:`PinocchioModel.configuration`
-maps angles to Pinocchio's configuration vector and :meth:`PinocchioModel.angles` back; every
+everywhere (configs, references, ``model inspect --q``, results):
+[`PinocchioModel.configuration`][fosmc.models.pinocchio_model.PinocchioModel.configuration]
+maps angles to Pinocchio's configuration vector and
+[`PinocchioModel.angles`][fosmc.models.pinocchio_model.PinocchioModel.angles] back; every
 Pinocchio call goes through the first.
 
 ``locked`` joints (``plant.locked_joints``) are frozen at a given position with Pinocchio's
@@ -23,7 +25,7 @@ A model object owns one Pinocchio ``Data`` as scratch, so it must not be shared 
 threads; build one per run (``fosmc.build.build_scenario`` does).
 
 ``dynamics = "compiled"`` (the default) gives the model a compiled form: the same tree run by
-fosmc's compiled CRBA/RNEA kernel (:mod:`fosmc.models.tree`, equal to Pinocchio's to rounding),
+fosmc's compiled CRBA/RNEA kernel ([`fosmc.models.tree`][fosmc.models.tree], equal to Pinocchio's to rounding),
 so runs on it use the compiled loop and the compiled RK4 plant. ``"engine"``: every evaluation
 goes through Pinocchio from Python (the Python-driven engine).
 """
@@ -68,7 +70,7 @@ def import_pinocchio() -> Any:
 
 
 class PinocchioModel:
-    """A :class:`~fosmc.models.base.RigidBodyModel` backed by a ``pinocchio.Model``."""
+    """A [`RigidBodyModel`][fosmc.models.base.RigidBodyModel] backed by a ``pinocchio.Model``."""
 
     def __init__(self, model: Any, *, source: str = "", friction: Friction | None = None, dynamics: str = "compiled",
                  locked: dict[str, float] | None = None):
@@ -108,7 +110,7 @@ class PinocchioModel:
         return self.tree().compiled_form if self.dynamics == "compiled" else None
 
     def tree(self):
-        """This model as a :class:`~fosmc.models.compiled.CompiledModel` of its kinematic tree."""
+        """This model as a [`CompiledModel`][fosmc.models.compiled.CompiledModel] of its kinematic tree."""
         from .tree import joints_of_pinocchio, tree_model
 
         return tree_model(joints_of_pinocchio(self._model), self.gravity_vector, self.friction)
@@ -151,7 +153,7 @@ class PinocchioModel:
         return out
 
     def angles(self, config) -> np.ndarray:
-        """The joint positions of a Pinocchio configuration vector (inverse of :meth:`configuration`)."""
+        """The joint positions of a Pinocchio configuration vector (inverse of `configuration`)."""
         config = np.asarray(config, float)
         out = config[self._idx_q].copy()
         i = self._idx_q[self._unbounded]

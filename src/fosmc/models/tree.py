@@ -1,8 +1,8 @@
 """Any kinematic tree of revolute and prismatic joints as a compiled model: the tree read from a
 Pinocchio model (URDF) or a MuJoCo model (MJCF), packed into one parameter vector, and the
-compiled kernel of :mod:`fosmc.models.tree_kernels` (CRBA for M, RNEA for the bias) as its
-``mass_bias``. The result is a :class:`~fosmc.models.compiled.CompiledModel`, so the compiled
-loop, the compiled RK4 plant and :class:`~fosmc.realtime.RealTimeController` run it without
+compiled kernel of [`fosmc.models.tree_kernels`][fosmc.models.tree_kernels] (CRBA for M, RNEA for the bias) as its
+``mass_bias``. The result is a [`CompiledModel`][fosmc.models.compiled.CompiledModel], so the compiled
+loop, the compiled RK4 plant and [`RealTimeController`][fosmc.realtime.RealTimeController] run it without
 Python in the loop.
 
 Conventions (Pinocchio's): joint k moves body k; its frame sits at ``rotation``, ``translation``
@@ -81,7 +81,7 @@ def pack(joints: list[TreeJoint], gravity, friction: Friction | None = None) -> 
 
 
 def tree_model(joints: list[TreeJoint], gravity, friction: Friction | None = None):
-    """A :class:`~fosmc.models.compiled.CompiledModel` of the tree."""
+    """A [`CompiledModel`][fosmc.models.compiled.CompiledModel] of the tree."""
     from .compiled import CompiledModel
     from .tree_kernels import tree_mass_bias
 

@@ -1,7 +1,7 @@
 """The compiled dynamics of a kinematic tree (imports numba; the layout is in
-:mod:`fosmc.models.tree`).
+[`fosmc.models.tree`][fosmc.models.tree]).
 
-``tree_mass_bias(p, q, dq, M, b)`` is a ``mass_bias`` kernel (:mod:`fosmc.models.compiled`):
+``tree_mass_bias(p, q, dq, M, b)`` is a ``mass_bias`` kernel ([`fosmc.models.compiled`][fosmc.models.compiled]):
 M by the composite-rigid-body algorithm, b = C dq + G (+ friction) by the recursive
 Newton-Euler algorithm with q'' = 0 and gravity as an upward acceleration of the base
 (Featherstone, *Rigid Body Dynamics Algorithms*, 2008, ch. 5-6). Spatial vectors are kept as

@@ -9,7 +9,7 @@ The controller is built on the nominal model; the plant runs a copy changed by
   inertia, fused with the last link (parallel-axis theorem);
 * joint friction, ``tau_f = viscous * dq + coulomb * sign(dq)``, which only the plant feels.
 
-:func:`draw` makes the random numbers once, in a fixed order, so the same seed perturbs the
+`draw` makes the random numbers once, in a fixed order, so the same seed perturbs the
 same link the same way whichever backend (closed form, Pinocchio, MuJoCo) holds the model.
 Links are numbered like the joints: link i is the body that joint i moves.
 """

@@ -1,6 +1,6 @@
 """Compiled plant steps: classical RK4 over one integration step with the torque held.
 
-``plant_step`` dispatches on the plant's :class:`~fosmc.models.base.CompiledForm` code: the
+``plant_step`` dispatches on the plant's [`CompiledForm`][fosmc.models.base.CompiledForm] code: the
 closed-form two-link arm (scalar RK4, ``two_link_rk4``) or any model given by a
 ``mass_bias`` kernel called by address (``model_rk4``: M a = tau + tau_d - b solved by
 Cholesky on caller-owned scratch). ``mass_bias`` dispatches the same way for the nominal model.

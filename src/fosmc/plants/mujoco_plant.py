@@ -12,7 +12,7 @@ MuJoCo never clamps a torque fosmc logged as applied; a model without actuators 
 ``qfrc_applied``. The disturbance is applied as ``qfrc_applied`` too and, unlike the closed-form
 plants, is held over the step (MuJoCo evaluates no user forces at RK4 stages): runs on this plant
 use ``disturbance_hold = "step"``. Damping, armature, springs and friction loss act as the MJCF
-(and the plant's friction, see :mod:`fosmc.models.uncertainty`) say.
+(and the plant's friction, see [`fosmc.models.uncertainty`][fosmc.models.uncertainty]) say.
 """
 
 from __future__ import annotations
@@ -26,7 +26,8 @@ from ..models.mujoco_model import MujocoModel
 
 
 class MujocoPlant:
-    """Steps a :class:`MujocoModel` (its own copy, so the caller's model is not changed)."""
+    """Steps a [`MujocoModel`][fosmc.models.mujoco_model.MujocoModel] (its own copy, so the caller's model is not
+    changed)."""
 
     compiled_form = None  # stepped from Python
     disturbance_holds = ("step",)  # MuJoCo evaluates no user force at its RK4 stages

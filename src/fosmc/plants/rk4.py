@@ -4,7 +4,7 @@
 (rows 0, 1, 2 of ``td``), so the disturbance enters continuously.
 
 A plant declares what the engines may do with it: ``compiled_form`` (its model's
-:class:`~fosmc.models.base.CompiledForm`, or None when it is stepped from Python) and
+[`CompiledForm`][fosmc.models.base.CompiledForm], or None when it is stepped from Python) and
 ``disturbance_holds`` (``stage``: tau_d at the RK4 stage times; ``step``: tau_d(t_k) held).
 """
 
@@ -45,7 +45,7 @@ class RK4Plant:
 
 class CompiledPlant:
     """The compiled RK4 step of a model with a compiled form (the closed-form two-link arm, or
-    a :class:`~fosmc.models.compiled.CompiledModel`): the kernel the compiled loop runs."""
+    a [`CompiledModel`][fosmc.models.compiled.CompiledModel]): the kernel the compiled loop runs."""
 
     disturbance_holds = ("stage", "step")
 
