@@ -9,8 +9,7 @@ recompiles. A law registered from a package of its own
 ([`fosmc.controllers.registry.register`][fosmc.controllers.registry.register])
 inlines fosmc's blocks too: its module's cache gets a stamp of its own
 ([`ensure_fresh_law_cache`][fosmc._cache_guard.ensure_fresh_law_cache]), so an upgrade of fosmc drops it without
-touching fosmc's.
-Failures (read-only installs) are ignored: numba then uses its own user-level cache location,
+touching fosmc's. Failures (read-only installs) are ignored: numba then uses its own user-level cache location,
 keyed by the installed files.
 """
 

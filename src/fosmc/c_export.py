@@ -1,9 +1,8 @@
 """``fosmc export c``: a config's controller as a self-contained C99 library.
 
 The library is [`fosmc.realtime.RealTimeController`][fosmc.realtime.RealTimeController] of the config, in C: the
-same step
-(estimator, reference, nominal model, law, actuator box) on the same packed vectors. Three
-parts, written into one directory:
+same step (estimator, reference, nominal model, law, actuator box) on the same packed vectors. Three parts, written
+into one directory:
 
 * ``fosmc_controller.c``: the runtime, the same file for every config (``fosmc/c/``);
 * ``fosmc_layout.h``: every offset and code the runtime reads (the layouts of the law's P, L

@@ -11,10 +11,9 @@ reference sample. ``save()``/``restore()`` snapshot the state, ``reset()`` retur
 Needs a compiled reference.
 
 [`RealTimeController.from_config`][fosmc.realtime.RealTimeController.from_config] builds the controller of a config
-as deployed: its law,
-reference, torque box and rate limit, and its ``[estimator]`` (with the ``[sensor]`` settings
-the estimator reads: the delay of the measurement, the encoder step, the noise); then
-``step(t, q)`` takes the measured q alone.
+as deployed: its law, reference, torque box and rate limit, and its ``[estimator]`` (with the ``[sensor]`` settings
+the estimator reads: the delay of the measurement, the encoder step, the noise); then ``step(t, q)`` takes the
+measured q alone.
 
 >>> import numpy as np
 >>> from fosmc.config import load_config

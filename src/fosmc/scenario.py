@@ -133,8 +133,7 @@ class SensorSpec:
 class RunSpec:
     """The settings of one run, by concern: the simulation's (below), the ``actuator``
     ([`ActuatorSpec`][fosmc.scenario.ActuatorSpec]), the ``sensor`` ([`SensorSpec`][fosmc.scenario.SensorSpec]) and
-    the controller's state
-    ``estimator`` ([`fosmc.estimator.EstimatorSpec`][fosmc.estimator.EstimatorSpec]).
+    the controller's state ``estimator`` ([`fosmc.estimator.EstimatorSpec`][fosmc.estimator.EstimatorSpec]).
 
     plant_dt: the plant's integration step (s, config key ``sim.dt``); control_dt: the
     controller's period (``sim.control_dt``), an integer multiple of plant_dt (None: plant_dt;

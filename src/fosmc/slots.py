@@ -4,8 +4,7 @@ A compiled kernel reads a flat float vector (the law's input/output vector X, th
 settings, a gain vector, ...). Spelling an offset by hand (``5 * n + n * n``) in every reader
 makes reordering a slot a silent change of the numbers, so each such vector has one
 [`VectorLayout`][fosmc.slots.VectorLayout]: an ordered list of named [`Slot`][fosmc.slots.Slot] s whose sizes are
-polynomials in
-the joint count n. From it come
+polynomials in the joint count n. From it come
 
 * ``layout.at``: a named tuple of offset coefficients ``(a, b, c)`` (offset = a n + b n^2 + c),
   which kernels read as ``view1(X, at(IO_AT.tau, n), n)``: a global tuple is a compile-time

@@ -22,8 +22,7 @@ fractional integral split exactly into the part the next sample changes and the 
 I_{k+1} = I^ + c_I Delta, with I^ the next integral if e2 stayed at e2_k (read from the
 operator's advanced history) and c_I the operator's weight of its newest sample
 ([`FractionalOperator.integral_weight`][fosmc.fractional.operator.FractionalOperator.integral_weight];
-h^(1-beta)/Gamma(3-beta)
-for ``soe``). Solving s_{k+1} - s_k = -h R* for Delta:
+h^(1-beta)/Gamma(3-beta) for ``soe``). Solving s_{k+1} - s_k = -h R* for Delta:
 
     Delta = -[h R* + h (sigma1 e2^[alpha1] + sigma2 e2^[alpha2]) + sigma3 (I^ - I_k)] / (1 + sigma3 c_I),
     R* = (s_k - s_{k+1}) / h,   a_k = Delta / h + qdd_r - P_k,   tau_u = b0 + M0 a_k.

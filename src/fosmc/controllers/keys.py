@@ -2,12 +2,10 @@
 
 A law's ``from_config(keys)`` (one named function per law) builds its parameter dataclasses
 with [`ControllerKeys.build`][fosmc.controllers.keys.ControllerKeys.build]: each dataclass field is read from the
-key of the same name
-(or an older spelling the law accepts), converted strictly by the field's annotation (a quoted
-number is not a number), and range errors raised by the dataclass are reported under the key
-that set the value. The reader remembers what it read, so the config layer can tell a key no
-law knows (an error) from a key this law does not read (a warning when its value is not the
-default).
+key of the same name (or an older spelling the law accepts), converted strictly by the field's annotation (a quoted
+number is not a number), and range errors raised by the dataclass are reported under the key that set the value. The
+reader remembers what it read, so the config layer can tell a key no law knows (an error) from a key this law does
+not read (a warning when its value is not the default).
 """
 
 from __future__ import annotations

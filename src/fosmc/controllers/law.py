@@ -1,6 +1,5 @@
 """What every control law is: a [`Controller`][fosmc.controllers.law.Controller] subclass in one module, plus one
-line in
-[`fosmc.controllers.registry`][fosmc.controllers.registry].
+line in [`fosmc.controllers.registry`][fosmc.controllers.registry].
 
 A law module defines
 

@@ -69,8 +69,7 @@ def unregister(kind: str) -> None:
 
 def registered() -> tuple[tuple[str, type], ...]:
     """The laws added by [`register`][fosmc.controllers.registry.register], as (kind, class) pairs in registration
-    order: the
-    state a cache of resolved ``[controller]`` tables depends on."""
+    order: the state a cache of resolved ``[controller]`` tables depends on."""
     return tuple(_REGISTERED.items())
 
 

@@ -16,10 +16,8 @@ Two discretisations (``controller.discretization``):
   v_{k+1} = v_k - h k2 zeta, zeta in Sgn(s_{k+1}); that is
   s_{k+1} + h k1 |s_{k+1}|^(1/2) sign(s_{k+1}) + h^2 k2 zeta = s_k + h v_k, solved exactly by
   [`fosmc.controllers.implicit_blocks.reaching`][fosmc.controllers.implicit_blocks.reaching] (|s_k + h v_k| <= h^2
-  k2: s_{k+1} = 0,
-  the projection; otherwise a quadratic in |s_{k+1}|^(1/2)). The torque is clipped to the
-  actuator box and a clipped joint's v is not advanced (conditional integration against
-  windup).
+  k2: s_{k+1} = 0, the projection; otherwise a quadratic in |s_{k+1}|^(1/2)). The torque is clipped to the actuator
+  box and a clipped joint's v is not advanced (conditional integration against windup).
 
 Config keys ``controller.sta_lam`` (1/s), ``sta_k1`` (rad^(1/2)/s^(3/2)), ``sta_k2`` (rad/s^3),
 all > 0, and ``controller.discretization``. e2 is NaN and xi 0.

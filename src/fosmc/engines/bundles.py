@@ -10,8 +10,7 @@ names as compile-time constants).
 * the bundles of `fosmc.engines.compiled.closed_loop`: [`LoopSettings`][fosmc.engines.bundles.LoopSettings] (scalars),
   `LawArrays`, [`Chain`][fosmc.engines.bundles.Chain] (actuator and sensor),
   [`Models`][fosmc.engines.bundles.Models], [`Inputs`][fosmc.engines.bundles.Inputs],
-  [`Logs`][fosmc.engines.bundles.Logs],
-  [`Scratch`][fosmc.engines.bundles.Scratch].
+  [`Logs`][fosmc.engines.bundles.Logs], [`Scratch`][fosmc.engines.bundles.Scratch].
 """
 
 from __future__ import annotations

@@ -18,8 +18,7 @@ When plant and nominal model are both the closed-form arm and the law reads the 
 are evaluated at the same configuration q_k: its trigonometric terms are computed once for both
 (the values are the ones each would compute; this saves 6 % of the paper run). Every other run
 calls the plant's step ([`fosmc.engines.step.plant_period`][fosmc.engines.step.plant_period]) by address, once per
-control
-period: a run that does not need it does not compile it.
+control period: a run that does not need it does not compile it.
 """
 
 from __future__ import annotations

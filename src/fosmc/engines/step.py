@@ -3,10 +3,9 @@
 One sample k, in order:
 
 1. ``measure``: the controller's measurement of the state into the law's input vector X (layout
-   `fosmc.controllers.layout.IO`): the
-   true (q_k, dq_k) plus this sample's noise (``sense``), or through the sensor model
-   (``sense_real``: encoder quantisation, a velocity signal or none, delay line); then the
-   estimator ([`fosmc.engines.estimate`][fosmc.engines.estimate]), if any, puts its estimate in their place;
+   `fosmc.controllers.layout.IO`): the true (q_k, dq_k) plus this sample's noise (``sense``), or through the sensor
+   model (``sense_real``: encoder quantisation, a velocity signal or none, delay line); then the estimator
+   ([`fosmc.engines.estimate`][fosmc.engines.estimate]), if any, puts its estimate in their place;
 2. ``reference``: q_d, q_d', q_d'' at t_k into X (evaluated there when the reference has a
    compiled form, else copied from samples taken beforehand), and the logs q_d, q_d', e1 at k;
 3. the nominal model at the measured state into X (``nominal``; engines with a Python-evaluated

@@ -17,13 +17,11 @@ resumes like any study), draws its figure, and writes ``out/report.md`` with the
 
 Each study is a built-in study file (``fosmc sweep NAME`` runs the same table without the analysis).
 Each analysis is three steps ([`staged`][fosmc.experiments.claims.staged]): the facts (a typed object read from the
-table), the
-figure drawn from them, and the verdict written from them; its thresholds are named constants.
-Verdicts are computed from the tables, whichever way they come out; nothing is hard-coded: the
-formulas (bounds, the step-size ratio) are the library's, and every scenario constant (the
-reference, initial state, gains, step, nominal model) is read from the config each row ran
-([`row_configs`][fosmc.experiments.claims.row_configs]), so a ``study.set`` override cannot silently invalidate a
-verdict.
+table), the figure drawn from them, and the verdict written from them; its thresholds are named constants. Verdicts
+are computed from the tables, whichever way they come out; nothing is hard-coded: the formulas (bounds, the
+step-size ratio) are the library's, and every scenario constant (the reference, initial state, gains, step, nominal
+model) is read from the config each row ran ([`row_configs`][fosmc.experiments.claims.row_configs]), so a
+``study.set`` override cannot silently invalidate a verdict.
 """
 
 from __future__ import annotations

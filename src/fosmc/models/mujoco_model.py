@@ -3,11 +3,9 @@
 M comes from ``mj_fullM`` and the bias C dq + G from ``qfrc_bias`` (MuJoCo's RNE without
 acceleration), both after ``mj_fwdPosition`` / ``mj_fwdVelocity`` at the given state. MuJoCo has
 no Coriolis matrix; [`MujocoModel.coriolis_matrix`][fosmc.models.mujoco_model.MujocoModel.coriolis_matrix] recovers
-the one of Christoffel symbols
-exactly from the velocity-quadratic part c(v) = bias(q, v) - G(q): the symbols c_ijk are
-symmetric in (j, k), so c_ijj = c_i(e_j) and 2 c_ijk = c_i(e_j + e_k) - c_i(e_j) - c_i(e_k),
-and C_ij = sum_k c_ijk dq_k. Passive forces (damping, springs) are not part of the bias; the
-MuJoCo plant applies them.
+the one of Christoffel symbols exactly from the velocity-quadratic part c(v) = bias(q, v) - G(q): the symbols c_ijk
+are symmetric in (j, k), so c_ijj = c_i(e_j) and 2 c_ijk = c_i(e_j + e_k) - c_i(e_j) - c_i(e_k), and C_ij = sum_k
+c_ijk dq_k. Passive forces (damping, springs) are not part of the bias; the MuJoCo plant applies them.
 
 Only hinge and slide joints are accepted. Gravity is the MJCF's own unless ``gravity`` is given;
 contacts are disabled unless ``contacts=True``. A model object owns one ``MjData`` as scratch:
