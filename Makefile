@@ -4,12 +4,15 @@
 #                       (fosmc warmup --all), runs the whole test suite on every core (pytest-xdist)
 #                       (FOSMC_REQUIRE_EXTRAS=1: the Pinocchio/MuJoCo and C compiler checks may not skip)
 #   make docs        -> the documentation site (Markdown pages + API reference) into build/site
+#   make docs-assets -> KaTeX (the site's math renderer) from npm into docs/assets/katex, where it is kept in
+#                       the repository so the site renders math offline and builds without network
 PYTHON ?= python3
 VENV ?= .venv
 OUT ?= results/paper
 BIN := $(VENV)/bin
 
-.PHONY: reproduce test test-fast bench docs install install-test install-docs clean clean-cache
+.PHONY: reproduce test test-fast bench docs docs-assets install install-test install-docs clean clean-cache
+KATEX_VERSION := 0.19.1
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -40,6 +43,15 @@ bench: install
 
 docs: install-docs
 	$(BIN)/mkdocs build --strict
+
+docs-assets:
+	rm -rf build/katex && mkdir -p build/katex
+	cd build/katex && npm pack --silent katex@$(KATEX_VERSION) >/dev/null && tar xzf katex-$(KATEX_VERSION).tgz
+	rm -rf docs/assets/katex && mkdir -p docs/assets/katex/contrib docs/assets/katex/fonts
+	cp build/katex/package/dist/katex.min.js build/katex/package/dist/katex.min.css build/katex/package/LICENSE docs/assets/katex/
+	cp build/katex/package/dist/contrib/auto-render.min.js docs/assets/katex/contrib/
+	cp build/katex/package/dist/fonts/*.woff2 docs/assets/katex/fonts/
+	echo "KaTeX $(KATEX_VERSION) from npm (make docs-assets); MIT licence in LICENSE. Only the woff2 fonts are kept." > docs/assets/katex/VERSION
 
 clean-cache:
 	find src -name '*.nbi' -delete -o -name '*.nbc' -delete

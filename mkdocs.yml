@@ -55,3 +55,11 @@ markdown_extensions:
       permalink: true
   - tables
   - fenced_code
+  - pymdownx.arithmatex:  # $...$ and $$...$$ as LaTeX, rendered by KaTeX (docs/assets/katex, make docs-assets)
+      generic: true
+extra_javascript:
+  - assets/katex/katex.min.js
+  - assets/katex/contrib/auto-render.min.js
+  - assets/katex-init.js
+extra_css:
+  - assets/katex/katex.min.css

@@ -1,9 +1,15 @@
 """The documentation site builds with warnings as errors (a broken page link or API reference fails)."""
 
+import html
+import json
+import os
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 from extras import require
 
@@ -37,6 +43,45 @@ def test_docs_build_strictly(tmp_path):
     for page in (ROOT / "docs" / "api").glob("*.md"):
         for module in re.findall(r"^::: (\S+)", page.read_text(), re.M):
             assert f'href="{page.stem}/#{module}"' in overview, module
+
+
+    # the math: marked on the pages of the laws, and every formula of the site parsed by the
+    # KaTeX the site ships (as the browser will render it; an error here is a console error there)
+    formulas = _formulas(site)
+    for page in ("controllers", "baselines"):
+        assert sum(1 for p, _, _ in formulas if p == f"{page}/index.html") >= 10, page
+    assert (site / "assets" / "katex" / "katex.min.js").is_file() and (site / "assets" / "katex-init.js").is_file()
+    assert not _katex_errors(formulas)
+
+
+def _formulas(site: Path) -> list[tuple[str, str, bool]]:
+    """(page, TeX, display) of every formula pymdownx.arithmatex marked in the built site."""
+    out = []
+    for page in site.rglob("*.html"):
+        for m in re.finditer(r'<(span|div) class="arithmatex">(.*?)</\1>', page.read_text(), re.S):
+            tex = html.unescape(m.group(2)).strip()
+            out.append((str(page.relative_to(site)), tex[2:-2], tex.startswith("\\[")))
+    return out
+
+
+def _katex_errors(formulas: list[tuple[str, str, bool]]) -> list[str]:
+    node = shutil.which("node")
+    if node is None:
+        if os.environ.get("FOSMC_REQUIRE_EXTRAS") == "1":
+            pytest.fail("the docs' math check needs node (Debian: apt install nodejs)")
+        pytest.skip("node is not installed: the docs' formulas are not parsed")
+    script = ("const k = require(process.argv[1]); const items = JSON.parse(require('fs').readFileSync(0, 'utf8'));"
+              "const errs = []; for (const [p, t, d] of items) { try { k.renderToString(t, {displayMode: d, "
+              "throwOnError: true}); } catch (e) { errs.push(p + ': ' + e.message); } } console.log(JSON.stringify(errs));")
+    katex = ROOT / "docs" / "assets" / "katex" / "katex.min.js"
+    out = subprocess.run([node, "-e", script, str(katex)], input=json.dumps(formulas), capture_output=True, text=True,
+                         check=True)
+    return json.loads(out.stdout)
+
+
+def test_a_formula_katex_cannot_parse_is_found():
+    assert _katex_errors([("good", r"\dot e_1 + \mu_1 e_1^{[\mu_{11}]}", False)]) == []
+    assert len(_katex_errors([("bad", r"\frac{1}{", True), ("bad2", r"\notacommand{s}", False)])) == 2
 
 
 ROLE = re.compile(r":(class|mod|func|meth|attr|data|exc|obj):`?")
