@@ -4,6 +4,8 @@
 #                       (fosmc warmup --all), runs the whole test suite on every core (pytest-xdist)
 #                       (FOSMC_REQUIRE_EXTRAS=1: the Pinocchio/MuJoCo and C compiler checks may not skip)
 #   make docs        -> the documentation site (Markdown pages + API reference) into build/site
+#   make docs-check  -> the built site opened page by page in headless Chromium (Debian's package, installed if
+#                       missing): raw roles, unrendered math, broken links/images, over-wide tables, JS errors
 #   make docs-assets -> KaTeX (the site's math renderer) from npm into docs/assets/katex, where it is kept in
 #                       the repository so the site renders math offline and builds without network
 PYTHON ?= python3
@@ -11,7 +13,7 @@ VENV ?= .venv
 OUT ?= results/paper
 BIN := $(VENV)/bin
 
-.PHONY: reproduce test test-fast bench docs docs-assets install install-test install-docs clean clean-cache
+.PHONY: reproduce test test-fast bench docs docs-assets docs-check install install-test install-docs clean clean-cache
 KATEX_VERSION := 0.19.1
 
 $(BIN)/python:
@@ -43,6 +45,14 @@ bench: install
 
 docs: install-docs
 	$(BIN)/mkdocs build --strict
+
+docs-check: install-docs
+	@command -v chromium >/dev/null || command -v chromium-browser >/dev/null || { \
+	  echo "make docs-check: installing Debian's chromium package (the headless browser the check drives)"; \
+	  apt-get install -y chromium || { echo "make docs-check needs Chromium: apt-get install chromium"; exit 1; }; }
+	$(BIN)/mkdocs build --strict
+	$(BIN)/python tools/docs_check.py --self-test
+	$(BIN)/python tools/docs_check.py build/site
 
 docs-assets:
 	rm -rf build/katex && mkdir -p build/katex

@@ -5,6 +5,7 @@ docs_dir: docs
 site_dir: build/site
 theme:
   name: readthedocs
+  highlightjs: false  # the theme loads highlight.js from a CDN: the site must work offline
 nav:
   - Home: index.md
   - How a run flows: architecture.md
