@@ -49,7 +49,8 @@ docs: install-docs
 docs-check: install-docs
 	@command -v chromium >/dev/null || command -v chromium-browser >/dev/null || { \
 	  echo "make docs-check: installing Debian's chromium package (the headless browser the check drives)"; \
-	  apt-get install -y chromium || { echo "make docs-check needs Chromium: apt-get install chromium"; exit 1; }; }
+	  apt-get install -y chromium || { apt-get update && apt-get install -y chromium; } || \
+	  { echo "make docs-check needs Chromium: apt-get install chromium (Debian), or CHROMIUM=/path/to/it"; exit 1; }; }
 	$(BIN)/mkdocs build --strict
 	$(BIN)/python tools/docs_check.py --self-test
 	$(BIN)/python tools/docs_check.py build/site

@@ -64,3 +64,4 @@ extra_javascript:
   - assets/katex-init.js
 extra_css:
   - assets/katex/katex.min.css
+  - assets/fosmc.css
