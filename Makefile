@@ -3,7 +3,8 @@
 #   make test        -> creates .venv if missing, installs fosmc[test,all] (every extra), compiles the kernels
 #                       (fosmc warmup --all), runs the whole test suite on every core (pytest-xdist)
 #                       (FOSMC_REQUIRE_EXTRAS=1: the Pinocchio/MuJoCo and C compiler checks may not skip)
-#   make docs        -> the documentation site (Markdown pages + API reference) into build/site
+#   make docs        -> the documentation site (Markdown pages + API reference) into build/site, after
+#                       make docs-figures (the figures the pages show, written by fosmc itself into docs/img)
 #   make docs-check  -> the built site opened page by page in headless Chromium (Debian's package, installed if
 #                       missing): raw roles, unrendered math, broken links/images, over-wide tables, JS errors
 #   make docs-assets -> KaTeX (the site's math renderer) from npm into docs/assets/katex, where it is kept in
@@ -13,7 +14,7 @@ VENV ?= .venv
 OUT ?= results/paper
 BIN := $(VENV)/bin
 
-.PHONY: reproduce test test-fast bench docs docs-assets docs-check install install-test install-docs clean clean-cache
+.PHONY: reproduce test test-fast bench docs docs-figures docs-assets docs-check install install-test install-docs clean clean-cache
 KATEX_VERSION := 0.19.1
 
 $(BIN)/python:
@@ -43,8 +44,20 @@ test-fast: install-test
 bench: install
 	$(BIN)/python benchmarks/run_all.py
 
-docs: install-docs
+docs: install-docs docs-figures
 	$(BIN)/mkdocs build --strict
+
+# The figures of the narrative pages, from the commands a user runs (PNG output is byte-for-byte
+# repeatable: a figure that changes is a change of the code under it). The Pareto figure of
+# baselines.md comes from fosmc compare (an hour of tuning) and is not redrawn here.
+DOCS_PAPER_FIGS := fig3 fig4 fig5 fig6a fig6b fig7 fig8
+docs-figures: install
+	rm -rf build/docs-figures
+	$(BIN)/fosmc reproduce --out build/docs-figures/paper
+	$(BIN)/fosmc run hardware --out build/docs-figures/hardware
+	for f in $(DOCS_PAPER_FIGS); do cp build/docs-figures/paper/$$f.png docs/img/paper-$$f.png; done
+	cp build/docs-figures/hardware/torque_1.png docs/img/hardware-torque.png
+	cp build/docs-figures/hardware/state_estimate.png docs/img/hardware-state-estimate.png
 
 docs-check: install-docs
 	@command -v chromium >/dev/null || command -v chromium-browser >/dev/null || { \
