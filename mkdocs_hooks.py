@@ -15,13 +15,13 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent
 
 
-def _laws() -> str:
+def _laws(config) -> str:
     from fosmc.controllers.registry import markdown_table
 
     return markdown_table()
 
 
-def _io() -> str:
+def _io(config) -> str:
     from fosmc.controllers.layout import IO
 
     return IO.markdown()
@@ -37,17 +37,19 @@ def _summary(module: str) -> str:
     return first.replace("|", "\\|")
 
 
-def _api() -> str:
+def _api(config) -> str:
+    """The overview's rows, in the order and under the titles of mkdocs.yml's "API reference" nav."""
+    section = next(item["API reference"] for item in config["nav"] if isinstance(item, dict) and "API reference" in item)
     rows = ["| module | what it holds | page |", "|---|---|---|"]
-    nav = {"config": "Configs", "run": "Building and running", "many": "Many runs", "results": "Results and metrics",
-           "controllers": "Control laws", "models": "Models and plants", "fractional": "Fractional operators",
-           "realtime": "Real-time controller and C export", "studies": "Studies, tuning, experiments",
-           "errors": "Errors"}
-    for stem, title in nav.items():
-        for line in (ROOT / "docs" / "api" / f"{stem}.md").read_text().splitlines():
+    for entry in section:
+        (title, path), = entry.items()
+        page = ROOT / "docs" / path
+        if page.name == "index.md":
+            continue
+        for line in page.read_text().splitlines():
             if line.startswith("::: "):
                 module = line[4:].strip()
-                rows.append(f"| [`{module}`][{module}] | {_summary(module)} | [{title}]({stem}.md) |")
+                rows.append(f"| [`{module}`][{module}] | {_summary(module)} | [{title}]({page.name}) |")
     return "\n".join(rows)
 
 
@@ -57,5 +59,5 @@ TABLES = {"<!-- fosmc:laws -->": _laws, "<!-- fosmc:io -->": _io, "<!-- fosmc:ap
 def on_page_markdown(markdown, page, config, files):
     for marker, make in TABLES.items():
         if marker in markdown:
-            markdown = markdown.replace(marker, make())
+            markdown = markdown.replace(marker, make(config))
     return markdown

@@ -84,7 +84,17 @@ def test_a_formula_katex_cannot_parse_is_found():
     assert len(_katex_errors([("bad", r"\frac{1}{", True), ("bad2", r"\notacommand{s}", False)])) == 2
 
 
-ROLE = re.compile(r":(class|mod|func|meth|attr|data|exc|obj):`?")
+def _docs_check():
+    """tools/docs_check.py (not a package), whose ROLE pattern the site and the sources are held to."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("docs_check", ROOT / "tools" / "docs_check.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+ROLE = _docs_check().ROLE
 
 
 def test_docstrings_use_markdown_cross_references_not_sphinx_roles():
