@@ -4,7 +4,8 @@
 #                       (fosmc warmup --all), runs the whole test suite on every core (pytest-xdist)
 #                       (FOSMC_REQUIRE_EXTRAS=1: the Pinocchio/MuJoCo and C compiler checks may not skip)
 #   make docs        -> the documentation site (Markdown pages + API reference) into build/site, after
-#                       make docs-figures (the figures the pages show, written by fosmc itself into docs/img)
+#                       make docs-figures (the figures the pages show, written by fosmc itself into docs/img;
+#                       each rerun only when the code under it changed)
 #   make docs-check  -> the built site opened page by page in headless Chromium (Debian's package, installed if
 #                       missing): raw roles, unrendered math, broken links/images, over-wide tables, JS errors
 #   make docs-assets -> KaTeX (the site's math renderer) from npm into docs/assets/katex, where it is kept in
@@ -47,17 +48,51 @@ bench: install
 docs: install-docs docs-figures
 	$(BIN)/mkdocs build --strict
 
-# The figures of the narrative pages, from the commands a user runs (PNG output is byte-for-byte
-# repeatable: a figure that changes is a change of the code under it). The Pareto figure of
-# baselines.md comes from fosmc compare (an hour of tuning) and is not redrawn here.
+# The figures of the narrative pages, from the commands a user runs, into docs/img. Each command
+# reruns only when the code or configs under it changed since its last run (make compares the
+# times of FIGURE_SOURCES with the stamp of the run), from an empty folder (the studies resume,
+# and a resumed study would keep runs of the old code). PNG and GIF output is byte-for-byte
+# repeatable: a committed figure that changes is a change of the code under it
+# (make docs-figures-check says so). From nothing: about 8 minutes on 2 cores, most of it
+# fosmc compare's tuning.
+FIGURES := build/docs-figures
+FIGURE_SOURCES := $(shell find src/fosmc examples -type f \( -name '*.py' -o -name '*.toml' -o -name '*.urdf' -o -name '*.xml' \) 2>/dev/null)
 DOCS_PAPER_FIGS := fig3 fig4 fig5 fig6a fig6b fig7 fig8
-docs-figures: install
-	rm -rf build/docs-figures
-	$(BIN)/fosmc reproduce --out build/docs-figures/paper
-	$(BIN)/fosmc run hardware --out build/docs-figures/hardware
-	for f in $(DOCS_PAPER_FIGS); do cp build/docs-figures/paper/$$f.png docs/img/paper-$$f.png; done
-	cp build/docs-figures/hardware/torque_1.png docs/img/hardware-torque.png
-	cp build/docs-figures/hardware/state_estimate.png docs/img/hardware-state-estimate.png
+DOCS_IMAGES := $(foreach f,$(DOCS_PAPER_FIGS),docs/img/paper-$(f).png) docs/img/hardware-torque.png \
+	docs/img/hardware-state-estimate.png docs/img/real-arm-map.png docs/img/pareto-hardware.png \
+	docs/img/leaderboard.png docs/img/arm3.gif
+
+$(FIGURES)/%/.done: $(FIGURE_SOURCES) | install
+	rm -rf $(FIGURES)/$*
+	$(MAKE) --no-print-directory figure-$*
+	touch $@
+
+.PHONY: figure-paper figure-hardware figure-claims figure-compare figure-arm3 docs-figures-check
+figure-paper:
+	$(BIN)/fosmc reproduce --out $(FIGURES)/paper
+figure-hardware:
+	$(BIN)/fosmc run hardware --out $(FIGURES)/hardware
+figure-claims:
+	$(BIN)/fosmc claims hardware --out $(FIGURES)/claims
+figure-compare:
+	$(BIN)/fosmc compare --out $(FIGURES)/compare
+figure-arm3:
+	$(BIN)/fosmc run examples/arm3/config.toml --out $(FIGURES)/arm3 --no-plots
+	$(BIN)/fosmc animate $(FIGURES)/arm3 --out $(FIGURES)/arm3/arm3.gif --fps 10
+
+docs-figures: $(foreach s,paper hardware claims compare arm3,$(FIGURES)/$(s)/.done)
+	for f in $(DOCS_PAPER_FIGS); do cp $(FIGURES)/paper/$$f.png docs/img/paper-$$f.png; done
+	cp $(FIGURES)/hardware/torque_1.png docs/img/hardware-torque.png
+	cp $(FIGURES)/hardware/state_estimate.png docs/img/hardware-state-estimate.png
+	cp $(FIGURES)/claims/hardware/map.png docs/img/real-arm-map.png
+	cp $(FIGURES)/compare/pareto-hardware.png docs/img/pareto-hardware.png
+	cp $(FIGURES)/compare/leaderboard.png docs/img/leaderboard.png
+	cp $(FIGURES)/arm3/arm3.gif docs/img/arm3.gif
+
+# The committed figures are the ones the current code draws (run after make docs-figures).
+docs-figures-check: docs-figures
+	git diff --exit-code --stat -- $(DOCS_IMAGES) && test -z "$$(git status --porcelain -- docs/img)" \
+	  || { echo "docs/img differs from what the code draws: commit the figures make docs-figures wrote"; exit 1; }
 
 docs-check: install-docs
 	@command -v chromium >/dev/null || command -v chromium-browser >/dev/null || { \

@@ -123,3 +123,35 @@ def test_hardware_report_counts_the_checks_it_prints():
     text = report(facts)
     assert text.startswith("2 of 3 targets of the implicit AFoIFxTSM met; 1 missed")
     assert "- second: ✗\n" in text and "| a | 1 |" in text and "![limit](hardware/limit/limit.png)" in text
+
+
+def test_hardware_map_cells_follow_the_facts(quick_claims):
+    from fosmc.experiments.hardware_map import FAILS, WORKS, map_cells
+
+    out, res = quick_claims
+    tables = {name: v["table"] for name, v in res["claims"]["hardware"].items() if isinstance(v, dict) and "table" in v}
+    labels, cells = map_cells(tables)
+    assert (out / "hardware" / "map.png").stat().st_size > 10_000 and "](hardware/map.png)" in (out / "report.md").read_text()
+    col = labels.index("h = 1 ms\n(Σ RMS)")
+    for law, row in cells.items():  # the step column is the step study's table, cell by cell
+        v = tables["step"][law][1e-3]
+        assert row[col].verdict == (FAILS if v is None else WORKS)
+    assert cells["AFoIFxTSM explicit"][col].text == "diverged"
+    assert all(c.verdict == WORKS for c in cells["AFoIFxTSM implicit"])  # the quick verdict: 0 missed targets
+
+
+def test_hardware_map_classifies_each_case_and_skips_what_did_not_run():
+    from fosmc.experiments.hardware import LAWS
+    from fosmc.experiments.hardware_map import FAILS, PARTLY, WORKS, map_cells
+
+    laws = list(LAWS)
+    initial = {}
+    for law, (met, div) in zip(laws, [(8, 0), (4, 4), (3, 0), (0, 0)]):
+        initial[f"{law}, none"] = {"cases": 8, "met": met, "diverged": div}
+    mc = {law: {"runs": 10, "diverged": d, "sum_rms_median": 0.05} for law, d in zip(laws, [0, 1, 5, 10])}
+    labels, cells = map_cells({"initial": initial, "montecarlo": mc})
+    assert labels == ["±3, ±10 rad\nno box", "±30 % MC on\nhardware (Σ RMS)"]  # no 40 N·m case, no other study
+    assert [cells[law][0].verdict for law in laws] == [WORKS, FAILS, PARTLY, PARTLY]
+    assert [cells[law][0].text for law in laws] == ["8/8", "4/8 div.", "3/8", "0/8"]
+    assert [cells[law][1].verdict for law in laws] == [WORKS, PARTLY, FAILS, FAILS]
+    assert cells[laws[0]][1].text == "0.05"

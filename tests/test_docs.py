@@ -104,3 +104,20 @@ def test_docstrings_use_markdown_cross_references_not_sphinx_roles():
              for i, line in enumerate(p.read_text().splitlines(), 1) if ROLE.search(line)]
     assert not found, found[:10]
 
+
+
+def test_every_figure_is_drawn_by_make_and_shown_on_a_page():
+    """docs/img holds exactly what `make docs-figures` writes (so docs-figures-check covers every
+    file), and each file is shown by some page."""
+    root = ROOT
+    make = (root / "Makefile").read_text()
+    listed = re.search(r"^DOCS_IMAGES := (.*?)(?<!\\)\n", make, re.S | re.M).group(1)
+    papers = re.search(r"^DOCS_PAPER_FIGS := (.*)$", make, re.M).group(1).split()
+    names = {Path(w).name for w in listed.replace("\\\n", " ").split() if w.startswith("docs/img/") and "$" not in w}
+    names |= {f"paper-{f}.png" for f in papers}
+    on_disk = {p.name for p in (root / "docs" / "img").iterdir()}
+    assert names == on_disk
+    pages = "".join(p.read_text() for p in (root / "docs").glob("*.md"))
+    assert {n for n in on_disk if f"(img/{n})" not in pages} == set()
+    for name in on_disk:  # each is copied by the docs-figures recipe
+        assert f"docs/img/{name}" in make or name.startswith("paper-")

@@ -331,7 +331,7 @@ def sweep(study: str, out: str, sets: tuple[str, ...], workers: int | None, sign
 def claims(names: tuple[str, ...], out: str, quick: bool, workers: int | None, scheduler: str | None) -> None:
     """Test the paper's claims: NAMES among fixed_time, beta, chattering, step_map, robustness,
     hardware (default: all). Writes OUT/<name>/results.parquet + a figure each (hardware: seven
-    studies in OUT/hardware/<study>/), and OUT/report.md with the measured verdicts. Re-running
+    studies in OUT/hardware/<study>/ and their map, OUT/hardware/map.png), and OUT/report.md with the measured verdicts. Re-running
     resumes the studies."""
     from .experiments.claims import run_claims
     from .outdir import check_target

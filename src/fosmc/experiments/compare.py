@@ -517,13 +517,17 @@ def figure(board, path: Path) -> None:
         val[i, j], div[i, j], runs[i, j] = r.median_sum_rms, r.diverged, r.runs
     fig, ax = plt.subplots(figsize=(1.3 * len(scenarios) + 3, 0.45 * len(entries) + 1.5))
     with np.errstate(divide="ignore", invalid="ignore"):
-        im = ax.imshow(np.log10(val), cmap="viridis_r", aspect="auto")
+        shade = np.log10(val)
+    im = ax.imshow(shade, cmap="viridis_r", aspect="auto")
+    rgb = im.cmap(im.norm(shade))[..., :3]
+    light = np.isnan(val) | (rgb @ np.array([0.299, 0.587, 0.114]) > 0.5)  # empty cells are white
     for i in range(len(entries)):
         for j in range(len(scenarios)):
             text = "—" if np.isnan(val[i, j]) else f"{val[i, j]:.3g}"
             if div[i, j]:
                 text += f"\n×{div[i, j]}/{runs[i, j]}"
-            ax.text(j, i, text, ha="center", va="center", fontsize=7, color="red" if div[i, j] else "white")
+            colour = ("#b00000" if light[i, j] else "#ffb3b3") if div[i, j] else ("black" if light[i, j] else "white")
+            ax.text(j, i, text, ha="center", va="center", fontsize=7, color=colour)
     ax.set_xticks(range(len(scenarios)), scenarios, rotation=30, ha="right")
     ax.set_yticks(range(len(entries)), entries)
     fig.colorbar(im, ax=ax, label="log10 median Σ RMS (rad)")

@@ -581,7 +581,8 @@ TITLES = {"step": "Control period (plant at 1e-4 s, no limits)", "limit": "Torqu
 
 
 def report(facts: dict[str, StudyFacts]) -> str:
-    """The verdict in Markdown: the count of targets met, then per study its figure, table and checks."""
+    """The verdict in Markdown: the count of targets met, the map of every law in every study's
+    harshest case, then per study its figure, table and checks."""
     parts, checks_all = [], []
     for name, f in facts.items():
         checks_all += f.checks
@@ -592,15 +593,19 @@ def report(facts: dict[str, StudyFacts]) -> str:
     missed = len(checks_all) - met
     return (f"{met} of {len(checks_all)} targets of the implicit AFoIFxTSM met"
             + (f"; {missed} missed, each listed with the measurement that misses it" if missed else "")
-            + ".\n\n" + "\n".join(parts))
+            + ".\n\n![which law works where](hardware/map.png)\n\n" + "\n".join(parts))
 
 
 def analyse(dfs: dict[str, Any], out: Path, specs: dict[str, StudySpec]) -> tuple[str, dict[str, Any]]:
-    """Facts of every study, its figure into ``out/<name>/<name>.png``, and the report; returns
-    the verdict (Markdown) and the facts (JSON-ready)."""
+    """Facts of every study, its figure into ``out/<name>/<name>.png``, the map of them all into
+    ``out/map.png`` ([`fosmc.experiments.hardware_map`][fosmc.experiments.hardware_map]), and the
+    report; returns the verdict (Markdown) and the facts (JSON-ready)."""
+    from .hardware_map import map_figure  # it reads this module's laws and targets
+
     facts = {}
     for name, df in dfs.items():
         d = _prepare(df)
         facts[name] = FACTS[name](d)
         FIGURES[name](d).savefig(out / name / f"{name}.png", dpi=130)
+    map_figure({name: f.table for name, f in facts.items()}).savefig(out / "map.png", dpi=130)
     return report(facts), {name: {"table": f.table, "checks": [c.text for c in f.checks]} for name, f in facts.items()}
