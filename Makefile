@@ -58,7 +58,7 @@ docs: install-docs docs-figures
 FIGURES := build/docs-figures
 FIGURE_SOURCES := $(shell find src/fosmc examples -type f \( -name '*.py' -o -name '*.toml' -o -name '*.urdf' -o -name '*.xml' \) 2>/dev/null)
 DOCS_PAPER_FIGS := fig3 fig4 fig5 fig6a fig6b fig7 fig8
-DOCS_IMAGES := $(foreach f,$(DOCS_PAPER_FIGS),docs/img/paper-$(f).png) docs/img/hardware-torque.png \
+DOCS_IMAGES := $(foreach f,$(DOCS_PAPER_FIGS),docs/img/paper-$(f).png) docs/img/hardware-errors.png docs/img/hardware-torque.png \
 	docs/img/hardware-state-estimate.png docs/img/real-arm-map.png docs/img/pareto-hardware.png \
 	docs/img/leaderboard.png docs/img/arm3.gif
 
@@ -82,6 +82,7 @@ figure-arm3:
 
 docs-figures: $(foreach s,paper hardware claims compare arm3,$(FIGURES)/$(s)/.done)
 	for f in $(DOCS_PAPER_FIGS); do cp $(FIGURES)/paper/$$f.png docs/img/paper-$$f.png; done
+	cp $(FIGURES)/hardware/errors.png docs/img/hardware-errors.png
 	cp $(FIGURES)/hardware/torque_1.png docs/img/hardware-torque.png
 	cp $(FIGURES)/hardware/state_estimate.png docs/img/hardware-state-estimate.png
 	cp $(FIGURES)/claims/hardware/map.png docs/img/real-arm-map.png

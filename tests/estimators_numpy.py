@@ -52,9 +52,10 @@ def difference(z, a, h, d, alpha, predict=False):
 
 def kalman(z, a, h, d, r, accel_noise, disturbance_noise=None, predict=False, dq0=None):
     """The Kalman filter (disturbance_noise None) or the extended-state observer, one filter
-    per joint, P0 = diag(max(r, 1e-12), 1, 100)."""
+    per joint, P0 = diag(max(r, 1e-12), 1, 100); r one variance or one per joint."""
     m = 2 if disturbance_noise is None else 3
     n = z.shape[1]
+    r = np.broadcast_to(np.asarray(r, dtype=float), (n,))
     F = np.array([[1.0, h, h * h / 2], [0.0, 1.0, h], [0.0, 0.0, 1.0]])[:m, :m]
     B = np.array([h * h / 2, h, 0.0])[:m]
     G = B.copy()
@@ -68,7 +69,7 @@ def kalman(z, a, h, d, r, accel_noise, disturbance_noise=None, predict=False, dq
     def first(z0):
         x = np.zeros((n, m))
         x[:, 0], x[:, 1] = z0, dq0
-        P = np.array([np.diag([max(r, 1e-12), 1.0, 100.0][:m]) for _ in range(n)])
+        P = np.array([np.diag([max(r[i], 1e-12), 1.0, 100.0][:m]) for i in range(n)])
         return _pack(x, P, m)
 
     def update(s, zk, ak):
@@ -77,7 +78,7 @@ def kalman(z, a, h, d, r, accel_noise, disturbance_noise=None, predict=False, dq
         for i in range(n):
             xp = F @ x[i] + B * ak[i]  # w (m = 3) enters like the input acceleration
             Pp = F @ P[i] @ F.T + Q
-            S = (H @ Pp @ H.T)[0, 0] + r
+            S = (H @ Pp @ H.T)[0, 0] + r[i]
             K = (Pp @ H.T)[:, 0] / S
             xn[i] = xp + K * (zk[i] - xp[0])
             Pn[i] = (np.eye(m) - np.outer(K, H[0])) @ Pp
@@ -113,10 +114,14 @@ def levant(z, a, h, d, lipschitz, predict=False, dq0=None):
 
 def sensor_output(q, d, resolution):
     """What the sensor gives at every sample: q of sample k - d (sample 0 before that), rounded
-    to the encoder step."""
+    to the encoder step (one value or one per joint; 0: none)."""
     idx = np.maximum(np.arange(q.shape[0]) - d, 0)
     x = q[idx]
-    return resolution * np.floor(x / resolution + 0.5) if resolution > 0 else x
+    res = np.broadcast_to(np.asarray(resolution, dtype=float), (q.shape[1],))
+    out = x.copy()
+    for i in np.flatnonzero(res > 0):
+        out[:, i] = res[i] * np.floor(x[:, i] / res[i] + 0.5)
+    return out
 
 
 def model_acceleration(nominal, q_hat, dq_hat, tau):

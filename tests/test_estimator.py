@@ -34,7 +34,7 @@ def _numpy_estimate(cfg, r):
     h, d = spec.control_dt, spec.sensor.delay
     z = ref.sensor_output(r.q, d, spec.sensor.q_resolution)
     a = ref.model_acceleration(sc.controller.nominal, r.q_hat, r.dq_hat, r.tau)
-    variance = spec.sensor.q_resolution ** 2 / 12
+    variance = np.asarray(spec.sensor.q_resolution) ** 2 / 12
     if est.kind == "difference":
         return ref.difference(z, a, h, d, est.alpha(h), est.predict_delay)
     if est.kind in ("kalman", "eso"):
@@ -42,10 +42,14 @@ def _numpy_estimate(cfg, r):
     return ref.levant(z, a, h, d, est.lipschitz, est.predict_delay)
 
 
+ENCODERS = {"one": {}, "per-joint": {"sensor.q_resolution": [2 * np.pi / 2**16, 2 * np.pi / 2**12]}}
+
+
+@pytest.mark.parametrize("encoder", list(ENCODERS))
 @pytest.mark.parametrize("predict", [False, True])
 @pytest.mark.parametrize("kind", list(KINDS))
-def test_estimate_equals_numpy_over_a_run(kind, predict):
-    cfg = _config(kind, **{"estimator.predict_delay": predict})
+def test_estimate_equals_numpy_over_a_run(kind, predict, encoder):
+    cfg = _config(kind, **{"estimator.predict_delay": predict, **ENCODERS[encoder]})
     r = run(cfg)
     q_hat, dq_hat = _numpy_estimate(cfg, r)
     np.testing.assert_allclose(r.q_hat, q_hat, rtol=1e-12, atol=1e-12)
@@ -73,9 +77,10 @@ def test_eso_without_quantisation_or_delay_also_matches(delay):
     np.testing.assert_allclose(r.dq_hat, dq_hat, rtol=1e-9, atol=1e-9)
 
 
+@pytest.mark.parametrize("encoder", list(ENCODERS))
 @pytest.mark.parametrize("kind", ["difference", "eso", "levant"])
-def test_engines_give_the_same_bits(kind):
-    cfg = _config(kind, 0.3, **{"estimator.predict_delay": kind == "eso"})
+def test_engines_give_the_same_bits(kind, encoder):
+    cfg = _config(kind, 0.3, **{"estimator.predict_delay": kind == "eso", **ENCODERS[encoder]})
     a, b = run(cfg, engine="compiled"), run(cfg, engine="python")
     for name in ("q", "dq", "tau", "tau_cmd", "s", "q_hat", "dq_hat"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
@@ -122,7 +127,7 @@ def _drive(rt, cfg, steps):
     q one control period old (sensor.delay = 1), rounded to the encoder step."""
     sc = build_scenario(cfg)
     spec = sc.spec
-    h, hp, m, res = spec.control_dt, spec.plant_dt, spec.control_every, spec.sensor.q_resolution
+    h, hp, m, res = spec.control_dt, spec.plant_dt, spec.control_every, spec.sensor.resolution(2)
     q, dq = np.array(spec.q0), np.array(spec.dq0)
     td = sc.disturbance.evaluate(np.arange(2 * steps * m + 1) * (hp / 2))
     history = [q.copy()]
@@ -140,9 +145,10 @@ def _drive(rt, cfg, steps):
     return np.array(taus)
 
 
+@pytest.mark.parametrize("encoder", list(ENCODERS))
 @pytest.mark.parametrize("kind", ["eso", "difference"])
-def test_realtime_controller_from_config_gives_the_runs_torque(kind):
-    cfg = _config(kind, 1.0, **{"estimator.predict_delay": kind == "eso"})
+def test_realtime_controller_from_config_gives_the_runs_torque(kind, encoder):
+    cfg = _config(kind, 1.0, **{"estimator.predict_delay": kind == "eso", **ENCODERS[encoder]})
     rt = RealTimeController.from_config(cfg)
     taus = _drive(rt, cfg, 1000)
     np.testing.assert_allclose(taus, run(cfg).tau[:1000], rtol=1e-9, atol=1e-9)

@@ -62,10 +62,11 @@ def probe_law():
 
 
 def chain(q, dq, nq, ndq, h, delay=0, res=0.0, difference=False, cutoff=None):
-    """The sensor written from its description, on whole arrays."""
+    """The sensor written from its description, on whole arrays (res: one step or one per joint)."""
     qm = q + nq
-    if res:
-        qm = res * np.floor(qm / res + 0.5)
+    for i, step in enumerate(np.broadcast_to(np.asarray(res, dtype=float), (q.shape[1],))):
+        if step:
+            qm[:, i] = step * np.floor(qm[:, i] / step + 0.5)
     if difference:
         raw = np.vstack([np.zeros((1, q.shape[1])), np.diff(qm, axis=0) / h])
         alpha = 1.0 if cutoff is None else 1.0 - np.exp(-2 * np.pi * cutoff * h)
@@ -77,8 +78,10 @@ def chain(q, dq, nq, ndq, h, delay=0, res=0.0, difference=False, cutoff=None):
 
 
 def _noise(r, seed, sq, sdq):
+    """The noise the run drew: one standard deviation or one per joint, q's draw first."""
     K, n = r.q.shape
-    if not (sq or sdq):
+    sq, sdq = np.asarray(sq, dtype=float), np.asarray(sdq, dtype=float)
+    if not (np.any(sq > 0) or np.any(sdq > 0)):
         return np.zeros((K, n)), np.zeros((K, n))
     rng = np.random.default_rng(seed)
     return sq * rng.standard_normal((K, n)), sdq * rng.standard_normal((K, n))
@@ -91,6 +94,9 @@ SENSORS = {
     "filtered": {"sensor.velocity": "difference", "sensor.velocity_cutoff": 80.0, "sensor.q_resolution": 1e-4,
                  "sensor.delay": 1},
     "noisy": {"sensor.noise_q": 1e-4, "sensor.noise_dq": 1e-3, "sensor.delay": 2, "seed": 4},
+    # a rail in metres beside a revolute joint: each joint its own encoder and noise
+    "per-joint": {"sensor.q_resolution": [1e-5, 2 * np.pi / 4096], "sensor.noise_q": [2e-6, 1e-4],
+                  "sensor.noise_dq": [0.0, 1e-3], "sensor.delay": 1, "seed": 5},
 }
 
 
@@ -144,3 +150,22 @@ def test_realtime_controller_applies_the_rate_limit():
         prev = tau
     rt.reset()
     np.testing.assert_array_equal(rt.step(0.0, np.array([0.5, 2.0]), np.zeros(2)), np.clip(rt.tau_cmd, -1.0, 1.0))
+
+
+def test_one_value_and_the_same_value_per_joint_give_the_same_bits():
+    one = {"sensor.q_resolution": 2 * np.pi / 65536, "sensor.noise_q": 1e-5, "sim.t_final": 0.3}
+    each = {"sensor.q_resolution": [2 * np.pi / 65536] * 2, "sensor.noise_q": [1e-5, 1e-5], "sim.t_final": 0.3}
+    a, b = run(load_config("hardware", one)), run(load_config("hardware", each))
+    for name in ("q", "dq", "tau", "q_hat", "dq_hat"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+@pytest.mark.parametrize("key", ["sensor.q_resolution", "sensor.noise_q", "sensor.noise_dq"])
+def test_a_per_joint_sensor_list_of_the_wrong_length_is_named(key):
+    from fosmc.errors import ConfigError, OptionError
+
+    with pytest.raises((ConfigError, OptionError), match=rf"{key} = \[1e-05, 1e-05, 1e-05\] is out of range: "
+                                                        r"must be one value or 2 \(one per joint\)"):
+        run(load_config("paper", {key: [1e-5] * 3, "sim.t_final": 0.01}))
+    with pytest.raises((ConfigError, OptionError), match=key):
+        load_config("paper", {key: [1e-5, -1.0]})

@@ -12,7 +12,7 @@ from fosmc.controllers.blocks import io
 from fosmc.controllers.implicit import IMPLICIT_PARAMS, Discretization
 from fosmc.controllers.integral_surface import AblationGains, FixedTimeGains, SurfaceGains, SurfaceSlot
 from fosmc.controllers.layout import IO, IO_AT
-from fosmc.engines.bundles import LOOP_STATE, LoopParam
+from fosmc.engines.bundles import LOOP_STATE, LP_JOINTS, LoopParam
 from fosmc.estimator import EstimatorSpec
 from fosmc.scenario import ActuatorSpec, RunSpec, SensorSpec
 from fosmc.slots import N, N2, REST, Slot, VectorLayout, field_slots, fixed, pack_as, pack_fields
@@ -108,17 +108,19 @@ def test_the_implicit_parameters_are_packed_by_name():
 
 
 def test_loop_parameters_are_packed_by_name():
-    spec = RunSpec(plant_dt=1e-4, control_dt=1e-3, t_final=1.0, q0=(0.0,), dq0=(0.0,),
-                   sensor=SensorSpec(delay=2, q_resolution=1e-3, velocity="none"),
+    spec = RunSpec(plant_dt=1e-4, control_dt=1e-3, t_final=1.0, q0=(0.0, 0.0), dq0=(0.0, 0.0),
+                   sensor=SensorSpec(delay=2, q_resolution=(1e-3, 0.5), velocity="none", noise_q=(0.0, 0.1)),
                    estimator=EstimatorSpec(kind="eso", accel_noise=0.5, disturbance_noise=2.0, predict_delay=True),
                    actuator=ActuatorSpec(rate_limit=100.0), max_abs_state=5.0, max_abs_torque=7.0)
     lp = spec.loop_params()
-    assert lp.size == len(LoopParam)
-    assert lp[LoopParam.REAL_SENSOR] == 1.0 and lp[LoopParam.DELAY] == 2.0 and lp[LoopParam.Q_RESOLUTION] == 1e-3
+    assert lp.size == len(LoopParam) + 2 * 2 and LP_JOINTS == len(LoopParam)  # per joint: steps, variances
+    assert lp[LoopParam.REAL_SENSOR] == 1.0 and lp[LoopParam.DELAY] == 2.0
+    assert lp[LP_JOINTS:].tolist() == [1e-3, 0.5, 1e-6 / 12, 0.25 / 12 + 0.1**2]
     assert lp[LoopParam.NO_VELOCITY] == 1.0 and lp[LoopParam.ALPHA] == 1.0 and lp[LoopParam.ESTIMATOR] == 3.0
-    assert lp[LoopParam.R] == pytest.approx(1e-6 / 12) and lp[LoopParam.QA] == 0.25 and lp[LoopParam.QW] == 4.0
+    assert lp[LoopParam.QA] == 0.25 and lp[LoopParam.QW] == 4.0
     assert lp[LoopParam.PREDICT] == 1.0 and lp[LoopParam.USES_MODEL] == 1.0 and lp[LoopParam.LIPSCHITZ] == 0.0
     assert lp[LoopParam.RATE] == pytest.approx(0.1) and lp[LoopParam.PERIOD] == 1e-3
     assert lp[LoopParam.MAX_STATE] == 5.0 and lp[LoopParam.MAX_TAU] == 7.0
     # tau_prev, x_hat (3 n), cov (9 n), work_M (n^2), work_r (n); a line of 3 entries of 3 n
-    assert spec.loop_state(1).size == 1 + 3 + 9 + 1 + 1 + 3 * 3
+    one = RunSpec(plant_dt=1e-4, t_final=1.0, q0=(0.0,), dq0=(0.0,), sensor=SensorSpec(delay=2))
+    assert one.loop_state(1).size == 1 + 3 + 9 + 1 + 1 + 3 * 3

@@ -65,7 +65,7 @@ def _layout_constants(n: int) -> list[tuple[str, object]]:
     from .controllers import aftfosmc, asmc, asta, blocks, classic, ctc, fractional_smc, implicit, implicit_blocks, ntsm
     from .controllers import integral_surface, options, smc, sta
     from .controllers.layout import HEADER, IO
-    from .engines.bundles import LINE_ENTRY, LOOP_STATE, LoopParam
+    from .engines.bundles import LINE_ENTRY, LOOP_STATE, LP_JOINTS, LoopParam
     from .fractional import kernels as fk
     from .fractional.methods import METHODS
     from .models import tree, tree_kernels
@@ -102,6 +102,7 @@ def _layout_constants(n: int) -> list[tuple[str, object]]:
             ("INITIAL_W_VARIANCE", est.INITIAL_W_VARIANCE)]
     out.extend((f"LEVANT_L{i}", float(v)) for i, v in enumerate(est.LEVANT_LAMBDA))
     members("LP", LoopParam)
+    out.append(("LP_JOINTS", LP_JOINTS))  # the per-joint blocks of lp: encoder steps, then q's variances
     out.extend((f"LS_{name.upper()}", LOOP_STATE.offset(name, n)) for name in LOOP_STATE.names)
     out.append(("LINE_ENTRY", LINE_ENTRY))
     out.extend((f"IO_{name.upper()}", IO.offset(name, n)) for name in IO.names)

@@ -223,9 +223,11 @@ class CLibrary:
                                                 ctypes.byref(sink)))
 
 
-def _encoder(q: np.ndarray, resolution: float) -> np.ndarray:
-    """q rounded to the encoder's step, as the loops' sensor does (0: no rounding)."""
-    return q if resolution == 0 else resolution * np.floor(q / resolution + 0.5)
+def _encoder(q: np.ndarray, resolution: np.ndarray) -> np.ndarray:
+    """q rounded to each joint's encoder step, as the loops' sensor does (0: no rounding)."""
+    res = np.broadcast_to(resolution, q.shape)
+    safe = np.where(res > 0, res, 1.0)
+    return np.where(res > 0, safe * np.floor(q / safe + 0.5), q)
 
 
 def recorded_inputs(cfg, result) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
@@ -237,7 +239,7 @@ def recorded_inputs(cfg, result) -> tuple[np.ndarray, np.ndarray, np.ndarray | N
     sensor = build_scenario(cfg).spec.sensor
     steps = result.tau.shape[0]
     j = np.maximum(np.arange(steps) - sensor.delay, 0)
-    return (np.ascontiguousarray(result.t[:steps]), np.ascontiguousarray(_encoder(result.q[j], sensor.q_resolution)),
+    return (np.ascontiguousarray(result.t[:steps]), np.ascontiguousarray(_encoder(result.q[j], sensor.resolution(result.q.shape[1]))),
             None if sensor.velocity == "none" else np.ascontiguousarray(result.dq[j]))
 
 
@@ -260,7 +262,7 @@ def closed_loop(lib: CLibrary, cfg, t_final: float | None = None) -> dict[str, n
     td = sc.disturbance.evaluate(np.arange(2 * steps * m + 1) * (hp / 2))
     qs, dqs, taus = np.empty((steps + 1, n)), np.empty((steps + 1, n)), np.empty((steps, n))
     qs[0], dqs[0] = q, dq
-    res = sensor.q_resolution
+    res = sensor.resolution(n)
     lib.reset()
     qn, dqn = np.empty(n), np.empty(n)
     for k in range(steps):

@@ -93,27 +93,35 @@ class ActuatorConfig(_Strict):
                                    "(N m/s), from tau = 0 before the first sample")
 
 
+def _largest(value: float | list[float]) -> float:
+    """The largest of a setting given as one value or one per joint."""
+    return max(value, default=0.0) if isinstance(value, list) else value
+
+
 class SensorConfig(_Strict):
     """What the hardware gives the controller: the true state through delay, quantisation and
     noise, with or without a velocity signal (the logs keep the true state)."""
 
     delay: Int = Field(0, ge=0, description="whole control periods between measurement and actuation")
-    q_resolution: NonNeg = Field(0.0, description="encoder step (rad): q is rounded to a multiple of it (0: exact); "
-                                 "2^16 counts per revolution is 2 pi / 65536 = 9.587e-5")
+    q_resolution: NonNeg | list[NonNeg] = Field(0.0, description="encoder step (rad or m): q is rounded to a "
+                                                "multiple of it (0: exact), one value or one per joint; 2^16 counts per "
+                                                "revolution is 2 pi / 65536 = 9.587e-5")
     velocity: Literal["measured", "none", "true", "difference"] = Field(
         "measured", description="'measured': the sensor gives dq; 'none': q only, dq comes from the [estimator] "
         "('true' and 'difference' are older spellings: 'measured', and 'none' with estimator.kind = 'difference')")
     velocity_cutoff: Pos | None = Field(None, description="older spelling of estimator.cutoff (with velocity = "
                                         "'difference')")
-    noise_q: NonNeg = Field(0.0, description="std of the white noise on measured q (rad), before quantisation")
-    noise_dq: NonNeg = Field(0.0, description="std of the white noise on measured dq (rad/s; velocity = 'measured')")
+    noise_q: NonNeg | list[NonNeg] = Field(0.0, description="std of the white noise on measured q (rad), before "
+                                           "quantisation; one value or one per joint")
+    noise_dq: NonNeg | list[NonNeg] = Field(0.0, description="std of the white noise on measured dq (rad/s; velocity "
+                                            "= 'measured'); one value or one per joint")
 
     @model_validator(mode="after")
     def _cutoff_needs_difference(self) -> "SensorConfig":
         if self.velocity_cutoff is not None and self.velocity != "difference":
             raise ConfigError("sensor.velocity_cutoff is the older spelling of estimator.cutoff (the difference "
                               "estimator's low-pass): give estimator.cutoff")
-        if self.noise_dq > 0 and self.velocity in ("difference", "none"):
+        if _largest(self.noise_dq) > 0 and self.velocity in ("difference", "none"):
             raise ConfigError(f"sensor.noise_dq is noise on a measured velocity; with sensor.velocity = "
                               f"{self.velocity!r} the sensor has none (use sensor.noise_q)")
         return self

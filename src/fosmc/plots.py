@@ -124,7 +124,8 @@ def fig3_beta(results: Mapping[str, Result], t_max: float = 2.0) -> Figure:
     return _joint_panels(results, "e1", "e1", "Fig. 3 - tracking error for several beta", t_max, log_panel=True)
 
 
-def fig4_positions(results: Mapping[str, Result], t_max: float | None = None) -> Figure:
+def fig4_positions(results: Mapping[str, Result], t_max: float | None = None,
+                   title: str = "Fig. 4 - position tracking") -> Figure:
     """Fig. 4: joint angles against the reference."""
     first = next(iter(results.values()))
     n = first.q.shape[1]
@@ -150,23 +151,24 @@ def fig4_positions(results: Mapping[str, Result], t_max: float | None = None) ->
         axes[j].grid(alpha=0.3)
         _lean(axes[j])
     axes[0].legend(fontsize=8)
-    fig.suptitle("Fig. 4 - position tracking")
+    fig.suptitle(title)
     return fig
 
 
-def fig5_errors(results: Mapping[str, Result], t_max: float = 2.0) -> Figure:
+def fig5_errors(results: Mapping[str, Result], t_max: float = 2.0, title: str = "Fig. 5 - tracking error") -> Figure:
     """Fig. 5: tracking errors (linear over the transient, log over the whole run)."""
-    return _joint_panels(results, "e1", "e1", "Fig. 5 - tracking error", t_max, log_panel=True)
+    return _joint_panels(results, "e1", "e1", title, t_max, log_panel=True)
 
 
 SYMLOG_LINTHRESH = 10.0  # N m: the transient panel's linear band
 SYMLOG_ABOVE = 100.0  # N m: a first second whose torque stays within this is drawn on a linear axis
 
 
-def fig6_torque(results: Mapping[str, Result], joint: int, steady_from: float = 0.1) -> Figure:
+def fig6_torque(results: Mapping[str, Result], joint: int, steady_from: float = 0.1, paper: bool = True) -> Figure:
     """Fig. 6a/6b: torque of one joint; left the first second (symlog when its peak exceeds
     SYMLOG_ABOVE, as the explicit law's kick at t = 0 does; linear otherwise, where a symlog axis
-    with ticks only at +-10 would hide the values between them), right from ``steady_from`` on."""
+    with ticks only at +-10 would hide the values between them), right from ``steady_from`` on.
+    ``paper``: titled with the paper's figure number (on a two-joint arm)."""
     fig, axes = _figure(1, 2, (5.0, 3.6))
     ax_t, ax_s = axes[0]
     peak = 0.0
@@ -194,16 +196,16 @@ def fig6_torque(results: Mapping[str, Result], joint: int, steady_from: float = 
     ax_s.yaxis.set_major_locator(MaxNLocator(6))
     ax_t.legend(fontsize=8)
     n = next(iter(results.values())).tau.shape[1]
-    fig.suptitle(f"Fig. 6{'ab'[joint]} - control input u{joint + 1}" if n == 2 else f"control input u{joint + 1}")
+    fig.suptitle(f"Fig. 6{'ab'[joint]} - control input u{joint + 1}" if paper and n == 2 else f"control input u{joint + 1}")
     return fig
 
 
-def fig7_surfaces(results: Mapping[str, Result], t_max: float = 2.0) -> Figure:
+def fig7_surfaces(results: Mapping[str, Result], t_max: float = 2.0, title: str = "Fig. 7 - sliding surface") -> Figure:
     """Fig. 7: sliding variables."""
-    return _joint_panels(results, "s", "s", "Fig. 7 - sliding surface", t_max, log_panel=True)
+    return _joint_panels(results, "s", "s", title, t_max, log_panel=True)
 
 
-def fig8_estimates(results: Mapping[str, Result]) -> Figure:
+def fig8_estimates(results: Mapping[str, Result], title: str = "Fig. 8 - adaptive parameter estimates") -> Figure:
     """Fig. 8: adaptive estimates xi_hat_1..3."""
     fig, axes = _figure(1, 3, (4.3, 3.4))
     axes = axes[0]
@@ -215,7 +217,7 @@ def fig8_estimates(results: Mapping[str, Result]) -> Figure:
         axes[i].grid(alpha=0.3)
         _lean(axes[i])
     axes[0].legend(fontsize=8)
-    fig.suptitle("Fig. 8 - adaptive parameter estimates")
+    fig.suptitle(title)
     return fig
 
 
@@ -252,13 +254,16 @@ def state_estimate(result: Result) -> Figure:
 
 
 def standard_plots(result: Result) -> dict[str, Callable[[], Figure]]:
-    """The plots written for a single run by ``fosmc run``, as name -> function drawing the figure."""
+    """The plots written for a single run by ``fosmc run``, as name -> function drawing the figure
+    (the reproduction's figures, without the paper's figure numbers: a run is not the paper's)."""
     one = {result.label or "run": result}
     plots: dict[str, Callable[[], Figure]] = {
-        "positions": lambda: fig4_positions(one), "errors": lambda: fig5_errors(one),
-        "surfaces": lambda: fig7_surfaces(one), "estimates": lambda: fig8_estimates(one)}
+        "positions": lambda: fig4_positions(one, title="position tracking"),
+        "errors": lambda: fig5_errors(one, title="tracking error"),
+        "surfaces": lambda: fig7_surfaces(one, title="sliding surface"),
+        "estimates": lambda: fig8_estimates(one, title="adaptive parameter estimates")}
     for j in range(result.tau.shape[1]):
-        plots[f"torque_{j + 1}"] = functools.partial(fig6_torque, one, j)
+        plots[f"torque_{j + 1}"] = functools.partial(fig6_torque, one, j, paper=False)
     if result.dq_hat is not None:
         plots["state_estimate"] = functools.partial(state_estimate, result)
     return plots

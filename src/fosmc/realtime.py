@@ -29,6 +29,7 @@ True
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -125,12 +126,12 @@ class RealTimeController:
     ``estimator`` ([`fosmc.estimator.EstimatorSpec`][fosmc.estimator.EstimatorSpec]; None: none) makes the q and dq the
     law reads from the measured q; it needs the sensor's ``delay`` (whole control periods
     between the measurement and now), ``q_resolution`` and ``noise_q`` (its measurement
-    variance). With an estimator, ``step(t, q)`` without dq is the usual call. The sensor
+    variance; each one value or one per joint). With an estimator, ``step(t, q)`` without dq is the usual call. The sensor
     itself (quantisation, delay) is the hardware's: it is not modelled here."""
 
     def __init__(self, controller, reference, *, torque_limit=None, rate_limit=None,
-                 estimator: EstimatorSpec | None = None, delay: int = 0, q_resolution: float = 0.0,
-                 noise_q: float = 0.0):
+                 estimator: EstimatorSpec | None = None, delay: int = 0,
+                 q_resolution: float | Sequence[float] = 0.0, noise_q: float | Sequence[float] = 0.0):
         if not hasattr(reference, "packed"):
             raise TypeError(f"RealTimeController needs a compiled reference; {type(reference).__name__} has none")
         n = controller.n
@@ -153,11 +154,12 @@ class RealTimeController:
         # the run's own specs check these (and name them as their config keys)
         actuator = ActuatorSpec(torque_limit=torque_limit, rate_limit=rate_limit)
         sensor = SensorSpec(delay=delay, q_resolution=q_resolution, noise_q=noise_q)
+        sensor.check_joints(n)
         self._limit = actuator.limits(n)
         if estimator is not None and not isinstance(estimator, EstimatorSpec):
             raise OptionError("estimator", estimator, "an EstimatorSpec or None")
         self.estimator = estimator or EstimatorSpec()
-        self._lp = loop_params(controller.control_dt, sensor, self.estimator, rate_limit=rate_limit)
+        self._lp = loop_params(controller.control_dt, sensor, self.estimator, n, rate_limit=rate_limit)
         self._ls0 = loop_state(n, delay)
         self._ls = self._ls0.copy()
         self._shape = (n,)

@@ -52,8 +52,8 @@ class RunInfo:
     t_final: float = float("nan")
     n_joints: int = 0
     disturbance_hold: str = ""
-    noise_q: float = 0.0
-    noise_dq: float = 0.0
+    noise_q: float | tuple[float, ...] = 0.0  # one value, or one per joint as configured
+    noise_dq: float | tuple[float, ...] = 0.0
     control_dt: float = float("nan")
     torque_limit: tuple[float, ...] | None = None
     seed: int | None = None
@@ -79,8 +79,9 @@ class RunInfo:
         for key in ("joint_names", "warnings"):
             if key in kw:
                 kw[key] = tuple(kw[key])
-        if kw.get("torque_limit") is not None:
-            kw["torque_limit"] = tuple(kw["torque_limit"])
+        for key in ("torque_limit", "noise_q", "noise_dq"):  # lists in JSON
+            if isinstance(kw.get(key), list):
+                kw[key] = tuple(kw[key])
         return cls(**kw)
 
 

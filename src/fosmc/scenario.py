@@ -33,6 +33,17 @@ def steps_per_period(control_dt: float, plant_dt: float) -> int | None:
     return m if m >= 1 and abs(ratio - m) <= 1e-9 * ratio else None
 
 
+def per_joint(name: str, value, n: int) -> np.ndarray:
+    """A setting given as one value or one per joint, as n values (``name`` is its key, for the
+    error when there are neither 1 nor n)."""
+    values = np.atleast_1d(np.asarray(value, dtype=float))
+    if values.size == 1:
+        return np.full(n, values[0])
+    if values.size != n:
+        raise OptionError(name, values.tolist(), f"one value or {n} (one per joint)")
+    return values
+
+
 def torque_box(limit, n: int) -> np.ndarray:
     """``actuator.torque_limit`` (None, one value or one per joint) as n per-joint limits,
     infinite where there is none."""
@@ -41,11 +52,18 @@ def torque_box(limit, n: int) -> np.ndarray:
     values = np.atleast_1d(np.asarray(limit, dtype=float))
     if values.size == 0 or not np.all(values > 0):
         raise OptionError("actuator.torque_limit", values.tolist(), "> 0 per joint (N m)")
-    if values.size == 1:
-        return np.full(n, values[0])
-    if values.size != n:
-        raise OptionError("actuator.torque_limit", values.tolist(), f"one value or {n} (one per joint)")
-    return values
+    return per_joint("actuator.torque_limit", values, n)
+
+
+def _one_or_many(name: str, value, allowed: str) -> float | tuple[float, ...]:
+    """A sensor setting as given: one float (every joint) or a tuple (one per joint), each >= 0
+    and finite; a one-element list is the one value."""
+    many = isinstance(value, (list, tuple, np.ndarray))
+    values = [value] if not many else list(value)
+    if not values or not all(isinstance(v, (int, float, np.floating, np.integer)) and not isinstance(v, bool)
+                             and v >= 0 and math.isfinite(v) for v in values):
+        raise OptionError(name, list(values) if many else value, allowed)
+    return float(values[0]) if len(values) == 1 else tuple(float(v) for v in values)
 
 
 def _whole(v) -> bool:
@@ -88,21 +106,19 @@ class SensorSpec:
     deviations ``noise_q``, ``noise_dq`` drawn from ``noise_seed`` (the logs keep the true state)."""
 
     delay: int = 0
-    q_resolution: float = 0.0
+    q_resolution: float | tuple[float, ...] = 0.0
     velocity: str = "measured"
-    noise_q: float = 0.0
-    noise_dq: float = 0.0
+    noise_q: float | tuple[float, ...] = 0.0
+    noise_dq: float | tuple[float, ...] = 0.0
     noise_seed: int = 0
 
     def __post_init__(self) -> None:
         if not (_whole(self.delay) and self.delay >= 0):
             raise OptionError("sensor.delay", self.delay, "an integer >= 0 (control periods)")
-        if not (isinstance(self.q_resolution, (int, float)) and self.q_resolution >= 0
-                and math.isfinite(self.q_resolution)):
-            raise OptionError("sensor.q_resolution", self.q_resolution, ">= 0 (rad)")
-        for name, v in (("sensor.noise_q", self.noise_q), ("sensor.noise_dq", self.noise_dq)):
-            if not (isinstance(v, (int, float)) and v >= 0 and math.isfinite(v)):
-                raise OptionError(name, v, ">= 0 (a standard deviation)")
+        for key, allowed in (("q_resolution", ">= 0 (rad), one value or one per joint"),
+                             ("noise_q", ">= 0 (a standard deviation), one value or one per joint"),
+                             ("noise_dq", ">= 0 (a standard deviation), one value or one per joint")):
+            object.__setattr__(self, key, _one_or_many(f"sensor.{key}", getattr(self, key), allowed))
         if not (_whole(self.noise_seed) and self.noise_seed >= 0):
             raise OptionError("sim.noise_seed", self.noise_seed, "an integer >= 0")
         if self.velocity in OLD_VELOCITIES:
@@ -110,23 +126,37 @@ class SensorSpec:
                               reason=f"is the older spelling of {OLD_VELOCITIES[self.velocity]}")
         if self.velocity not in VELOCITIES:
             raise OptionError("sensor.velocity", self.velocity, f"one of {list(VELOCITIES)}")
-        if self.noise_dq > 0 and self.velocity == "none":
+        if np.any(np.asarray(self.noise_dq) > 0) and self.velocity == "none":
             raise OptionError("sensor.noise_dq", self.noise_dq, "0 with sensor.velocity = 'none'",
                               reason="is noise on a velocity signal the sensor does not have")
 
+    def check_joints(self, n: int) -> None:
+        """Refuse a per-joint setting that does not have n values (naming its key)."""
+        for key in ("q_resolution", "noise_q", "noise_dq"):
+            per_joint(f"sensor.{key}", getattr(self, key), n)
+
+    def resolution(self, n: int) -> np.ndarray:
+        """The encoder step of each of n joints (0: exact)."""
+        return per_joint("sensor.q_resolution", self.q_resolution, n)
+
+    def noise_std(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """The white noise's standard deviations on q and on dq, per joint."""
+        return per_joint("sensor.noise_q", self.noise_q, n), per_joint("sensor.noise_dq", self.noise_dq, n)
+
     @property
     def noisy(self) -> bool:
-        return self.noise_q > 0 or self.noise_dq > 0
+        return bool(np.any(np.asarray(self.noise_q) > 0) or np.any(np.asarray(self.noise_dq) > 0))
 
     @property
     def exact(self) -> bool:
         """The sensor gives the true (q, dq), perhaps plus white noise."""
-        return self.delay == 0 and self.q_resolution == 0 and self.velocity == "measured"
+        return self.delay == 0 and not np.any(np.asarray(self.q_resolution) > 0) and self.velocity == "measured"
 
-    @property
-    def measurement_variance(self) -> float:
-        """The variance of the measured q: the encoder's step as uniform noise, plus the white noise."""
-        return self.q_resolution ** 2 / 12.0 + self.noise_q ** 2
+    def measurement_variance(self, n: int) -> np.ndarray:
+        """The variance of the measured q of each joint: the encoder's step as uniform noise, plus
+        the white noise."""
+        noise_q = per_joint("sensor.noise_q", self.noise_q, n)
+        return self.resolution(n) ** 2 / 12.0 + noise_q ** 2
 
 
 @dataclass(frozen=True)
@@ -184,6 +214,7 @@ class RunSpec:
         object.__setattr__(self, "control_dt", self.plant_dt if self.control_dt is None else float(self.control_dt))
         object.__setattr__(self, "q0", tuple(float(v) for v in self.q0))
         object.__setattr__(self, "dq0", tuple(float(v) for v in self.dq0))
+        self.sensor.check_joints(len(self.q0))
 
     @property
     def control_every(self) -> int:
@@ -200,7 +231,7 @@ class RunSpec:
         [`fosmc.engines.bundles.LoopParam`][fosmc.engines.bundles.LoopParam])."""
         from .engines.bundles import loop_params  # not at import: reading a config imports no engine
 
-        return loop_params(self.control_dt, self.sensor, self.estimator, rate_limit=self.actuator.rate_limit,
+        return loop_params(self.control_dt, self.sensor, self.estimator, len(self.q0), rate_limit=self.actuator.rate_limit,
                            max_abs_state=self.max_abs_state, max_abs_torque=self.max_abs_torque)
 
     def loop_state(self, n: int) -> np.ndarray:

@@ -388,8 +388,9 @@ def _inputs(sc: Scenario, N: int, n: int, t: np.ndarray) -> LoopInputs:
     sensor = spec.sensor
     if sensor.noisy:
         rng = np.random.default_rng(sensor.noise_seed)
-        noise_q = sensor.noise_q * rng.standard_normal((N + 1, n))
-        noise_dq = sensor.noise_dq * rng.standard_normal((N + 1, n))
+        std_q, std_dq = sensor.noise_std(n)  # per joint (one value: the same for all, the same bits)
+        noise_q = std_q * rng.standard_normal((N + 1, n))
+        noise_dq = std_dq * rng.standard_normal((N + 1, n))
     else:
         noise_q = noise_dq = np.zeros((0, n))
     return LoopInputs(int(ref_kind), rp, ref, td_all, noise_q, noise_dq)

@@ -246,9 +246,14 @@ def plan(spec: StudySpec) -> list[PlannedRun]:
     return list(iter_plan(spec))
 
 
+def _positive(v) -> bool:
+    """A noise setting (one value or one per joint) that adds noise somewhere."""
+    return any(_positive(x) for x in v) if isinstance(v, (list, tuple)) else isinstance(v, (int, float)) and v > 0
+
+
 def _noisy(overrides: dict[str, Any], base_noisy: bool) -> bool:
     given = [overrides[k] for k in NOISE_KEYS if k in overrides]
-    if any(isinstance(v, (int, float)) and v > 0 for v in given):
+    if any(_positive(v) for v in given):
         return True
     # a noisy base stays noisy unless the run sets both noises to 0 (in either spelling)
     zeroed = all(any(overrides.get(f"{table}.{key}") == 0 for table in ("sensor", "sim")) for key in ("noise_q", "noise_dq"))
@@ -262,7 +267,7 @@ def _base_noisy(spec: StudySpec) -> bool:
         cfg = load_config(spec.base)
     except ConfigError as e:
         raise ConfigError(f"study.base = {spec.base!r}: {e}") from None
-    return any(v > 0 for v in cfg.noise())
+    return any(_positive(v) for v in cfg.noise())
 
 
 def spec_hash(spec: StudySpec) -> str:

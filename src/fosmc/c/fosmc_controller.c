@@ -1505,7 +1505,7 @@ static void estimate(long kg, real *X, const real *lp, real *ls)
             real z = X[IO_Q + i], z_dq = X[IO_DQ + i];
             if (kind == EST_DIFFERENCE) difference(first, z, h, lp[LP_ALPHA], x, i);
             else if (kind == EST_KALMAN || kind == EST_ESO)
-                kalman(first, z, z_dq, first ? FR(0) : ls[acc + i], h, lp[LP_R], lp[LP_QA], lp[LP_QW],
+                kalman(first, z, z_dq, first ? FR(0) : ls[acc + i], h, lp[LP_JOINTS + n + i], lp[LP_QA], lp[LP_QW],
                        kind == EST_ESO ? 3 : 2, x, i, ls + LS_COV + 9 * i);
             else if (kind == EST_LEVANT) levant(first, z, z_dq, h, lp[LP_LIPSCHITZ], x, i);
         }

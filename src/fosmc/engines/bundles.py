@@ -29,20 +29,24 @@ class LoopParam(enum.IntEnum):
 
     REAL_SENSOR = 0  # 1 when the measurement is not the exact state (delay, encoder, no velocity signal)
     DELAY = 1  # sensor.delay (control periods)
-    Q_RESOLUTION = 2  # sensor.q_resolution (rad; 0: none)
-    NO_VELOCITY = 3  # 1 for sensor.velocity = "none": the sensor gives q only (dq reads 0)
-    RATE = 4  # actuator.rate_limit times the control period (N m; inf: none)
-    PERIOD = 5  # the control period h (s)
-    MAX_STATE = 6  # a run stops when |q| or |dq| exceeds this ...
-    MAX_TAU = 7  # ... or the law's |tau_cmd| this
-    ESTIMATOR = 8  # the estimator's kind (fosmc.estimator.KINDS index; 0: none)
-    ALPHA = 9  # difference: the velocity low-pass coefficient (1: none)
-    R = 10  # kalman, eso: the measurement variance of q (rad^2)
-    QA = 11  # kalman, eso: accel_noise^2
-    QW = 12  # eso: disturbance_noise^2
-    LIPSCHITZ = 13  # levant
-    PREDICT = 14  # 1: the estimate is carried over the delay with the model
-    USES_MODEL = 15  # 1: the loop records the model's acceleration from the applied torque
+    NO_VELOCITY = 2  # 1 for sensor.velocity = "none": the sensor gives q only (dq reads 0)
+    RATE = 3  # actuator.rate_limit times the control period (N m; inf: none)
+    PERIOD = 4  # the control period h (s)
+    MAX_STATE = 5  # a run stops when |q| or |dq| exceeds this ...
+    MAX_TAU = 6  # ... or the law's |tau_cmd| this
+    ESTIMATOR = 7  # the estimator's kind (fosmc.estimator.KINDS index; 0: none)
+    ALPHA = 8  # difference: the velocity low-pass coefficient (1: none)
+    QA = 9  # kalman, eso: accel_noise^2
+    QW = 10  # eso: disturbance_noise^2
+    LIPSCHITZ = 11  # levant
+    PREDICT = 12  # 1: the estimate is carried over the delay with the model
+    USES_MODEL = 13  # 1: the loop records the model's acceleration from the applied torque
+
+
+# after the LoopParam slots, two per-joint blocks of n: joint i's encoder step (sensor.q_resolution,
+# rad; 0: none) at LP_JOINTS + i, and the variance of its measured q (kalman, eso: rad^2) at
+# LP_JOINTS + n + i
+LP_JOINTS = len(LoopParam)
 
 
 class Ids(enum.IntEnum):
@@ -73,20 +77,21 @@ LS_AT = LOOP_STATE.at
 LINE_ENTRY = 3  # an entry of the delay line is 3 n numbers: q, dq, the acceleration
 
 
-def loop_params(control_dt: float, sensor, estimator, *, rate_limit: float | None = None,
+def loop_params(control_dt: float, sensor, estimator, n: int, *, rate_limit: float | None = None,
                 max_abs_state: float = math.inf, max_abs_torque: float = math.inf) -> np.ndarray:
-    """The vector ``lp`` (layout [`LoopParam`][fosmc.engines.bundles.LoopParam]) of a sensor
-    ([`fosmc.scenario.SensorSpec`][fosmc.scenario.SensorSpec]),
-    an estimator ([`fosmc.estimator.EstimatorSpec`][fosmc.estimator.EstimatorSpec]) and these settings."""
+    """The vector ``lp`` (layout [`LoopParam`][fosmc.engines.bundles.LoopParam], then the
+    per-joint blocks at ``LP_JOINTS``) of a sensor ([`fosmc.scenario.SensorSpec`][fosmc.scenario.SensorSpec]),
+    an estimator ([`fosmc.estimator.EstimatorSpec`][fosmc.estimator.EstimatorSpec]), n joints
+    and these settings."""
     h, est = control_dt, estimator
-    lp = np.empty(len(LoopParam))
+    lp = np.empty(LP_JOINTS + 2 * n)
     lp[LoopParam.REAL_SENSOR] = float(not sensor.exact)
     lp[LoopParam.DELAY] = sensor.delay
-    lp[LoopParam.Q_RESOLUTION] = sensor.q_resolution
+    lp[LP_JOINTS : LP_JOINTS + n] = sensor.resolution(n)
+    lp[LP_JOINTS + n : LP_JOINTS + 2 * n] = sensor.measurement_variance(n)
     lp[LoopParam.NO_VELOCITY] = float(sensor.velocity == "none")
     lp[LoopParam.ESTIMATOR] = est.code
     lp[LoopParam.ALPHA] = est.alpha(h)
-    lp[LoopParam.R] = sensor.measurement_variance
     lp[LoopParam.QA] = (est.accel_noise or 0.0) ** 2
     lp[LoopParam.QW] = (est.disturbance_noise or 0.0) ** 2
     lp[LoopParam.LIPSCHITZ] = est.lipschitz or 0.0

@@ -21,7 +21,7 @@ from ..controllers.layout import IO_AT
 from ..estimator import (DIFFERENCE, ESO, INITIAL_DQ_VARIANCE, INITIAL_Q_VARIANCE_FLOOR, INITIAL_W_VARIANCE, KALMAN,
                          LEVANT, LEVANT_LAMBDA)
 from ..plants.kernels import cholesky_solve
-from .bundles import LINE_ENTRY, LS_AT, LoopParam
+from .bundles import LINE_ENTRY, LP_JOINTS, LS_AT, LoopParam
 
 
 @kernel(inline=True)
@@ -128,7 +128,7 @@ def estimate(kg, n, X, lp, ls):
                 _difference(first, z, h, lp[LoopParam.ALPHA], x, i, n)
             elif kind == KALMAN or kind == ESO:
                 a = 0.0 if first else ls[acc + i]
-                _kalman(first, z, z_dq, a, h, lp[LoopParam.R], lp[LoopParam.QA], lp[LoopParam.QW],
+                _kalman(first, z, z_dq, a, h, lp[LP_JOINTS + n + i], lp[LoopParam.QA], lp[LoopParam.QW],
                         3 if kind == ESO else 2, x, i, n, view1(ls, cov + 9 * i, 9))
             elif kind == LEVANT:
                 _levant(first, z, z_dq, h, lp[LoopParam.LIPSCHITZ], x, i, n)

@@ -43,7 +43,7 @@ from ..models.base import TWO_LINK
 from ..models.two_link import two_link_rk4
 from ..plants.kernels import mass_bias, model_rk4
 from ..references import PRECOMPUTED, reference_eval
-from .bundles import LINE_ENTRY, LS_AT, Ids, LoopParam, PYTHON_NOMINAL
+from .bundles import LINE_ENTRY, LP_JOINTS, LS_AT, Ids, LoopParam, PYTHON_NOMINAL
 from .estimate import estimate, record_acceleration
 
 SIGNAL_NAMES = ("tau", "s", "q", "dq")
@@ -96,12 +96,13 @@ def sense_real(kg, k, q, dq, noise_q, noise_dq, X, lp, ls):
     the measurement of sample kg - delay (the first one before that exists)."""
     n = q.shape[1]
     d = int(lp[LoopParam.DELAY])
-    res, no_velocity = lp[LoopParam.Q_RESOLUTION], lp[LoopParam.NO_VELOCITY] != 0.0
+    no_velocity = lp[LoopParam.NO_VELOCITY] != 0.0
     line = at(LS_AT.line, n)
     put = line + (kg % (d + 1)) * LINE_ENTRY * n
     noisy = noise_q.shape[0] > 0
     for i in range(n):
         x = q[k, i] + noise_q[k, i] if noisy else q[k, i]
+        res = lp[LP_JOINTS + i]  # joint i's encoder step
         if res > 0.0:
             x = res * math.floor(x / res + 0.5)
         if no_velocity:
