@@ -55,9 +55,16 @@ def torque_box(limit, n: int) -> np.ndarray:
     return per_joint("actuator.torque_limit", values, n)
 
 
+def _some_positive(value: float | tuple[float, ...]) -> bool:
+    """One value, or one per joint, of which some is > 0 (plain Python: every run asks)."""
+    return any(v > 0 for v in value) if isinstance(value, tuple) else value > 0
+
+
 def _one_or_many(name: str, value, allowed: str) -> float | tuple[float, ...]:
     """A sensor setting as given: one float (every joint) or a tuple (one per joint), each >= 0
     and finite; a one-element list is the one value."""
+    if type(value) is float and value >= 0 and math.isfinite(value):  # the usual case, checked first
+        return value
     many = isinstance(value, (list, tuple, np.ndarray))
     values = [value] if not many else list(value)
     if not values or not all(isinstance(v, (int, float, np.floating, np.integer)) and not isinstance(v, bool)
@@ -126,17 +133,21 @@ class SensorSpec:
                               reason=f"is the older spelling of {OLD_VELOCITIES[self.velocity]}")
         if self.velocity not in VELOCITIES:
             raise OptionError("sensor.velocity", self.velocity, f"one of {list(VELOCITIES)}")
-        if np.any(np.asarray(self.noise_dq) > 0) and self.velocity == "none":
+        if _some_positive(self.noise_dq) and self.velocity == "none":
             raise OptionError("sensor.noise_dq", self.noise_dq, "0 with sensor.velocity = 'none'",
                               reason="is noise on a velocity signal the sensor does not have")
 
     def check_joints(self, n: int) -> None:
         """Refuse a per-joint setting that does not have n values (naming its key)."""
         for key in ("q_resolution", "noise_q", "noise_dq"):
-            per_joint(f"sensor.{key}", getattr(self, key), n)
+            value = getattr(self, key)
+            if isinstance(value, tuple) and len(value) != n:
+                raise OptionError(f"sensor.{key}", list(value), f"one value or {n} (one per joint)")
 
     def resolution(self, n: int) -> np.ndarray:
         """The encoder step of each of n joints (0: exact)."""
+        if isinstance(self.q_resolution, float):  # one value: no per-joint checks (every run builds this)
+            return np.full(n, self.q_resolution)
         return per_joint("sensor.q_resolution", self.q_resolution, n)
 
     def noise_std(self, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -145,16 +156,18 @@ class SensorSpec:
 
     @property
     def noisy(self) -> bool:
-        return bool(np.any(np.asarray(self.noise_q) > 0) or np.any(np.asarray(self.noise_dq) > 0))
+        return _some_positive(self.noise_q) or _some_positive(self.noise_dq)
 
     @property
     def exact(self) -> bool:
         """The sensor gives the true (q, dq), perhaps plus white noise."""
-        return self.delay == 0 and not np.any(np.asarray(self.q_resolution) > 0) and self.velocity == "measured"
+        return self.delay == 0 and not _some_positive(self.q_resolution) and self.velocity == "measured"
 
     def measurement_variance(self, n: int) -> np.ndarray:
         """The variance of the measured q of each joint: the encoder's step as uniform noise, plus
         the white noise."""
+        if isinstance(self.q_resolution, float) and isinstance(self.noise_q, float):
+            return np.full(n, self.q_resolution ** 2 / 12.0 + self.noise_q ** 2)
         noise_q = per_joint("sensor.noise_q", self.noise_q, n)
         return self.resolution(n) ** 2 / 12.0 + noise_q ** 2
 
