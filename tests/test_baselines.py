@@ -18,6 +18,8 @@ from fosmc.result import SIGNALS
 IMPLICIT_STA = {"controller.kind": "sta", "controller.discretization": "implicit", "actuator.torque_limit": 40.0}
 CASES = {
     "ctc": {"controller.kind": "ctc"},
+    # PID under a box small enough to clip: the integral is frozen on the clipped joint
+    "ctc-pid": {"controller.kind": "ctc", "controller.ctc_ki": 2e4, "actuator.torque_limit": 40.0},
     "smc": {"controller.kind": "smc"},
     "smc-sign": {"controller.kind": "smc", "controller.smc_phi": 0.0},
     "sta": {"controller.kind": "sta"},
@@ -29,7 +31,7 @@ CASES = {
     "asta": {"controller.kind": "asta"},
     "asta-implicit": {"controller.kind": "asta", "controller.discretization": "implicit", "actuator.torque_limit": 40.0},
 }
-BOXED = ("sta-implicit", "asmc", "asta-implicit")  # where the law's own clipping must have acted
+BOXED = ("sta-implicit", "asmc", "asta-implicit", "ctc-pid")  # where the law's own clipping must have acted
 
 
 def _sig(x, a):
@@ -56,6 +58,7 @@ class NumpyLaw:
         self.v = np.zeros(ctrl.n)
         self.limit = np.asarray(ctrl.torque_limit, dtype=float)
         self.k = ctrl.initial_gain().copy()  # the adaptive laws' gain (asmc k, asta alpha)
+        self.integral = np.zeros(ctrl.n)  # ctc's running sum of h e
 
     def _box_and_adapt(self, tau_u, s, threshold, rate, zeta=None, beta=None):
         """The adaptive laws' tail: clip; where not clipped, v -= h beta zeta and the gain
@@ -75,6 +78,12 @@ class NumpyLaw:
         M0, b0 = np.zeros((n, n)), np.zeros(n)
         c.nominal.mass_and_bias(q, dq, M0, b0)
         e, de = q - qd, dq - dqd
+        if c.kind == "ctc" and g.ki > 0:  # PID: I_k = I_(k-1) + h e_k, kept where the box clipped
+            integral = self.integral + h * e
+            tau_u = M0 @ (ddqd - g.kd * de - g.kp * e - g.ki * integral) + b0
+            tau = np.clip(tau_u, -self.limit, self.limit)
+            self.integral = np.where(tau == tau_u, integral, self.integral)
+            return tau
         if c.kind == "ctc":
             a = ddqd - g.kd * de - g.kp * e
         elif c.kind == "smc":
@@ -238,3 +247,15 @@ def test_the_laws_drive_a_urdf_arm_in_mujoco(case):
     k_every = max(1, round(sc.controller.control_dt / cfg.sim.dt))
     tau = np.array([law.step(r.q[k], r.dq[k], r.qd[k], r.dqd[k], ddqd[k]) for k in range(0, r.t.size, k_every)])
     np.testing.assert_allclose(r.tau_cmd[::k_every], tau, rtol=1e-10, atol=1e-10 * np.abs(tau).max())
+
+
+def test_computed_torque_pid_removes_a_constant_disturbance_pd_leaves():
+    """ki > 0 drives the steady error of a constant load to 0; PD keeps about M0^-1 d / kp."""
+    over = {"controller.kind": "ctc", "sim.t_final": 4.0, "disturbance.kind": "constant", "disturbance.value": [20.0, 10.0],
+            "reference.kind": "constant", "reference.value": [1.0, 1.5]}
+    pd, pid = run(load_config("paper", over)), run(load_config("paper", over | {"controller.ctc_ki": 2e4}))
+    late = pd.t >= 3.0
+    assert np.abs(pd.e1[late]).min() > 1e-4  # PD: a steady offset (M0^-1 d / kp, about 2e-4 rad here)
+    assert np.abs(pid.e1[late]).max() < 1e-6  # PID: gone
+    zero = run(load_config("paper", over | {"controller.ctc_ki": 0.0}))
+    np.testing.assert_array_equal(zero.tau, pd.tau)  # ki = 0 is PD, bit for bit

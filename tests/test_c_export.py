@@ -113,6 +113,7 @@ FEATURES = {  # what a config can switch on, each replayed over a short run
     "clip-kick-no-governor": ("hardware", {"controller.box_projection": "clip", "controller.startup": "kick",
                                            "controller.governor_acceleration": 0.0, "controller.adapt_leakage": 0.5}),
     "delay-2-measured-dq": ("hardware", {"sensor.delay": 2, "sensor.velocity": "measured", "estimator": {}}),
+    "ctc-pid-boxed": ("paper", {"controller.kind": "ctc", "controller.ctc_ki": 2e4, "actuator.torque_limit": 40.0}),
     "per-joint-encoders": ("hardware", {"sensor.q_resolution": [2 * 3.141592653589793 / 2**16,
                                                                2 * 3.141592653589793 / 2**12]}),
 }

@@ -915,14 +915,26 @@ static void classic_adapt(real *gain, const real *rate, real floor, const real *
 static void ctc_step(const real *P, const long *L, real *S, real *X)
 {
     classic_blocks b = classic_unpack(P, L, S);
-    real kp = b.gains[CTC_KP], kd = b.gains[CTC_KD], *a = ROW(b.work, 0);
+    real kp = b.gains[CTC_KP], kd = b.gains[CTC_KD], ki = b.gains[CTC_KI], *a = ROW(b.work, 0);
+    real *before = ROW(b.work, 1);
     int i;
     for (i = 0; i < FOSMC_N; i++) {
         real e = X[IO_Q + i] - X[IO_QD + i], de = X[IO_DQ + i] - X[IO_DQD + i];
-        a[i] = X[IO_DDQD + i] - kd * de - kp * e;
+        if (ki > FR(0)) {  /* PID: the running rectangle sum of e, current sample included */
+            before[i] = b.v[i];
+            b.v[i] += b.h * e;
+            a[i] = X[IO_DDQD + i] - kd * de - kp * e - ki * b.v[i];
+        } else {
+            a[i] = X[IO_DDQD + i] - kd * de - kp * e;
+        }
         X[IO_S + i] = de + (kp / kd) * e;
     }
     inverse_dynamics(X, a);
+    if (ki > FR(0)) {  /* its own box; the integral of a clipped joint is not advanced */
+        clip_to_box(X + IO_TAU, b.limits, b.saturated);
+        for (i = 0; i < FOSMC_N; i++)
+            if (b.saturated[i] != FR(0)) b.v[i] = before[i];
+    }
     b.counter[0] += FR(1);
 }
 
