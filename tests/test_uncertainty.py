@@ -118,3 +118,87 @@ def test_viscous_friction_dissipates_exactly_the_friction_work():
     assert np.all(np.diff(energy) < 0)
     work = np.concatenate([[0.0], np.cumsum(0.5 * h * (power[1:] + power[:-1]))])
     np.testing.assert_allclose(energy[0] - energy, work, atol=1e-6 * energy[0])
+
+
+VISCOUS, COULOMB, SMOOTHING = np.array([0.5, 0.1]), np.array([0.3, 0.2]), np.array([0.05, 0.2])
+
+
+def _smooth_friction(v, viscous=VISCOUS, coulomb=COULOMB, eps=SMOOTHING):
+    """viscous dq + fc tanh(dq / eps), written out."""
+    return viscous * v + coulomb * np.tanh(v / eps)
+
+
+def _velocities(rng, n, count=30):
+    """Velocities around the smoothing scale (where tanh and sign differ) and far from it, and 0."""
+    return [np.zeros(n)] + [rng.normal(size=n) * s for s in (0.02, 0.1, 1.0) for _ in range(count // 3)]
+
+
+def test_smooth_coulomb_friction_of_the_two_link_arm_against_numpy():
+    arm = TwoLinkArm(viscous=tuple(VISCOUS), coulomb=tuple(COULOMB), coulomb_smoothing=tuple(SMOOTHING))
+    rng = np.random.default_rng(4)
+    for v in _velocities(rng, 2):
+        q = rng.normal(size=2)
+        np.testing.assert_allclose(arm.bias(q, v), TwoLinkArm().bias(q, v) + _smooth_friction(v), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(arm.friction.torque(v), _smooth_friction(v), rtol=0, atol=1e-15)
+        tau, td = rng.normal(size=2), rng.normal(size=(3, 2))
+        out_c, out_p = (np.empty(2), np.empty(2)), (np.empty(2), np.empty(2))
+        CompiledPlant(arm).step(q, v, tau, td, 1e-3, *out_c)  # the scalar RK4 path
+        RK4Plant(arm).step(q, v, tau, td, 1e-3, *out_p)  # RK4 over the model's mass_and_bias
+        np.testing.assert_allclose(out_c[0], out_p[0], atol=1e-14)
+        np.testing.assert_allclose(out_c[1], out_p[1], atol=1e-12)
+    # through the config's keys: one eps for both joints; eps = 0 keeps the sign model exactly
+    u = Uncertainty(viscous=tuple(VISCOUS), coulomb=tuple(COULOMB), coulomb_smoothing=(0.1,))
+    assert TwoLinkArm().perturbed(u).friction.smoothing == (0.1, 0.1)
+    sign = TwoLinkArm().perturbed(Uncertainty(viscous=tuple(VISCOUS), coulomb=tuple(COULOMB)))
+    assert sign.friction.smoothing == () and sign.packed[13:].tolist() == [0.0, 0.0]
+    v = np.array([0.01, -0.01])
+    np.testing.assert_array_equal(sign.friction.torque(v), VISCOUS * v + COULOMB * np.sign(v))
+
+
+def test_smooth_coulomb_friction_of_a_urdf_tree_and_the_pinocchio_engine_against_numpy():
+    from extras import require
+
+    pin = require("pinocchio")
+    from pathlib import Path
+
+    from fosmc.models.pinocchio_model import PinocchioModel
+
+    urdf = Path(__file__).resolve().parents[1] / "examples" / "arm6" / "arm6.urdf"
+    u = Uncertainty(viscous=(0.3,), coulomb=(0.1,), coulomb_smoothing=(0.05,))
+    rng = np.random.default_rng(5)
+    for dynamics in ("compiled", "engine"):
+        model = PinocchioModel.from_urdf(urdf, dynamics=dynamics).perturbed(u)
+        m, d = model.pin_model, model.pin_model.createData()
+        for v in _velocities(rng, 6, 12):
+            q = rng.normal(size=6)
+            exact = pin.nonLinearEffects(m, d, model.configuration(q), v) + _smooth_friction(
+                v, np.full(6, 0.3), np.full(6, 0.1), np.full(6, 0.05))
+            np.testing.assert_allclose(model.bias(q, v), exact, rtol=0, atol=1e-12 * (1 + np.abs(exact).max()))
+
+
+def test_a_mujoco_plant_refuses_the_smooth_coulomb_model_by_name():
+    from extras import require
+
+    require("mujoco")
+    from pathlib import Path
+
+    from fosmc.build import build_scenario
+    from fosmc.config import load_config
+
+    cfg = load_config(str(Path(__file__).resolve().parents[1] / "examples" / "arm6" / "config.toml"),
+                      {"uncertainty.coulomb": 0.1, "uncertainty.coulomb_smoothing": 0.05})
+    with pytest.raises(ConfigError, match=r"uncertainty.coulomb_smoothing > 0 on a MuJoCo plant"):
+        build_scenario(cfg)
+
+
+def test_smooth_coulomb_runs_are_the_same_in_both_engines():
+    from fosmc.build import run
+    from fosmc.config import load_config
+
+    cfg = load_config("paper", {"uncertainty.coulomb": [2.0, 1.0], "uncertainty.coulomb_smoothing": [0.05, 0.1],
+                                "sim.t_final": 0.3})
+    a, b = run(cfg, engine="compiled"), run(cfg, engine="python")
+    for name in ("q", "dq", "tau"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    sign = run(load_config("paper", {"uncertainty.coulomb": [2.0, 1.0], "sim.t_final": 0.3}))
+    assert not np.array_equal(a.q, sign.q)  # the model is in the plant

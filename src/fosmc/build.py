@@ -29,6 +29,7 @@ def uncertainty(cfg: Config) -> Uncertainty:
     return Uncertainty(
         cfg.seed if u.seed is None else u.seed, u.mass, u.inertia, u.com, vec(u.mass_scale), vec(u.inertia_scale),
         u.payload_mass, tuple(u.payload_com), tuple(u.payload_inertia), vec(u.viscous), vec(u.coulomb),
+        vec(u.coulomb_smoothing),
     )
 
 

@@ -372,6 +372,9 @@ class UncertaintyConfig(_Strict):
     payload_inertia: tuple[NonNeg, NonNeg, NonNeg] = (0.0, 0.0, 0.0)
     viscous: NonNeg | list[NonNeg] = Field(0.0, description="plant-only viscous friction, one or per joint")
     coulomb: NonNeg | list[NonNeg] = Field(0.0, description="plant-only Coulomb friction, one or per joint")
+    coulomb_smoothing: NonNeg | list[NonNeg] = Field(0.0, description="velocity scale eps (rad/s) of the smooth "
+                                                     "Coulomb model coulomb tanh(dq / eps), one or per joint; 0: "
+                                                     "coulomb sign(dq)")
 
 
 class InitialConfig(_Strict):

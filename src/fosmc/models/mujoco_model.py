@@ -194,6 +194,10 @@ class MujocoModel:
         m.dof_simplenum[:] = 0
         mj.mj_setConst(m, mj.MjData(m))  # refresh derived constants (invweight0, subtree masses)
         f = friction or Friction.none(self.n)
+        if any(f.smoothing):
+            raise ConfigError("uncertainty.coulomb_smoothing > 0 on a MuJoCo plant: MuJoCo's Coulomb friction is its "
+                              "friction-loss constraint (dof_frictionloss), which has no fc tanh(dq / eps) form; use a "
+                              "URDF plant (plant.kind = 'pinocchio') or coulomb_smoothing = 0")
         m.dof_damping[:] += np.asarray(f.viscous)
         m.dof_frictionloss[:] += np.asarray(f.coulomb)
         return MujocoModel(m, source=self.source, friction=f, dynamics=self.dynamics, locked=self.locked)

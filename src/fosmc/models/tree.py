@@ -26,8 +26,9 @@ from .uncertainty import Friction
 
 # packed layout: [n, gx, gy, gz], then STRIDE values per joint
 HEAD = 4
-PARENT, KIND, ROT, POS, AXIS, MASS, FIRST, INERTIA, VISCOUS, COULOMB, ARMATURE = 0, 1, 2, 11, 14, 17, 18, 21, 30, 31, 32
-STRIDE = 33
+PARENT, KIND, ROT, POS, AXIS, MASS, FIRST, INERTIA, VISCOUS, COULOMB, ARMATURE, SMOOTHING = (
+    0, 1, 2, 11, 14, 17, 18, 21, 30, 31, 32, 33)
+STRIDE = 34
 REVOLUTE, PRISMATIC = 0.0, 1.0
 MAX_JOINTS = 64  # the kernel's working memory is sized for this many joints
 
@@ -76,6 +77,7 @@ def pack(joints: list[TreeJoint], gravity, friction: Friction | None = None) -> 
         p[o + INERTIA : o + INERTIA + 9] = (np.asarray(j.inertia, float) - j.mass * cx @ cx).ravel()  # about the origin
         p[o + VISCOUS] = friction.viscous[k]
         p[o + COULOMB] = friction.coulomb[k]
+        p[o + SMOOTHING] = friction.smoothing_of(n)[k]  # eps of coulomb tanh(dq / eps); 0: sign
         p[o + ARMATURE] = j.armature
     return p
 

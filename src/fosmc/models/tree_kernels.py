@@ -17,7 +17,7 @@ import math
 
 from .._jit import kernel, stack_vector
 from .tree import (ARMATURE, AXIS, COULOMB, FIRST, HEAD, INERTIA, KIND, MASS, MAX_JOINTS, PARENT, POS, PRISMATIC, ROT,
-                   STRIDE, VISCOUS)
+                   SMOOTHING, STRIDE, VISCOUS)
 
 # per-body working data in the stack buffer
 _E, _R, _OM, _V, _AL, _AC, _N, _F, _CM, _CH, _CI = 0, 9, 12, 15, 18, 21, 24, 27, 30, 31, 34
@@ -166,7 +166,11 @@ def tree_mass_bias(p, q, dq, M, b):
         nx, ny, nz = _get3(w, wo + _N)
         fx, fy, fz = _get3(w, wo + _F)
         u = dq[k]
-        sgn = 1.0 if u > 0.0 else (-1.0 if u < 0.0 else 0.0)
+        eps = p[o + SMOOTHING]
+        if eps > 0.0:
+            sgn = math.tanh(u / eps)  # the smooth Coulomb model
+        else:
+            sgn = 1.0 if u > 0.0 else (-1.0 if u < 0.0 else 0.0)
         along = ax * fx + ay * fy + az * fz if p[o + KIND] == PRISMATIC else ax * nx + ay * ny + az * nz
         b[k] = along + p[o + VISCOUS] * u + p[o + COULOMB] * sgn
         if par < 0:

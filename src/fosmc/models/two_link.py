@@ -8,14 +8,17 @@
 The paper prints M11 with ``m1 (r1^2 + l1^2)`` in place of ``m2 (l1^2 + r2^2)``; that typo is
 available as ``m11="printed"`` for sensitivity runs (kinetic energy of link 2 needs m2).
 
-A plant model may carry joint friction (``viscous``, ``coulomb``): it is added to the bias,
-b = C dq + G + viscous dq + coulomb sign(dq). Nominal models have none.
+A plant model may carry joint friction (``viscous``, ``coulomb``, ``coulomb_smoothing``): it is
+added to the bias, b = C dq + G + viscous dq + coulomb sign(dq), or coulomb tanh(dq / eps) on a
+joint whose smoothing eps is > 0. Nominal models have none.
 
 As rigid links (``links()``), link i has its frame at joint i, x along the link, z along the
 joint axis, gravity along -y: the frame of ``examples/paper-arm``'s URDF and MJCF.
 """
 
 from __future__ import annotations
+
+import math
 
 from dataclasses import dataclass, field
 
@@ -37,6 +40,14 @@ def two_link_terms(q0, q1):
 
 
 @kernel(inline=True)
+def _coulomb(fc, v, eps):
+    """fc sign(v), or the smooth model fc tanh(v / eps) for eps > 0."""
+    if eps > 0.0:
+        return fc * math.tanh(v / eps)
+    return fc * np.sign(v)
+
+
+@kernel(inline=True)
 def two_link_mass_bias_terms(p, c2, s2, c1, c12, dq, M, b):
     """M (2x2) and b = C dq + G from the configuration terms (two_link_terms) and dq."""
     m1, m2, l1, r1, r2, J1, J2, g, printed = p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8]
@@ -51,8 +62,8 @@ def two_link_mass_bias_terms(p, c2, s2, c1, c12, dq, M, b):
     h = m2 * l1 * r2 * s2
     b[0] = -h * (2.0 * dq[0] * dq[1] + dq[1] * dq[1]) + (m1 * r1 + m2 * l1) * g * c1 + m2 * r2 * g * c12
     b[1] = h * dq[0] * dq[0] + m2 * r2 * g * c12
-    b[0] += p[9] * dq[0] + p[11] * np.sign(dq[0])
-    b[1] += p[10] * dq[1] + p[12] * np.sign(dq[1])
+    b[0] += p[9] * dq[0] + _coulomb(p[11], dq[0], p[13])
+    b[1] += p[10] * dq[1] + _coulomb(p[12], dq[1], p[14])
 
 
 @kernel(inline=True)
@@ -76,8 +87,8 @@ def _accel_terms(p, c2, s2, c1, c12, v0, v1, u0, u1):
     h = m2 * l1 * r2 * s2
     g12 = m2 * r2 * g * c12
     r0 = u0 - (-h * (2.0 * v0 * v1 + v1 * v1) + (m1 * r1 + m2 * l1) * g * c1 + g12
-               + p[9] * v0 + p[11] * np.sign(v0))
-    r1_ = u1 - (h * v0 * v0 + g12 + p[10] * v1 + p[12] * np.sign(v1))
+               + p[9] * v0 + _coulomb(p[11], v0, p[13]))
+    r1_ = u1 - (h * v0 * v0 + g12 + p[10] * v1 + _coulomb(p[12], v1, p[14]))
     det = M00 * M11 - M01 * M01
     return (M11 * r0 - M01 * r1_) / det, (M00 * r1_ - M01 * r0) / det
 
@@ -132,6 +143,7 @@ class TwoLinkArm:
     m11: str = "corrected"
     viscous: tuple[float, float] = (0.0, 0.0)
     coulomb: tuple[float, float] = (0.0, 0.0)
+    coulomb_smoothing: tuple[float, float] = (0.0, 0.0)
     n: int = field(default=2, init=False)
     joint_names: tuple[str, ...] = field(default=("joint1", "joint2"), init=False)
 
@@ -146,13 +158,13 @@ class TwoLinkArm:
                 raise ConfigError(f"{name} = {v!r} is out of range: must be >= 0")
         if self.m11 not in M11_VARIANTS:
             raise ConfigError(f"m11 = {self.m11!r} is not one of {M11_VARIANTS}")
-        for name in ("viscous", "coulomb"):
+        for name in ("viscous", "coulomb", "coulomb_smoothing"):
             v = getattr(self, name)
             if len(v) != 2 or not all(x >= 0 for x in v):
                 raise ConfigError(f"{name} = {v!r} is out of range: must be 2 values >= 0")
         packed = np.array(
             [*self.masses, self.l1, self.r1, self.r2, self.J1, self.J2, self.g, float(self.m11 == "printed"),
-             *self.viscous, *self.coulomb]
+             *self.viscous, *self.coulomb, *self.coulomb_smoothing]
         )
         packed.setflags(write=False)
         object.__setattr__(self, "_packed", packed)
@@ -168,7 +180,8 @@ class TwoLinkArm:
 
     @property
     def friction(self) -> Friction:
-        return Friction(tuple(self.viscous), tuple(self.coulomb))
+        smoothing = tuple(self.coulomb_smoothing)
+        return Friction(tuple(self.viscous), tuple(self.coulomb), smoothing if any(smoothing) else ())
 
     def links(self) -> list[Inertial]:
         """The two links as rigid bodies (the planar model only uses mass, com x and I_zz)."""
@@ -187,7 +200,7 @@ class TwoLinkArm:
         f = friction or self.friction
         return TwoLinkArm((links[0].mass, links[1].mass), self.l1, float(links[0].com[0]), float(links[1].com[0]),
                           float(links[0].inertia[2, 2]), float(links[1].inertia[2, 2]), self.g, self.m11,
-                          f.viscous, f.coulomb)
+                          f.viscous, f.coulomb, f.smoothing_of(2))
 
     def perturbed(self, u: Uncertainty) -> "TwoLinkArm":
         """The true arm for ``u``. The planar model keeps only the along-link (x) part of each

@@ -61,10 +61,13 @@ class Inertial:
 
 @dataclass(frozen=True)
 class Friction:
-    """Per-joint viscous (N m s/rad) and Coulomb (N m) friction of the plant."""
+    """Per-joint viscous (N m s/rad) and Coulomb (N m) friction of the plant; the Coulomb term is
+    fc sign(dq), or fc tanh(dq / eps) on a joint whose ``smoothing`` eps (rad/s) is > 0 (empty:
+    0 on every joint)."""
 
     viscous: tuple[float, ...]
     coulomb: tuple[float, ...]
+    smoothing: tuple[float, ...] = ()
 
     @staticmethod
     def none(n: int) -> "Friction":
@@ -74,9 +77,17 @@ class Friction:
     def active(self) -> bool:
         return any(self.viscous) or any(self.coulomb)
 
+    def smoothing_of(self, n: int) -> tuple[float, ...]:
+        """eps per joint (0: the sign model)."""
+        return self.smoothing or (0.0,) * n
+
     def torque(self, dq: np.ndarray) -> np.ndarray:
         """The friction torque opposing the joint velocities (sign(0) = 0)."""
-        return np.asarray(self.viscous) * dq + np.asarray(self.coulomb) * np.sign(dq)
+        if not any(self.smoothing):
+            return np.asarray(self.viscous) * dq + np.asarray(self.coulomb) * np.sign(dq)
+        eps = np.asarray(self.smoothing)
+        coulomb = np.where(eps > 0, np.tanh(dq / np.where(eps > 0, eps, 1.0)), np.sign(dq))
+        return np.asarray(self.viscous) * dq + np.asarray(self.coulomb) * coulomb
 
 
 @dataclass(frozen=True)
@@ -113,6 +124,7 @@ class Uncertainty:
     payload_inertia: tuple[float, float, float] = (0.0, 0.0, 0.0)
     viscous: tuple[float, ...] = (0.0,)
     coulomb: tuple[float, ...] = (0.0,)
+    coulomb_smoothing: tuple[float, ...] = (0.0,)
 
     def __post_init__(self) -> None:
         for name in ("mass", "inertia"):
@@ -134,6 +146,8 @@ class Uncertainty:
             object.__setattr__(self, name, v)
         object.__setattr__(self, "viscous", _floats("uncertainty.viscous", self.viscous, nonneg=True))
         object.__setattr__(self, "coulomb", _floats("uncertainty.coulomb", self.coulomb, nonneg=True))
+        object.__setattr__(self, "coulomb_smoothing",
+                           _floats("uncertainty.coulomb_smoothing", self.coulomb_smoothing, nonneg=True))
 
     def _per_link(self, name: str, n: int) -> np.ndarray:
         v = getattr(self, name)
@@ -162,7 +176,9 @@ class Uncertainty:
                 raise ConfigError(f"uncertainty.{name} must hold 1 or {n} values (one per joint), got {len(v)}")
             return v
 
-        return Friction(per_joint("viscous", self.viscous), per_joint("coulomb", self.coulomb))
+        smoothing = per_joint("coulomb_smoothing", self.coulomb_smoothing)
+        return Friction(per_joint("viscous", self.viscous), per_joint("coulomb", self.coulomb),
+                        smoothing if any(smoothing) else ())
 
     def true_links(self, links: list[Inertial]) -> list[Inertial]:
         """The nominal links perturbed, then the payload fused with the last link."""
