@@ -10,13 +10,13 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .config import Config, plain
+from .config import NOMINAL_FRICTION_KEYS, SHARED_CONTROLLER_KEYS, Config, plain
 from .controllers import registry
 from .controllers.keys import ControllerKeys
 from .disturbances import make_disturbance
 from .errors import ConfigError, ConfigWarning
 from .models import TwoLinkArm
-from .models.uncertainty import Uncertainty
+from .models.uncertainty import Friction, Uncertainty
 from .plants import make_plant
 from .references import make_reference
 from .result import Result
@@ -59,18 +59,48 @@ def build_models(cfg: Config) -> tuple[Any, Any, Any]:
     if p.kind == "two_link":
         base = TwoLinkArm(tuple(p.masses), p.l1, p.r1, p.r2, p.J1, p.J2, p.g, p.m11)
         true_model = base.perturbed(u)
-        return true_model, make_plant(true_model), base.with_masses(tuple(cfg.controller.nominal_masses))
+        return true_model, make_plant(true_model), _with_nominal_friction(
+            cfg, base.with_masses(tuple(cfg.controller.nominal_masses)))
     load = functools.partial(load_model, gravity=p.gravity, contacts=p.contacts, dynamics=p.dynamics,
                              locked=p.locked_joints)
     true_model = load(p.model, p.kind).perturbed(u)
     nominal = load(p.nominal_model) if p.nominal_model else load(p.model, p.kind)
     if nominal.n != true_model.n:
         raise ConfigError(f"plant.nominal_model has {nominal.n} joints, plant.model has {true_model.n}")
+    nominal = _with_nominal_friction(cfg, nominal)
     if p.kind == "mujoco":
         from .plants.mujoco_plant import MujocoPlant
 
         return true_model, MujocoPlant(true_model, cfg.sim.dt), nominal
     return true_model, make_plant(true_model), nominal  # compiled RK4 unless plant.dynamics = "engine"
+
+
+def nominal_friction(cfg: Config, n: int) -> Friction | None:
+    """The friction of the controller's model (``controller.nominal_viscous``, ``nominal_coulomb``,
+    ``nominal_coulomb_smoothing``, each one value or one per joint), or None when all are 0."""
+    c = cfg.controller
+    values = [tuple(float(v) for v in np.atleast_1d(getattr(c, key))) for key in NOMINAL_FRICTION_KEYS]
+    if not any(any(v) for v in values):
+        return None
+    per_joint = []
+    for key, v in zip(NOMINAL_FRICTION_KEYS, values):
+        if len(v) not in (1, n):
+            raise ConfigError(f"controller.{key} = {list(v)} is out of range: must be one value or {n} (one per joint)")
+        per_joint.append(v * n if len(v) == 1 else v)
+    viscous, coulomb, smoothing = per_joint
+    return Friction(viscous, coulomb, smoothing if any(smoothing) else ())
+
+
+def _with_nominal_friction(cfg: Config, nominal):
+    """The nominal model with the controller's friction (unchanged when there is none)."""
+    friction = nominal_friction(cfg, nominal.n)
+    if friction is None:
+        return nominal
+    with_friction = getattr(nominal, "with_friction", None)
+    if with_friction is None:
+        raise ConfigError(f"controller.nominal_coulomb / nominal_viscous: the nominal model "
+                          f"({type(nominal).__name__}) has no friction model; a two-link or URDF nominal has")
+    return with_friction(friction)
 
 
 def build_controller(cfg: Config, nominal, spec: RunSpec | None = None) -> Any:
@@ -82,7 +112,7 @@ def build_controller(cfg: Config, nominal, spec: RunSpec | None = None) -> Any:
     box): a run built from equal inputs gets the same controller, with its layout and operator
     designs already made (building one was a fifth of a short run)."""
     law = registry.get(cfg.controller.kind)
-    table = {k: v for k, v in cfg.controller.model_dump().items() if k not in ("kind", "nominal_masses")}
+    table = {k: v for k, v in cfg.controller.model_dump().items() if k not in SHARED_CONTROLLER_KEYS}
     spec = run_spec(cfg) if spec is None else spec
     box = (spec.actuator.torque_limit, cfg.actuator.rate_limit) if getattr(law, "reads_actuator", False) else None
     key = _controller_key(law, table, nominal, spec.control_dt, cfg.sim.t_final, box)

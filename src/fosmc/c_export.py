@@ -110,7 +110,7 @@ def _layout_constants(n: int) -> list[tuple[str, object]]:
             for name in ("EXPONENTIAL", "CONSTANT", "SINUSOID", "QUINTIC", "SPLINE")]
     out += [("NOMINAL_TWO_LINK", NOMINAL_TWO_LINK), ("NOMINAL_TREE", NOMINAL_TREE)]
     for name in ("HEAD", "PARENT", "KIND", "ROT", "POS", "AXIS", "MASS", "FIRST", "INERTIA", "VISCOUS", "COULOMB",
-                 "ARMATURE", "STRIDE"):
+                 "ARMATURE", "SMOOTHING", "STRIDE"):
         out.append((f"TREE_{name}", getattr(tree, name)))
     out.append(("TREE_PRISMATIC", float(tree.PRISMATIC)))
     for name in ("E", "R", "OM", "V", "AL", "AC", "N", "F", "CM", "CH", "CI", "WS"):

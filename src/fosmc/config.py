@@ -198,16 +198,25 @@ class PlantConfig(_Strict):
         return ()
 
 
-SHARED_CONTROLLER_KEYS = ("kind", "nominal_masses")
+SHARED_CONTROLLER_KEYS = ("kind", "nominal_masses", "nominal_viscous", "nominal_coulomb", "nominal_coulomb_smoothing")
+NOMINAL_FRICTION_KEYS = SHARED_CONTROLLER_KEYS[2:]
 
 
 class ControllerConfig(BaseModel):
     """``kind`` (a registered law), ``nominal_masses`` (the controller's two-link model, for
-    ``plant.kind = "two_link"``) and the law keys, read by the chosen law (module docstring)."""
+    ``plant.kind = "two_link"``), the friction of the controller's model (``nominal_viscous``,
+    ``nominal_coulomb``, ``nominal_coulomb_smoothing``: every law that uses the nominal bias feeds
+    it forward) and the law keys, read by the chosen law (module docstring)."""
 
     model_config = ConfigDict(extra="allow", frozen=True)
     kind: Str = "afoifxtsm"
     nominal_masses: tuple[Pos, Pos] = (0.4, 1.2)
+    nominal_viscous: NonNeg | list[NonNeg] = Field(0.0, description="viscous friction of the controller's model "
+                                                   "(N m s/rad), one or per joint")
+    nominal_coulomb: NonNeg | list[NonNeg] = Field(0.0, description="Coulomb friction of the controller's model "
+                                                   "(N m), one or per joint")
+    nominal_coulomb_smoothing: NonNeg | list[NonNeg] = Field(0.0, description="eps (rad/s) of its smooth Coulomb "
+                                                             "model fc tanh(dq / eps); 0: fc sign(dq)")
 
     @model_validator(mode="wrap")
     @classmethod

@@ -51,6 +51,8 @@ typedef fosmc_real real;
 static inline real min2(real a, real b) { return b < a ? b : a; }
 static inline real max2(real a, real b) { return b > a ? b : a; }
 static inline real sign0(real x) { return x > FR(0) ? FR(1) : (x < FR(0) ? FR(-1) : FR(0)); }
+/* Coulomb friction fc sign(v), or the smooth model fc tanh(v / eps) for eps > 0 (models:_coulomb) */
+static inline real coulomb(real fc, real v, real eps) { return eps > FR(0) ? fc * F_TANH(v / eps) : fc * sign0(v); }
 
 /* ---- signed powers and switching (signed_power) ----------------------------------------------- */
 
@@ -1193,8 +1195,8 @@ static void two_link_mass_bias(const real *p, const real *q, const real *dq, rea
     h = m2 * l1 * r2 * s2;
     b[0] = -h * (FR(2) * dq[0] * dq[1] + dq[1] * dq[1]) + (m1 * r1 + m2 * l1) * g * c1 + m2 * r2 * g * c12;
     b[1] = h * dq[0] * dq[0] + m2 * r2 * g * c12;
-    b[0] += p[9] * dq[0] + p[11] * sign0(dq[0]);
-    b[1] += p[10] * dq[1] + p[12] * sign0(dq[1]);
+    b[0] += p[9] * dq[0] + coulomb(p[11], dq[0], p[13]);
+    b[1] += p[10] * dq[1] + coulomb(p[12], dq[1], p[14]);
 }
 
 #define SET3(a, o, x, y, z) ((a)[(o)] = (x), (a)[(o) + 1] = (y), (a)[(o) + 2] = (z))
@@ -1346,7 +1348,7 @@ static void tree_mass_bias(const real *p, const real *q, const real *dq, real *M
         }
         along = pj[TREE_KIND] == TREE_PRISMATIC ? ax[0] * ff[0] + ax[1] * ff[1] + ax[2] * ff[2]
                                                  : ax[0] * nn[0] + ax[1] * nn[1] + ax[2] * nn[2];
-        b[k] = along + pj[TREE_VISCOUS] * u + pj[TREE_COULOMB] * sign0(u);
+        b[k] = along + pj[TREE_VISCOUS] * u + coulomb(pj[TREE_COULOMB], u, pj[TREE_SMOOTHING]);
         if (par < 0) continue;
         wp = w + par * TW_WS;
         force_to_parent(wb, nn, ff);

@@ -202,6 +202,11 @@ class PinocchioModel:
     def perturbed(self, u: Uncertainty) -> "PinocchioModel":
         return self.with_links(u.true_links(self.links()), u.friction(self.n))
 
+    def with_friction(self, friction: Friction) -> "PinocchioModel":
+        """The same model with this joint friction in its bias (a controller's nominal friction)."""
+        return PinocchioModel(self._model, source=self.source, friction=friction, dynamics=self.dynamics,
+                              locked=self.locked)
+
     # --- dynamics ----------------------------------------------------------------------
     def _friction(self, dq: np.ndarray) -> np.ndarray | float:
         return self.friction.torque(dq) if self.friction.active else 0.0

@@ -202,6 +202,11 @@ class TwoLinkArm:
                           float(links[0].inertia[2, 2]), float(links[1].inertia[2, 2]), self.g, self.m11,
                           f.viscous, f.coulomb, f.smoothing_of(2))
 
+    def with_friction(self, friction: Friction) -> "TwoLinkArm":
+        """The same arm with this joint friction in its bias (a controller's nominal friction)."""
+        return TwoLinkArm(self.masses, self.l1, self.r1, self.r2, self.J1, self.J2, self.g, self.m11,
+                          tuple(friction.viscous), tuple(friction.coulomb), friction.smoothing_of(2))
+
     def perturbed(self, u: Uncertainty) -> "TwoLinkArm":
         """The true arm for ``u``. The planar model keeps only the along-link (x) part of each
         centre-of-mass shift; the payload's centre must lie on the axis of link 2 (y = 0)."""
