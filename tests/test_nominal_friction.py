@@ -94,3 +94,36 @@ def test_what_cannot_carry_it_is_refused_by_name():
     require("mujoco")
     with pytest.raises(ConfigError, match=r"the nominal model \(MujocoModel\) has no friction model"):
         build_scenario(load_config(str(EXAMPLES / "arm6" / "config.toml"), {"controller.nominal_coulomb": 0.1}))
+
+
+def _urdf_with_dynamics(tmp_path, damping, friction):
+    """arm6 with a <dynamics> element on every joint."""
+    text = (EXAMPLES / "arm6" / "arm6.urdf").read_text()
+    text = text.replace("</joint>", f'<dynamics damping="{damping}" friction="{friction}"/></joint>')
+    path = tmp_path / "arm6-dynamics.urdf"
+    path.write_text(text)
+    return path
+
+
+def test_the_urdf_dynamics_element_is_read_into_both_models(tmp_path):
+    pin = require("pinocchio")
+    urdf = _urdf_with_dynamics(tmp_path, 0.7, 0.25)
+    over = {"plant.kind": "pinocchio", "plant.model": str(urdf), "uncertainty.viscous": 0.1, "uncertainty.coulomb": 0.0,
+            "controller.nominal_coulomb": 0.05}
+    cfg = load_config(str(EXAMPLES / "arm6" / "config.toml"), over | {"plant.model_friction": True})
+    sc = build_scenario(cfg)
+    plant, nominal = sc.plant.model, sc.controller.nominal
+    m = pin.buildModelFromUrdf(str(urdf))
+    d = m.createData()
+    rng = np.random.default_rng(2)
+    for _ in range(10):
+        q, v = rng.normal(size=6), rng.normal(size=6)
+        # the nominal: the file's friction plus controller.nominal_coulomb
+        exact = pin.nonLinearEffects(m, d, nominal.configuration(q), v) + 0.7 * v + (0.25 + 0.05) * np.sign(v)
+        np.testing.assert_allclose(nominal.bias(q, v), exact, rtol=0, atol=1e-12 * (1 + np.abs(exact).max()))
+    assert plant.friction.viscous == pytest.approx((0.8,) * 6) and plant.friction.coulomb == pytest.approx((0.25,) * 6)
+    off = build_scenario(load_config(str(EXAMPLES / "arm6" / "config.toml"), over))  # the file's dynamics ignored
+    assert off.controller.nominal.friction.viscous == (0.0,) * 6 and off.plant.model.friction.viscous == (0.1,) * 6
+    require("mujoco")
+    with pytest.raises(ConfigError, match=r"plant.model_friction = true reads a URDF's <dynamics damping friction>"):
+        build_scenario(load_config(str(EXAMPLES / "arm6" / "config.toml"), {"plant.model_friction": True}))

@@ -63,8 +63,8 @@ def build_models(cfg: Config) -> tuple[Any, Any, Any]:
             cfg, base.with_masses(tuple(cfg.controller.nominal_masses)))
     load = functools.partial(load_model, gravity=p.gravity, contacts=p.contacts, dynamics=p.dynamics,
                              locked=p.locked_joints)
-    true_model = load(p.model, p.kind).perturbed(u)
-    nominal = load(p.nominal_model) if p.nominal_model else load(p.model, p.kind)
+    true_model = _with_file_friction(cfg, load(p.model, p.kind)).perturbed(u)
+    nominal = _with_file_friction(cfg, load(p.nominal_model) if p.nominal_model else load(p.model, p.kind))
     if nominal.n != true_model.n:
         raise ConfigError(f"plant.nominal_model has {nominal.n} joints, plant.model has {true_model.n}")
     nominal = _with_nominal_friction(cfg, nominal)
@@ -92,7 +92,7 @@ def nominal_friction(cfg: Config, n: int) -> Friction | None:
 
 
 def _with_nominal_friction(cfg: Config, nominal):
-    """The nominal model with the controller's friction (unchanged when there is none)."""
+    """The nominal model with the controller's friction added (unchanged when there is none)."""
     friction = nominal_friction(cfg, nominal.n)
     if friction is None:
         return nominal
@@ -100,7 +100,19 @@ def _with_nominal_friction(cfg: Config, nominal):
     if with_friction is None:
         raise ConfigError(f"controller.nominal_coulomb / nominal_viscous: the nominal model "
                           f"({type(nominal).__name__}) has no friction model; a two-link or URDF nominal has")
-    return with_friction(friction)
+    return with_friction(nominal.friction.plus(friction) if nominal.friction.active else friction)
+
+
+def _with_file_friction(cfg: Config, model):
+    """A URDF model with its file's joint friction (``plant.model_friction``), else as loaded."""
+    if not cfg.plant.model_friction:
+        return model
+    reader = getattr(model, "file_friction", None)
+    if reader is None:
+        raise ConfigError(f"plant.model_friction = true reads a URDF's <dynamics damping friction>; "
+                          f"{getattr(model, 'source', '') or type(model).__name__} is not a URDF model (an MJCF "
+                          "plant already applies its own damping and frictionloss)")
+    return model.with_friction(reader())
 
 
 def build_controller(cfg: Config, nominal, spec: RunSpec | None = None) -> Any:

@@ -174,6 +174,9 @@ class PlantConfig(_Strict):
     dynamics: Literal["compiled", "engine"] = Field(
         "compiled", description="URDF/MJCF models: 'compiled' runs fosmc's compiled tree dynamics (the compiled loop "
                                 "for a URDF plant), 'engine' calls Pinocchio/MuJoCo from Python")
+    model_friction: Bool = Field(False, description="URDF models: read each joint's <dynamics damping friction> "
+                                 "as viscous and Coulomb friction of the plant and of the controller's model "
+                                 "(uncertainty.* and controller.nominal_* add to it)")
     # the paper's closed-form arm (kind = "two_link"): Table 2 with the true masses m^ (the
     # defaults of fosmc.models.TwoLinkArm; a test keeps both equal)
     masses: tuple[Pos, Pos] = (0.5, 1.5)

@@ -200,7 +200,13 @@ class PinocchioModel:
                               locked=self.locked)
 
     def perturbed(self, u: Uncertainty) -> "PinocchioModel":
-        return self.with_links(u.true_links(self.links()), u.friction(self.n))
+        """The true model for ``u``: links perturbed, its friction added to the model's own."""
+        friction = u.friction(self.n) if not self.friction.active else self.friction.plus(u.friction(self.n))
+        return self.with_links(u.true_links(self.links()), friction)
+
+    def file_friction(self) -> Friction:
+        """The URDF's ``<dynamics damping friction>`` of each joint, as viscous and Coulomb friction."""
+        return Friction(tuple(float(v) for v in self._model.damping), tuple(float(v) for v in self._model.friction))
 
     def with_friction(self, friction: Friction) -> "PinocchioModel":
         """The same model with this joint friction in its bias (a controller's nominal friction)."""

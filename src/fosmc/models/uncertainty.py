@@ -77,6 +77,13 @@ class Friction:
     def active(self) -> bool:
         return any(self.viscous) or any(self.coulomb)
 
+    def plus(self, other: "Friction") -> "Friction":
+        """Both frictions acting on each joint (the smoothing is ``other``'s where it has one)."""
+        smoothing = other.smoothing or self.smoothing
+        return Friction(tuple(a + b for a, b in zip(self.viscous, other.viscous)),
+                        tuple(a + b for a, b in zip(self.coulomb, other.coulomb)),
+                        smoothing if any(smoothing) else ())
+
     def smoothing_of(self, n: int) -> tuple[float, ...]:
         """eps per joint (0: the sign model)."""
         return self.smoothing or (0.0,) * n
