@@ -87,8 +87,7 @@ def nominal_friction(cfg: Config, n: int) -> Friction | None:
         if len(v) not in (1, n):
             raise ConfigError(f"controller.{key} = {list(v)} is out of range: must be one value or {n} (one per joint)")
         per_joint.append(v * n if len(v) == 1 else v)
-    viscous, coulomb, smoothing = per_joint
-    return Friction(viscous, coulomb, smoothing if any(smoothing) else ())
+    return Friction(*per_joint)
 
 
 def _with_nominal_friction(cfg: Config, nominal):
@@ -100,7 +99,7 @@ def _with_nominal_friction(cfg: Config, nominal):
     if with_friction is None:
         raise ConfigError(f"controller.nominal_coulomb / nominal_viscous: the nominal model "
                           f"({type(nominal).__name__}) has no friction model; a two-link or URDF nominal has")
-    return with_friction(nominal.friction.plus(friction) if nominal.friction.active else friction)
+    return with_friction(nominal.friction.plus(friction))
 
 
 def _with_file_friction(cfg: Config, model):

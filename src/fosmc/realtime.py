@@ -153,8 +153,7 @@ class RealTimeController:
         self._no_dq = np.zeros(n)
         # the run's own specs check these (and name them as their config keys)
         actuator = ActuatorSpec(torque_limit=torque_limit, rate_limit=rate_limit)
-        sensor = SensorSpec(delay=delay, q_resolution=q_resolution, noise_q=noise_q)
-        sensor.check_joints(n)
+        sensor = SensorSpec(delay=delay, q_resolution=q_resolution, noise_q=noise_q)  # lengths: loop_params
         self._limit = actuator.limits(n)
         if estimator is not None and not isinstance(estimator, EstimatorSpec):
             raise OptionError("estimator", estimator, "an EstimatorSpec or None")

@@ -166,10 +166,10 @@ class SensorSpec:
     def measurement_variance(self, n: int) -> np.ndarray:
         """The variance of the measured q of each joint: the encoder's step as uniform noise, plus
         the white noise."""
-        if isinstance(self.q_resolution, float) and isinstance(self.noise_q, float):
-            return np.full(n, self.q_resolution ** 2 / 12.0 + self.noise_q ** 2)
-        noise_q = per_joint("sensor.noise_q", self.noise_q, n)
-        return self.resolution(n) ** 2 / 12.0 + noise_q ** 2
+        # one value stays a float (every run builds this): the per-joint checks only for lists
+        res = self.q_resolution if isinstance(self.q_resolution, float) else self.resolution(n)
+        noise_q = self.noise_q if isinstance(self.noise_q, float) else per_joint("sensor.noise_q", self.noise_q, n)
+        return np.broadcast_to(res ** 2 / 12.0 + noise_q ** 2, (n,)).copy()
 
 
 @dataclass(frozen=True)

@@ -201,8 +201,7 @@ class PinocchioModel:
 
     def perturbed(self, u: Uncertainty) -> "PinocchioModel":
         """The true model for ``u``: links perturbed, its friction added to the model's own."""
-        friction = u.friction(self.n) if not self.friction.active else self.friction.plus(u.friction(self.n))
-        return self.with_links(u.true_links(self.links()), friction)
+        return self.with_links(u.true_links(self.links()), self.friction.plus(u.friction(self.n)))
 
     def file_friction(self) -> Friction:
         """The URDF's ``<dynamics damping friction>`` of each joint, as viscous and Coulomb friction."""

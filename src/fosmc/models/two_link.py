@@ -180,8 +180,7 @@ class TwoLinkArm:
 
     @property
     def friction(self) -> Friction:
-        smoothing = tuple(self.coulomb_smoothing)
-        return Friction(tuple(self.viscous), tuple(self.coulomb), smoothing if any(smoothing) else ())
+        return Friction(tuple(self.viscous), tuple(self.coulomb), tuple(self.coulomb_smoothing))
 
     def links(self) -> list[Inertial]:
         """The two links as rigid bodies (the planar model only uses mass, com x and I_zz)."""

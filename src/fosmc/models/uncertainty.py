@@ -69,6 +69,10 @@ class Friction:
     coulomb: tuple[float, ...]
     smoothing: tuple[float, ...] = ()
 
+    def __post_init__(self) -> None:
+        if not any(self.smoothing):  # all zeros is the sign model: one spelling of it
+            object.__setattr__(self, "smoothing", ())
+
     @staticmethod
     def none(n: int) -> "Friction":
         return Friction((0.0,) * n, (0.0,) * n)
@@ -79,10 +83,9 @@ class Friction:
 
     def plus(self, other: "Friction") -> "Friction":
         """Both frictions acting on each joint (the smoothing is ``other``'s where it has one)."""
-        smoothing = other.smoothing or self.smoothing
         return Friction(tuple(a + b for a, b in zip(self.viscous, other.viscous)),
                         tuple(a + b for a, b in zip(self.coulomb, other.coulomb)),
-                        smoothing if any(smoothing) else ())
+                        other.smoothing or self.smoothing)
 
     def smoothing_of(self, n: int) -> tuple[float, ...]:
         """eps per joint (0: the sign model)."""
@@ -183,9 +186,8 @@ class Uncertainty:
                 raise ConfigError(f"uncertainty.{name} must hold 1 or {n} values (one per joint), got {len(v)}")
             return v
 
-        smoothing = per_joint("coulomb_smoothing", self.coulomb_smoothing)
         return Friction(per_joint("viscous", self.viscous), per_joint("coulomb", self.coulomb),
-                        smoothing if any(smoothing) else ())
+                        per_joint("coulomb_smoothing", self.coulomb_smoothing))
 
     def true_links(self, links: list[Inertial]) -> list[Inertial]:
         """The nominal links perturbed, then the payload fused with the last link."""
