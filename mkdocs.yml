@@ -15,6 +15,7 @@ nav:
   - Reproducing the paper: reproduction.md
   - Your own robot: own-robot.md
   - Running on a real arm: real-arm.md
+  - Faults and friction: faults.md
   - On the robot (C export): deploy.md
   - Config keys: configs.md
   - References: references.md

@@ -186,11 +186,27 @@ def run_spec(cfg: Config, true_model=None) -> RunSpec:
                    max_abs_state=s.max_abs_state, max_abs_torque=s.max_abs_torque,
                    disturbance_hold=cfg.disturbance.hold, log_every=s.log_every, control_dt=s.control_dt,
                    actuator=ActuatorSpec(torque_limit=None if box is None else tuple(np.atleast_1d(box)),
-                                         rate_limit=cfg.actuator.rate_limit),
+                                         rate_limit=cfg.actuator.rate_limit, lag=cfg.actuator.lag),
+                   faults=faults_of(cfg, true_model), detection=cfg.detection.spec(), frame=cfg.metrics.frame,
                    sensor=SensorSpec(delay=sensor.delay, q_resolution=sensor.q_resolution,
                                      velocity=sensor.velocity_signal, noise_q=noise_q, noise_dq=noise_dq,
                                      noise_seed=cfg.seed if s.noise_seed is None else s.noise_seed),
                    estimator=cfg.estimator_spec())
+
+
+def faults_of(cfg: Config, model=None) -> tuple:
+    """The config's ``[[fault]]`` tables as FaultSpecs, each joint resolved by name or 1-based
+    position against ``model``'s joints (default: the two-link arm's)."""
+    from .faults import FaultSpec, joint_index
+
+    n = len(cfg.initial.q0) if model is None else model.n
+    names = tuple(getattr(model, "joint_names", ())) or tuple(f"joint{i + 1}" for i in range(n))
+    out = []
+    for i, f in enumerate(cfg.fault):
+        where = f"fault[{i}]"
+        out.append(FaultSpec(kind=f.kind, joint=joint_index(f.joint, names, n, where), time=f.time, factor=f.factor,
+                             value=f.value, where=where))
+    return tuple(out)
 
 
 def reference_of(cfg: Config, n: int | None = None, model=None):
@@ -263,11 +279,30 @@ def build_scenario(cfg: Config) -> Scenario:
     disturbance = make_disturbance(d.kind, n, **d.model_dump(exclude={"kind", "hold"}))
     if hasattr(plant, "check_torque_box"):  # a plant that would clamp the torque itself (MuJoCo)
         plant.check_torque_box(spec.actuator.limits(n))
+    check_faults(spec, plant)
+    if spec.frame is not None:
+        from .task import check_frame
+
+        check_frame(true_model, spec.frame, np.array([cfg.initial.q0], float))
     reference = reference_of(cfg, n, nominal)
     notes = reference_warnings(reference, nominal, spec)
     for note in notes:
         warnings.warn(note, ConfigWarning, stacklevel=2)
     return Scenario(plant, controller, reference, disturbance, spec, cfg, notes=tuple(notes))
+
+
+def check_faults(spec: RunSpec, plant) -> None:
+    """A lock needs a plant that can hold a joint: fosmc's own integrators (compiled, or numpy
+    RK4 on a Pinocchio model) can; MuJoCo's cannot be told to here."""
+    from .models.base import compiled_form_of
+
+    if compiled_form_of(plant) is not None or hasattr(plant, "lock"):
+        return
+    for f in spec.faults:
+        if f.kind == "lock":
+            raise ConfigError(f"{f.where}.kind = 'lock': a {type(plant).__name__} cannot hold a joint mid-run (MuJoCo "
+                              "integrates the plant itself); use a URDF plant (plant.kind = 'pinocchio'), or "
+                              "effectiveness and bias faults, which every plant takes")
 
 
 def check_config(cfg: Config) -> Scenario:

@@ -91,6 +91,54 @@ class ActuatorConfig(_Strict):
         "tau_cmd")
     rate_limit: Pos | None = Field(None, description="|tau_k - tau_(k-1)| <= rate_limit * control_dt per joint "
                                    "(N m/s), from tau = 0 before the first sample")
+    lag: NonNeg | list[NonNeg] = Field(0.0, description="the motor's first-order lag T (s) between the boxed torque "
+                                       "and the delivered one, T dy/dt = tau - y from y = 0, integrated exactly; one "
+                                       "value or one per joint; 0: none")
+
+
+class DetectionConfig(_Strict):
+    """``[detection]`` (fosmc.detection): a generalized-momentum observer on the controller's
+    model and its alarm rule; on when ``threshold`` is given."""
+
+    threshold: Pos | list[Pos] | None = Field(None, description="alarm when |residual| exceeds it (N m or N), one "
+                                              "value or one per joint; none: no observer")
+    gain: Pos | list[Pos] = Field(50.0, description="the observer's gain K_O (1/s): the residual follows the "
+                                  "unexplained torque through a first-order lag of this rate")
+    persistence: NonNeg = Field(0.0, description="the residual must stay above the threshold this long (s) to alarm")
+
+    def spec(self):
+        if self.threshold is None:
+            return None
+        from .detection import DetectionSpec
+
+        return DetectionSpec(gain=_tupled(self.gain), threshold=_tupled(self.threshold), persistence=self.persistence)
+
+
+def _tupled(value):
+    return tuple(value) if isinstance(value, list) else value
+
+
+class FaultConfig(_Strict):
+    """One ``[[fault]]`` table (fosmc.faults): from ``time`` on, the joint's actuator delivers
+    ``factor`` x its torque (effectiveness), adds ``value`` (bias), or the joint locks."""
+
+    kind: Literal["effectiveness", "bias", "lock"] = Field(description="effectiveness, bias or lock")
+    joint: Str | Int = Field(description="a joint name, or its 1-based position in the model's joint order")
+    time: NonNeg = Field(description="when the fault starts (s; at the first control sample at or after it)")
+    factor: Num | None = Field(None, ge=0, le=1, description="effectiveness: the fraction of the torque delivered")
+    value: Num | None = Field(None, description="bias: the torque added to what the actuator delivers (N m or N)")
+
+    @model_validator(mode="after")
+    def _keys_of_kind(self) -> "FaultConfig":
+        wanted = {"effectiveness": "factor", "bias": "value"}.get(self.kind)
+        for key in ("factor", "value"):
+            given = getattr(self, key) is not None
+            if given and key != wanted:
+                takes = f"it takes {wanted}" if wanted else "it takes no value"
+                raise ValueError(f"{key} does not apply to kind = {self.kind!r} ({takes})")
+            if not given and key == wanted:
+                raise ValueError(f"kind = {self.kind!r} needs {key}")
+        return self
 
 
 def _largest(value: float | list[float]) -> float:
@@ -401,6 +449,8 @@ class MetricsConfig(_Strict):
     settle_threshold: Pos = 1e-3
     transient: NonNeg = Field(DEFAULT_TRANSIENT, description="seconds left out of the after-transient metrics "
                               "(chattering, steady peak torque); one chosen must be shorter than sim.t_final")
+    frame: Str | None = Field(None, description="a URDF link (or joint frame) or MJCF body: its position by forward "
+                              "kinematics is logged, with task_rms and task_max in summary.json")
 
 
 class Config(_Strict):
@@ -418,6 +468,9 @@ class Config(_Strict):
     uncertainty: UncertaintyConfig = UncertaintyConfig()
     initial: InitialConfig = InitialConfig()
     metrics: MetricsConfig = MetricsConfig()
+    detection: DetectionConfig = DetectionConfig()
+    fault: list[FaultConfig] = Field(default_factory=list, description="[[fault]] tables: actuator and joint "
+                                     "faults as timed events (fosmc.faults)")
 
     @model_validator(mode="after")
     def _transient_inside_the_run(self) -> "Config":
@@ -459,7 +512,10 @@ class Config(_Strict):
         return self.model_dump(mode="json")
 
     def to_toml(self) -> str:
-        return tomli_w.dumps(_drop_none(self.to_dict()))
+        data = _drop_none(self.to_dict())
+        if not data.get("fault"):  # an empty array would block [[fault]] tables appended to the file
+            data.pop("fault", None)
+        return tomli_w.dumps(data)
 
     @property
     def warnings(self) -> tuple[str, ...]:
@@ -504,6 +560,8 @@ def _overlay(base: Config, tables: Callable[[str], Any], overrides: dict[str, An
 def _drop_none(d: Any) -> Any:
     if isinstance(d, dict):
         return {k: _drop_none(v) for k, v in d.items() if v is not None and v != {}}
+    if isinstance(d, list):  # the [[fault]] tables
+        return [_drop_none(v) for v in d]
     return d
 
 

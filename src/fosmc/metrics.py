@@ -171,6 +171,14 @@ def summary(result: Result, *, settle_threshold: float = 1e-3, transient: float 
         "xi_final": xi[-1].tolist(),
         "t1_bound": t1,
     }
+    if result.info.faults:
+        out["faults"] = [dict(f) for f in result.info.faults]
+    if result.info.detection is not None:
+        out["detection"] = dict(result.info.detection)
+    if result.frame_position is not None:
+        from .task import task_metrics
+
+        out.update(task_metrics(result.t, result.frame_position, result.frame_reference, transient))
     if result.dq_hat is not None:
         out["estimation_error"] = rms(result.dq_hat - result.dq).tolist()
         out["q_estimation_error"] = rms(result.q_hat - result.q).tolist()

@@ -253,6 +253,31 @@ def state_estimate(result: Result) -> Figure:
     return fig
 
 
+def task_error(result: Result) -> Figure:
+    """The tracking error of the frame ``metrics.frame`` (runs with it): the distance between the
+    frame and where the reference puts it over the run, on a log scale (top), and its x, y, z
+    components after ``metrics.transient`` (bottom), in mm."""
+    fig, axes = _figure(2, 1, panel=(7.0, 3.0))
+    top, bottom = axes[0, 0], axes[1, 0]
+    diff = 1e3 * (result.frame_position - result.frame_reference)
+    dist = np.linalg.norm(diff, axis=1)
+    top.semilogy(*envelope(result.t, np.maximum(dist, 1e-9)), color="black", lw=0.8)
+    top.set_ylabel("|x - x_d| (mm)")
+    metrics = (result.info.config or {}).get("metrics") or {}
+    late = result.t >= min(metrics.get("transient", 1.0), result.t[-1])
+    for c, axis in enumerate("xyz"):
+        bottom.plot(*envelope(result.t[late], diff[late, c]), color=COLORS[c], lw=0.7, label=axis)
+    bottom.set_ylabel("x - x_d (mm), after the transient")
+    bottom.set_xlabel("t (s)")
+    bottom.legend(fontsize=8)
+    for ax, log in ((top, True), (bottom, False)):
+        ax.grid(alpha=0.3)
+        _lean(ax, log=log)
+    frame = metrics.get("frame", "")
+    fig.suptitle(f"task-space error{f' of {frame!r}' if frame else ''}")
+    return fig
+
+
 def standard_plots(result: Result) -> dict[str, Callable[[], Figure]]:
     """The plots written for a single run by ``fosmc run``, as name -> function drawing the figure
     (the reproduction's figures, without the paper's figure numbers: a run is not the paper's)."""
@@ -266,6 +291,8 @@ def standard_plots(result: Result) -> dict[str, Callable[[], Figure]]:
         plots[f"torque_{j + 1}"] = functools.partial(fig6_torque, one, j, paper=False)
     if result.dq_hat is not None:
         plots["state_estimate"] = functools.partial(state_estimate, result)
+    if result.frame_position is not None:
+        plots["task_error"] = functools.partial(task_error, result)
     return plots
 
 

@@ -12,13 +12,17 @@ t            (K,)         control sample times t_k = k control_dt (sim.control_d
 q, dq        (K, n)       joint angles and rates (rad, rad/s)
 qd, dqd      (K, n)       reference and its rate
 e1           (K, n)       tracking error q - qd
-tau          (K, n)       torque applied over [t_k, t_k+1) (N m), within the actuator's box
+tau          (K, n)       torque applied over [t_k, t_k+1) (N m), within the actuator's box (what reaches the joint
+                          unless faults or a lag act: then tau_delivered)
 tau_cmd      (K, n)       torque the law commanded at t_k (= tau without a torque limit)
 tau_d        (K, n)       disturbance at t_k (N m)
 s            (K, n)       sliding variable
 e2           (K, n)       e1' + mu1 e1^[mu11] + mu2 e1^[mu22] (NaN for laws without it)
 xi           (K, 3)       adaptive estimates used at t_k
-q_hat, dq_hat (K, n)      with an estimator (``[estimator]``): the q and dq the law read at t_k
+q_hat, dq_hat (K, n)      with an estimator or [detection]: the q and dq the law read at t_k
+tau_delivered (K, n)      with faults or an actuator lag (fosmc.faults): the torque the actuator delivers at t_k
+residual     (K, n)       with [detection] (fosmc.detection): the momentum observer's residual (N m)
+frame_position, frame_reference (K, 3)  with metrics.frame (fosmc.task): that frame at q and at q_d (m)
 ===========  ===========  ===========================================
 """
 
@@ -35,6 +39,10 @@ import numpy as np
 
 SIGNALS = ("t", "q", "dq", "qd", "dqd", "e1", "tau", "tau_d", "s", "e2", "xi", "tau_cmd")
 ESTIMATES = ("q_hat", "dq_hat")  # logged only with an estimator (None otherwise)
+DELIVERED = ("tau_delivered",)  # logged only with faults or an actuator lag (None otherwise)
+RESIDUAL = ("residual",)  # only with [detection]
+FRAME = ("frame_position", "frame_reference")  # only with metrics.frame
+OPTIONAL = (*ESTIMATES, *DELIVERED, *RESIDUAL, *FRAME)
 
 
 @dataclass(frozen=True)
@@ -64,6 +72,9 @@ class RunInfo:
     warnings: tuple[str, ...] = ()
     # the waypoints the reference passes through ({"t": [...], "q": [[...], ...]}), for the plots
     reference_marks: dict[str, list] | None = field(default=None, repr=False)
+    faults: tuple[dict, ...] = ()  # the run's [[fault]] tables (fosmc.faults.FaultSpec.describe)
+    # [detection]: the observer's settings and each joint's first alarm time (s; None: none)
+    detection: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
@@ -76,7 +87,7 @@ class RunInfo:
         names = {f.name for f in dataclasses.fields(cls)}
         d = {("plant_dt" if k == "dt" else k): v for k, v in d.items()}  # earlier result.json files: "dt"
         kw = {k: v for k, v in d.items() if k in names}
-        for key in ("joint_names", "warnings"):
+        for key in ("joint_names", "warnings", "faults"):
             if key in kw:
                 kw[key] = tuple(kw[key])
         for key in ("torque_limit", "noise_q", "noise_dq"):  # lists in JSON
@@ -119,6 +130,10 @@ class Result:
     tau_cmd: np.ndarray | None = field(default=None, repr=False)
     q_hat: np.ndarray | None = field(default=None, repr=False)
     dq_hat: np.ndarray | None = field(default=None, repr=False)
+    tau_delivered: np.ndarray | None = field(default=None, repr=False)
+    residual: np.ndarray | None = field(default=None, repr=False)
+    frame_position: np.ndarray | None = field(default=None, repr=False)
+    frame_reference: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         if self.tau_cmd is None:  # no torque box (or a result saved before tau_cmd was logged)
@@ -149,7 +164,7 @@ class Result:
         if keep_full:
             full = self.full or MetricSignals(self.t, self.e1, self.tau, self.xi, self.tau_cmd)
         arrays = {name: getattr(self, name)[idx] for name in SIGNALS if name != "tau_cmd"}
-        estimates = {name: getattr(self, name)[idx] for name in ESTIMATES if getattr(self, name) is not None}
+        estimates = {name: getattr(self, name)[idx] for name in OPTIONAL if getattr(self, name) is not None}
         boxed = self.tau_cmd is not self.tau
         return Result(**arrays, **estimates, info=self.info, full=full, tau_cmd=self.tau_cmd[idx] if boxed else None)
 
@@ -168,7 +183,7 @@ class Result:
 
     def signals(self) -> dict[str, np.ndarray]:
         """Every signal by name, the estimates only when they were logged."""
-        return {name: getattr(self, name) for name in (*SIGNALS, *ESTIMATES) if getattr(self, name) is not None}
+        return {name: getattr(self, name) for name in (*SIGNALS, *OPTIONAL) if getattr(self, name) is not None}
 
     def save(self, directory: str | Path) -> Path:
         """Write result.npz and result.json into ``directory``; each file is written to a
@@ -191,7 +206,7 @@ class Result:
     def load(cls, directory: str | Path) -> "Result":
         directory = Path(directory)
         with np.load(directory / "result.npz") as data:
-            arrays = {name: data[name] for name in (*SIGNALS, *ESTIMATES) if name in data.files}
+            arrays = {name: data[name] for name in (*SIGNALS, *OPTIONAL) if name in data.files}
         info = RunInfo.from_dict(json.loads((directory / "result.json").read_text()))
         return cls(**arrays, info=info)
 

@@ -80,11 +80,14 @@ def _whole(v) -> bool:
 @dataclass(frozen=True)
 class ActuatorSpec:
     """Between the law and the plant (``[actuator]``): the torque box |tau_i| <= torque_limit[i]
-    (None: unlimited) and the slew limit |tau_k - tau_(k-1)| <= rate_limit * control_dt (N m/s;
-    None: none). The law's command is logged as ``tau_cmd``, the applied torque as ``tau``."""
+    (None: unlimited), the slew limit |tau_k - tau_(k-1)| <= rate_limit * control_dt (N m/s;
+    None: none) and the motor's first-order ``lag`` (s, one value or one per joint; 0: none,
+    [`fosmc.faults`][fosmc.faults]). The law's command is logged as ``tau_cmd``, the boxed torque as
+    ``tau``, the delivered one (after lag and faults) as ``tau_delivered``."""
 
     torque_limit: tuple[float, ...] | None = None
     rate_limit: float | None = None
+    lag: float | tuple[float, ...] = 0.0
 
     def __post_init__(self) -> None:
         if self.torque_limit is not None:
@@ -94,6 +97,15 @@ class ActuatorSpec:
         r = self.rate_limit
         if r is not None and not (isinstance(r, (int, float)) and r > 0 and math.isfinite(r)):
             raise OptionError("actuator.rate_limit", r, "> 0 (N m/s)")
+        object.__setattr__(self, "lag", _one_or_many("actuator.lag", self.lag, ">= 0 (s), one value or one per joint"))
+
+    def lags(self, n: int) -> np.ndarray:
+        """The lag's time constant of each of n joints (0: none)."""
+        return per_joint("actuator.lag", self.lag, n)
+
+    @property
+    def lagged(self) -> bool:
+        return _some_positive(self.lag)
 
     def limits(self, n: int) -> np.ndarray:
         """The torque box as n per-joint limits (infinite when there is none)."""
@@ -201,6 +213,9 @@ class RunSpec:
     actuator: ActuatorSpec = ActuatorSpec()
     sensor: SensorSpec = SensorSpec()
     estimator: EstimatorSpec = EstimatorSpec()
+    faults: tuple = ()  # fosmc.faults.FaultSpec, in the config's order
+    detection: Any = None  # fosmc.detection.DetectionSpec: the momentum observer over the run (None: none)
+    frame: str | None = None  # metrics.frame: the plant's frame whose position is logged (fosmc.task)
 
     def __post_init__(self) -> None:
         for name, v in (("sim.dt", self.plant_dt), ("sim.t_final", self.t_final), ("sim.max_abs_state", self.max_abs_state),
@@ -228,6 +243,41 @@ class RunSpec:
         object.__setattr__(self, "q0", tuple(float(v) for v in self.q0))
         object.__setattr__(self, "dq0", tuple(float(v) for v in self.dq0))
         self.sensor.check_joints(len(self.q0))
+        n = len(self.q0)
+        if isinstance(self.actuator.lag, tuple) and len(self.actuator.lag) != n:
+            raise OptionError("actuator.lag", list(self.actuator.lag), f"one value or {n} (one per joint)")
+        object.__setattr__(self, "faults", tuple(self.faults))
+        if self.faults:
+            self.fault_table(n)  # every fault's joint exists
+        if self.detection is not None:
+            if self.log_every > 1:
+                raise OptionError("sim.log_every", self.log_every, "1 with [detection]",
+                                  reason="keeps every log_every-th sample, and the momentum observer ([detection]) "
+                                         "reads every sample: set sim.log_every = 1")
+            for key in ("gain", "threshold"):
+                self.detection.per_joint(key, n)
+
+    @property
+    def actuated(self) -> bool:
+        """Faults or a lag stand between the boxed torque and the plant (fosmc.faults)."""
+        return bool(self.faults) or self.actuator.lagged
+
+    def fault_table(self, n: int) -> np.ndarray:
+        """The faults as the loop reads them (fosmc.faults.fault_table)."""
+        if not self.faults:  # every run asks: no import, no sort
+            return np.empty((0, 4))
+        from .faults import fault_table
+
+        return fault_table(self.faults, self.control_dt, n)
+
+    def actuator_state(self, n: int) -> np.ndarray:
+        """The actuator's vector at the start of a run (fosmc.engines.bundles.actuator_state;
+        empty when nothing reads it: no faults, no lag)."""
+        if not self.actuated:
+            return np.empty(0)
+        from .engines.bundles import actuator_state
+
+        return actuator_state(self.actuator.lags(n), self.plant_dt)
 
     @property
     def control_every(self) -> int:

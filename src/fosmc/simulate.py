@@ -59,6 +59,7 @@ class LoopArrays:
     dq: np.ndarray
     tau: np.ndarray
     tau_cmd: np.ndarray
+    tau_del: np.ndarray  # the delivered torque (tau itself without faults or a lag)
     s: np.ndarray
     e2: np.ndarray
     xi: np.ndarray
@@ -69,6 +70,8 @@ class LoopArrays:
     ls: np.ndarray  # their state, advanced by the loop (RunSpec.loop_state)
     q_hat: np.ndarray  # what the law read (the estimator's output); (0, n) without an estimator
     dq_hat: np.ndarray
+    act: np.ndarray  # the actuator's state (fosmc.engines.bundles.ACTUATOR)
+    faults: np.ndarray  # (F, 4) fosmc.faults.fault_table
 
 
 def compiled_unavailable(sc: Scenario) -> str | None:
@@ -151,7 +154,7 @@ def simulate(scenario: Scenario, *, engine: str = "auto", progress: Callable[[fl
         plant_dt=spec.plant_dt, control_dt=control_dt, t_final=N * control_dt, torque_limit=None if spec.actuator.torque_limit is None else tuple(spec.actuator.limits(n)),
         n_joints=n, disturbance_hold=hold, noise_q=spec.sensor.noise_q, noise_dq=spec.sensor.noise_dq,
         seed=None if cfg is None else cfg.seed, t1_bound=ctrl.t1_bound(),
-        joint_names=_joint_names(sc),
+        joint_names=_joint_names(sc), faults=tuple(f.describe(_joint_names(sc)) for f in spec.faults),
         config=None if cfg is None else cfg.to_dict(), versions=versions(), warnings=tuple(notes),
         reference_marks=_marks(sc.reference),
     )
@@ -170,12 +173,19 @@ def simulate(scenario: Scenario, *, engine: str = "auto", progress: Callable[[fl
     if progress is not None and not status[0]:
         progress(1.0)
     if status[0]:
-        _hold_at_state_stop(status, int(status[1]), [a.tau, a.tau_cmd, a.s, a.e2, a.xi, a.q_hat, a.dq_hat])
+        _hold_at_state_stop(status, int(status[1]), [a.tau, a.tau_cmd, a.tau_del, a.s, a.e2, a.xi, a.q_hat,
+                                                     a.dq_hat])
         err = _divergence(a, info, status, spec)
         if spec.log_every > 1:
             err.result = err.result.thinned(spec.log_every)
         raise err
     result = _result(a, N + 1, info, spec.control_every)
+    if spec.detection is not None:
+        result = _detected(result, sc)
+    if spec.frame is not None:
+        from .task import with_frame
+
+        result = with_frame(result, sc.true_model, spec.frame)
     # the Python-driven engine logs every sample and thins afterwards (same numbers, full memory)
     return result.thinned(spec.log_every) if spec.log_every > 1 else result
 
@@ -249,14 +259,16 @@ def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, inf
     t = np.arange(K) * h
     e1, tau, xi = np.empty((K, n)), np.empty((K, n)), np.empty((K, 3))
     tau_cmd = np.empty((K, n)) if spec.actuator.acts else tau
-    hat = ("q_hat", "dq_hat") if estimated(spec) else ()
-    logs = {name: np.empty((keep.size, n)) for name in ("q", "dq", "qd", "dqd", "s", "e2", *hat)}
+    hat = ("q_hat", "dq_hat") if read_logged(spec) else ()
+    delivered = ("tau_del",) if spec.actuated else ()
+    logs = {name: np.empty((keep.size, n)) for name in ("q", "dq", "qd", "dqd", "s", "e2", *hat, *delivered)}
     inp = _inputs(sc, N, n, t)
     ref, td_all, noise_q, noise_dq = inp.ref, inp.td_all, inp.noise_q, inp.noise_dq
     rows = min(CHUNK, N) + 1
     buf = {name: np.empty((rows, n)) for name in logs}
     buf["q"][0], buf["dq"][0] = q0, dq0
-    chain = Chain(spec.actuator.limits(n), spec.loop_params(), spec.loop_state(n))
+    chain = Chain(spec.actuator.limits(n), spec.loop_params(), spec.loop_state(n), spec.actuator_state(n),
+                  spec.fault_table(n))
     settings, models, work = _loop_bundles(sc, hold, inp.ref_kind, noise_q.shape[0] > 0, chain.lp)
     law = LawArrays(ctrl.P, ctrl.L, ctrl.init_state().S, np.zeros(io_size(n)))
     status = np.zeros(4, dtype=np.int64)
@@ -276,10 +288,12 @@ def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, inf
         ndq = noise_dq[k0 : k1 + 1] if noise_dq.shape[0] else empty
         inputs = Inputs(inp.rp, td_all[2 * m * k0 : 2 * m * k1 + 1], nq, ndq)
         chunk_logs = Logs(v["q"], v["dq"], qd, dqd, ddqd, e1[k0 : k1 + 1], tau[k0 : k1 + 1], tau_cmd[k0 : k1 + 1],
-                          v["s"], v["e2"], xi[k0 : k1 + 1], v.get("q_hat", empty), v.get("dq_hat", empty))
+                          v.get("tau_del", tau[k0 : k1 + 1]), v["s"], v["e2"], xi[k0 : k1 + 1], v.get("q_hat", empty),
+                          v.get("dq_hat", empty))
         loop_call((0, r if last else r - 1, k0), settings, law, chain, models, inputs, chunk_logs, work, status)
         if status[0]:
-            _hold_at_state_stop(status, int(status[1]), [chunk_logs.tau, chunk_logs.tau_cmd, chunk_logs.s,
+            _hold_at_state_stop(status, int(status[1]), [chunk_logs.tau, chunk_logs.tau_cmd, chunk_logs.tau_del,
+                                                         chunk_logs.s,
                                                          chunk_logs.e2, chunk_logs.xi, chunk_logs.q_hat,
                                                          chunk_logs.dq_hat])
         chunk = {**v, "qd": qd, "dqd": dqd}  # this chunk's rows of every thinned log
@@ -408,17 +422,20 @@ def _arrays(sc: Scenario, N: int, n: int, q0, dq0) -> LoopArrays:
     # every row up to a stop is written by the loop (a result never shows the rows after it)
     empty = lambda cols: np.empty((N + 1, cols))  # noqa: E731
     tau = empty(n)
-    tau_cmd = empty(n) if sc.spec.actuator.acts else tau  # without a box the command is the torque
-    hat = N + 1 if estimated(sc.spec) else 0
+    spec = sc.spec
+    tau_cmd = empty(n) if spec.actuator.acts else tau  # without a box the command is the torque
+    tau_del = empty(n) if spec.actuated else tau  # without faults or a lag the torque is delivered as it is
+    hat = N + 1 if read_logged(spec) else 0
     return LoopArrays(t, inp.ref_kind, inp.rp, qd, dqd, ddqd, empty(n), inp.td_all, inp.noise_q, inp.noise_dq, q, dq,
-                      tau, tau_cmd, empty(n), empty(n), empty(3), sc.controller.init_state().S, np.zeros(io_size(n)),
-                      sc.spec.actuator.limits(n), sc.spec.loop_params(), sc.spec.loop_state(n), np.empty((hat, n)),
-                      np.empty((hat, n)))
+                      tau, tau_cmd, tau_del, empty(n), empty(n), empty(3), sc.controller.init_state().S,
+                      np.zeros(io_size(n)), spec.actuator.limits(n), spec.loop_params(), spec.loop_state(n),
+                      np.empty((hat, n)), np.empty((hat, n)), spec.actuator_state(n), spec.fault_table(n))
 
 
-def estimated(spec) -> bool:
-    """The run has an estimator, whose output (what the law read) is logged as q_hat, dq_hat."""
-    return spec.estimator.kind != "none"
+def read_logged(spec) -> bool:
+    """What the law read is logged as q_hat, dq_hat: the run has an estimator (its output) or a
+    momentum observer (which reads the same)."""
+    return spec.estimator.kind != "none" or spec.detection is not None
 
 
 def _loop_bundles(sc: Scenario, hold: int, ref_kind: int, noisy: bool,
@@ -428,18 +445,19 @@ def _loop_bundles(sc: Scenario, hold: int, ref_kind: int, noisy: bool,
     (``shared``, fosmc.engines.compiled) when plant and nominal model are the two-link arm, the
     plant takes one step per period and the law reads the exact state (``lp``: the run's loop
     settings, LoopParam); otherwise it calls plant_period, compiled here on first use."""
-    from .engines.step import estimator_handles, plant_period_handle
+    from .engines.step import actuated_period_handle, estimator_handles, plant_period_handle
 
     ctrl, spec, n = sc.controller, sc.spec, sc.controller.n
     plant, nominal = compiled_form_of(sc.plant), compiled_form_of(ctrl.nominal)
     estimate, record = estimator_handles(lp)
     shared = bool(plant.code == TWO_LINK and nominal.code == TWO_LINK and not noisy and spec.control_every == 1
-                  and lp[LoopParam.REAL_SENSOR] == 0.0 and lp[LoopParam.ESTIMATOR] == 0.0)
+                  and lp[LoopParam.REAL_SENSOR] == 0.0 and lp[LoopParam.ESTIMATOR] == 0.0 and not spec.actuated)
+    period = 0 if shared else (actuated_period_handle() if spec.actuated else plant_period_handle())
     settings = LoopSettings(hp=float(spec.plant_dt), m=int(spec.control_every), plant_code=int(plant.code),
                             nominal_code=int(nominal.code), hold=int(hold), ref_kind=int(ref_kind),
-                            boxed=bool(spec.actuator.acts), shared=shared, law=ctrl.handle,
-                            plant_mass_bias=plant.handle, nominal_mass_bias=nominal.handle,
-                            plant_period=0 if shared else plant_period_handle(), estimate=estimate, record=record)
+                            boxed=bool(spec.actuator.acts), actuated=bool(spec.actuated), shared=shared,
+                            law=ctrl.handle, plant_mass_bias=plant.handle, nominal_mass_bias=nominal.handle,
+                            plant_period=period, estimate=estimate, record=record)
     return settings, Models(plant.params, nominal.params), scratch(n)
 
 
@@ -448,9 +466,9 @@ def _run_compiled(sc: Scenario, a: LoopArrays, hold: int, status: np.ndarray, pr
 
     ctrl = sc.controller
     settings, models, work = _loop_bundles(sc, hold, a.ref_kind, a.noise_q.shape[0] > 0, a.lp)
-    law, chain = LawArrays(ctrl.P, ctrl.L, a.S, a.X), Chain(a.limit, a.lp, a.ls)
+    law, chain = LawArrays(ctrl.P, ctrl.L, a.S, a.X), Chain(a.limit, a.lp, a.ls, a.act, a.faults)
     inputs = Inputs(a.rp, a.td_all, a.noise_q, a.noise_dq)
-    logs = Logs(a.q, a.dq, a.qd, a.dqd, a.ddqd, a.e1, a.tau, a.tau_cmd, a.s, a.e2, a.xi, a.q_hat, a.dq_hat)
+    logs = Logs(a.q, a.dq, a.qd, a.dqd, a.ddqd, a.e1, a.tau, a.tau_cmd, a.tau_del, a.s, a.e2, a.xi, a.q_hat, a.dq_hat)
     K = a.q.shape[0]
     # without progress reports the loop runs in one call; with them, in chunks of 2 %
     every = K if progress is None else max((K - 1) // 50, 1)
@@ -462,21 +480,39 @@ def _run_compiled(sc: Scenario, a: LoopArrays, hold: int, status: np.ndarray, pr
             return
 
 
+def _detected(result: Result, sc: Scenario) -> Result:
+    """``result`` with the momentum observer's residual over it and the first alarm of each joint
+    (fosmc.detection), on the controller's model, from what the law read."""
+    from dataclasses import replace
+
+    from .detection import first_alarms, momentum_residual
+
+    d, n = sc.spec.detection, result.q.shape[1]
+    r = momentum_residual(sc.controller.nominal, result.t, result.q_hat, result.dq_hat, result.tau,
+                          d.per_joint("gain", n))
+    alarms = first_alarms(result.t, r, d.per_joint("threshold", n), d.persistence)
+    info = replace(result.info, detection={"gain": d.gain, "threshold": d.threshold, "persistence": d.persistence,
+                                           "alarm_time": alarms})
+    return replace(result, residual=r, info=info)
+
+
 def _assemble(rows, every_sample: dict, logged: dict, tau_d: np.ndarray, info: RunInfo,
               full: MetricSignals | None = None) -> Result:
     """The one place a Result is made from a run: ``rows`` (an index or a slice) of the signals
     logged at every sample (t, e1, tau, xi, tau_cmd: tau itself without a box), and the signals
-    ``logged`` already at those rows (q, dq, qd, dqd, s, e2, and q_hat, dq_hat with an estimator)."""
+    ``logged`` already at those rows (q, dq, qd, dqd, s, e2, and q_hat, dq_hat with an estimator,
+    tau_del with faults or a lag)."""
     a, tau_cmd = every_sample, every_sample["tau_cmd"]
     return Result(t=a["t"][rows], q=logged["q"], dq=logged["dq"], qd=logged["qd"], dqd=logged["dqd"],
                   e1=a["e1"][rows], tau=a["tau"][rows], tau_d=tau_d, s=logged["s"], e2=logged["e2"], xi=a["xi"][rows],
                   info=info, full=full, tau_cmd=None if tau_cmd is a["tau"] else tau_cmd[rows],
-                  q_hat=logged.get("q_hat"), dq_hat=logged.get("dq_hat"))
+                  q_hat=logged.get("q_hat"), dq_hat=logged.get("dq_hat"), tau_delivered=logged.get("tau_del"))
 
 
 def _result(a: LoopArrays, k_end: int, info: RunInfo, m: int = 1) -> Result:
     rows = slice(0, k_end)
-    names = ("q", "dq", "qd", "dqd", "s", "e2", *(("q_hat", "dq_hat") if a.q_hat.shape[0] else ()))
+    names = ("q", "dq", "qd", "dqd", "s", "e2", *(("q_hat", "dq_hat") if a.q_hat.shape[0] else ()),
+             *(("tau_del",) if a.tau_del is not a.tau else ()))
     return _assemble(rows, {"t": a.t, "e1": a.e1, "tau": a.tau, "xi": a.xi, "tau_cmd": a.tau_cmd},
                      {name: getattr(a, name)[rows] for name in names},
                      a.td_all[: 2 * m * (k_end - 1) + 1 : 2 * m], info)

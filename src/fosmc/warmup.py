@@ -13,7 +13,8 @@ one line
   will need: by default what ``fosmc run paper`` and ``fosmc reproduce`` compile first (the
   compiled loop, AFoIFxTSM, the AFTFOSMC baseline); with ``all_laws`` also the ``hardware`` run
   (the semi-implicit law, the observer), every built-in law in both discretisations, the
-  Python-driven engine and the real-time controller.
+  Python-driven engine, the plant period of runs with faults or a lag, and the real-time
+  controller.
 
 This module imports numba only inside its functions.
 """
@@ -84,6 +85,7 @@ def tasks(all_laws: bool = False) -> list[Task]:
             over = {"controller.kind": kind, **({"controller.discretization": disc} if disc else {})}
             out.append(Task(f"{kind}{f' ({disc})' if disc else ''}", "paper", {**short, **over}))
     out.append(Task("the Python-driven engine (Pinocchio, MuJoCo plants)", "paper", short, engine="python"))
+    out.append(Task("the actuator's lag and faults (fosmc.faults)", "hardware", {**short, "actuator.lag": 0.002}))
     out.append(Task("RealTimeController (paper and hardware)", "paper", short, realtime=True))
     out.append(Task("RealTimeController with the observer", "hardware", short, realtime=True))
     return out

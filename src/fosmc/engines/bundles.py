@@ -7,6 +7,8 @@ names as compile-time constants).
   [`fosmc.scenario.RunSpec.loop_params`][fosmc.scenario.RunSpec.loop_params]);
 * ``LOOP_STATE``: the loop's own state vector ``ls`` (the rate limit's last torque, the
   estimator, the delay line), carried across chunks (`loop_state`);
+* ``ACTUATOR``: the vector ``act`` of a run with faults or an actuator lag (fosmc.faults): the
+  torque of the period, the lag's state, the faults in effect (`actuator_state`);
 * the bundles of `fosmc.engines.compiled.closed_loop`: [`LoopSettings`][fosmc.engines.bundles.LoopSettings] (scalars),
   `LawArrays`, [`Chain`][fosmc.engines.bundles.Chain] (actuator and sensor),
   [`Models`][fosmc.engines.bundles.Models], [`Inputs`][fosmc.engines.bundles.Inputs],
@@ -74,6 +76,18 @@ LOOP_STATE = VectorLayout("loop state", (
                        "from the torque applied then, 3 n each, (sensor.delay + 1) entries"),
 ))
 LS_AT = LOOP_STATE.at
+
+ACTUATOR = VectorLayout("actuator", (
+    Slot("u", N, "the period's torque after the box (tau_k)"),
+    Slot("y", N, "the motor's torque at the start of the plant step (the lag's state; 0 before the first sample)"),
+    Slot("gain", N, "the effectiveness in effect (1: healthy)"),
+    Slot("bias", N, "the bias in effect (N m or N)"),
+    Slot("locked", N, "1 for a locked joint"),
+    Slot("decay_half", N, "exp(-h_p / 2T) of the lag over half a plant step (0: no lag)"),
+    Slot("decay", N, "exp(-h_p / T) over a plant step (0: no lag)"),
+    Slot("rows", Size(per_joint=3), "tau_d plus the delivered torque at the RK4 stages of one plant step", cols="n"),
+))
+ACT_AT = ACTUATOR.at
 LINE_ENTRY = 3  # an entry of the delay line is 3 n numbers: q, dq, the acceleration
 
 
@@ -104,6 +118,16 @@ def loop_params(control_dt: float, sensor, estimator, n: int, *, rate_limit: flo
     return lp
 
 
+def actuator_state(lag: np.ndarray, plant_dt: float) -> np.ndarray:
+    """The vector ``act`` (layout ``ACTUATOR``) at the start of a run: healthy, nothing locked,
+    the lag's decays for time constants ``lag`` (s per joint; 0: none)."""
+    from ..faults import lag_decays
+
+    n = len(lag)
+    half, full = lag_decays(lag, plant_dt)
+    return ACTUATOR.pack(n, {"gain": np.ones(n), "decay_half": half, "decay": full})
+
+
 def loop_state(n: int, delay: int) -> np.ndarray:
     """The loop's own state at the start of a run (layout ``LOOP_STATE``; the delay line holds
     delay + 1 entries)."""
@@ -120,6 +144,7 @@ class LoopSettings(NamedTuple):
     hold: int  # disturbance hold (engines.step.HOLD_STAGE, HOLD_STEP)
     ref_kind: int  # the compiled reference's kind, or PRECOMPUTED
     boxed: bool  # a torque box or a rate limit acts (Logs.tau_cmd is then its own array)
+    actuated: bool  # faults or a lag act (Chain.act, Chain.faults; plant_period is then actuated_period)
     shared: bool  # the closed-form path (fosmc.engines.compiled): plant_period is not called
     law: int  # handles (fosmc._jit.handle): the law's kernel, ...
     plant_mass_bias: int  # ... the plant's mass_bias, ...
@@ -142,6 +167,8 @@ class Chain(NamedTuple):
     limit: np.ndarray  # (n,) the torque box (inf: none)
     lp: np.ndarray  # LoopParam
     ls: np.ndarray  # LOOP_STATE
+    act: np.ndarray  # ACTUATOR (unread unless LoopSettings.actuated)
+    faults: np.ndarray  # (F, 4): fosmc.faults.fault_table ((0, 4) without faults)
 
 
 class Models(NamedTuple):
@@ -171,6 +198,7 @@ class Logs(NamedTuple):
     e1: np.ndarray
     tau: np.ndarray
     tau_cmd: np.ndarray  # tau itself without a box
+    tau_del: np.ndarray  # the delivered torque at t_k (tau itself unless LoopSettings.actuated)
     s: np.ndarray
     e2: np.ndarray
     xi: np.ndarray

@@ -27,8 +27,10 @@ from .._jit import at, call_plant_period, kernel, view1, view2
 from ..controllers.layout import IO_AT
 from ..models.two_link import two_link_mass_bias_terms, two_link_rk4_terms, two_link_terms
 from .bundles import Chain, Inputs, LawArrays, Logs, LoopParam, LoopSettings, Models, Scratch
-from .step import (after_actuator, check_control, check_state, control, log_estimate, measure, nominal, plant_inputs,
-                   reference, saturate, tau_prev)
+from ..plants.kernels import lock_impact
+from .bundles import ACT_AT
+from .step import (after_actuator, check_control, check_state, control, deliver, faults_at, log_estimate, measure,
+                   nominal, plant_inputs, reference, saturate, tau_prev)
 
 
 @kernel
@@ -41,7 +43,7 @@ def closed_loop(span, settings, law, chain, models, inputs, logs, scratch, statu
     q, dq, qd, dqd, ddqd, e1 = lg.q, lg.dq, lg.qd, lg.dqd, lg.ddqd, lg.e1
     tau, tau_cmd, s, e2, xi = lg.tau, lg.tau_cmd, lg.s, lg.e2, lg.xi
     P, L, S, X = la.P, la.L, la.S, la.X
-    limit, lp, ls = ch.limit, ch.lp, ch.ls
+    limit, lp, ls, act, faults = ch.limit, ch.lp, ch.ls, ch.act, ch.faults
     p_true, p_nom = md.plant, md.nominal
     rp, td_all, noise_q, noise_dq = inp.rp, inp.td_all, inp.noise_q, inp.noise_dq
     rk_w, rk_M, held, sub = sc.rk_w, sc.rk_M, sc.held, sc.sub
@@ -49,11 +51,14 @@ def closed_loop(span, settings, law, chain, models, inputs, logs, scratch, statu
     n = q.shape[1]
     h, hp, m = lp[LoopParam.PERIOD], c.hp, c.m
     max_tau = lp[LoopParam.MAX_TAU]
-    shared = c.shared
+    shared, actuated = c.shared, c.actuated
     prev = tau_prev(ls, n)
     xdq, xM0, xb0 = at(IO_AT.dq, n), at(IO_AT.M0, n), at(IO_AT.b0, n)
     c2 = s2 = c1 = c12 = 0.0
     for k in range(k_start, k_end):
+        if actuated and faults_at(k + k0, faults, act, n):
+            lock_impact(c.plant_code, c.plant_mass_bias, p_true, q[k], dq[k], view1(act, at(ACT_AT.locked, n), n),
+                        rk_w, rk_M)
         measure(k + k0, k, q, dq, noise_q, noise_dq, X, lp, ls, c.estimate)
         log_estimate(k, X, lg.q_hat, lg.dq_hat)
         reference(c.ref_kind, rp, (k + k0) * h, k, q, qd, dqd, ddqd, e1, X)
@@ -68,15 +73,17 @@ def closed_loop(span, settings, law, chain, models, inputs, logs, scratch, statu
         if check_control(k, tau_cmd, s, max_tau, status):
             return
         after_actuator(k + k0, tau[k], X, lp, ls, c.record)
+        if actuated:
+            deliver(k, tau, lg.tau_del, act)
         if k == N:
             break
         if shared:
             td = plant_inputs(c.hold, k, td_all, held)
             two_link_rk4_terms(p_true, c2, s2, c1, c12, q[k], dq[k], tau[k], td, h, q[k + 1], dq[k + 1])
-        else:
+        else:  # actuated_period takes the actuator's vector where plant_period takes tau_k
             call_plant_period(c.plant_period, c.plant_code, c.plant_mass_bias, p_true, c.hold, k, m,
-                              h if m == 1 else hp, q[k], dq[k], tau[k], td_all, held, sub, q[k + 1], dq[k + 1], rk_w,
-                              rk_M)
+                              h if m == 1 else hp, q[k], dq[k], act if actuated else tau[k], td_all, held, sub,
+                              q[k + 1], dq[k + 1], rk_w, rk_M)
         if check_state(k + 1, k0, q, dq, lp, status, c.ref_kind, rp, qd, dqd, ddqd, e1, X):
             return
     status[0] = 0

@@ -4,6 +4,11 @@
 Each sample calls the compiled steps of [`fosmc.engines.step`][fosmc.engines.step] (the same code the compiled
 loop inlines) around the Python parts: the nominal model, when it has no compiled form, and the
 plant's ``step``. On a plant that can also run compiled, both engines give the same numbers.
+
+With faults or an actuator lag ([`fosmc.faults`][fosmc.faults]) a plant with a compiled form runs the
+compiled loop's own period (``actuated_period``); a Python plant steps under the delivered
+torque of each plant step (``rows_step``), given as its disturbance rows with no held torque,
+and holds a locked joint itself (``step(..., locked=mask)``, ``lock(q, dq, mask)``).
 """
 
 from __future__ import annotations
@@ -11,8 +16,10 @@ from __future__ import annotations
 import numpy as np
 
 from ..controllers.layout import IO
+from ..engines.bundles import ACTUATOR
 from ..models.base import compiled_form_of
-from .step import control_step, inputs_step, sense_step, state_step, step_ids
+from .step import (actuated_period, control_step, deliver_step, faults_step, impact_step, inputs_step, rows_step,
+                   sense_step, state_step, step_ids)
 
 
 def run(sc, arrays, hold: int, status: np.ndarray, progress=None) -> None:
@@ -34,7 +41,12 @@ def run(sc, arrays, hold: int, status: np.ndarray, progress=None) -> None:
     every = max(N // 50, 1)
     ref = (a.ref_kind, a.rp, a.qd, a.dqd, a.ddqd, a.e1)
     hat = a.q_hat.shape[0] > 0
+    actuated = run_spec.actuated
+    if actuated:
+        act = _Actuated(sc.plant, a, hold, m, h if m == 1 else hp)
     for k in range(N + 1):
+        if actuated and faults_step(k, a.faults, a.act, n):
+            act.stop(a.q[k], a.dq[k])
         sense_step(k, a.q, a.dq, a.noise_q, a.noise_dq, X, lp, ls, ids, a.rp, a.qd, a.dqd, a.ddqd, a.e1, p_nominal)
         if hat:  # what the law reads (the compiled loop's log_estimate)
             a.q_hat[k], a.dq_hat[k] = xq, xdq
@@ -42,9 +54,13 @@ def run(sc, arrays, hold: int, status: np.ndarray, progress=None) -> None:
             python_nominal(xq, xdq, xM0, xb0)
         if control_step(ids, P, L, S, X, k, a.tau, a.tau_cmd, limit, lp, ls, a.s, a.e2, a.xi, status):
             return
+        if actuated:
+            deliver_step(k, a.tau, a.tau_del, a.act)
         if k == N:
             break
-        if m == 1:
+        if actuated:
+            act.period(k, a.q, a.dq)
+        elif m == 1:
             inputs_step(hold, k, a.td_all, held)
             step_plant(a.q[k], a.dq[k], a.tau[k], held, h, a.q[k + 1], a.dq[k + 1])
         else:  # m integration steps over the control period, tau_k held
@@ -59,3 +75,41 @@ def run(sc, arrays, hold: int, status: np.ndarray, progress=None) -> None:
         if progress is not None and k % every == 0:
             progress(k / N)
     status[0] = 0
+
+
+class _Actuated:
+    """The plant side of a run with faults or a lag: one control period, and a lock's stop."""
+
+    def __init__(self, plant, a, hold: int, m: int, h: float):
+        self.plant, self.a, self.hold, self.m, self.h = plant, a, hold, m, h
+        n = a.q.shape[1]
+        self.form = compiled_form_of(plant)
+        self.w, self.Mw = np.empty((8, n)), np.empty((n, n))
+        self.held, self.sub, self.zero = np.empty((3, n)), np.empty((4, n)), np.zeros(n)
+        self.rows = ACTUATOR.view(a.act, "rows", n)
+        self.locked = ACTUATOR.view(a.act, "locked", n)
+
+    def stop(self, q, dq) -> None:
+        """A lock starts: the locked joints stop (fosmc.faults.impact)."""
+        f = self.form
+        if f is not None:
+            impact_step(f.code, f.handle, f.params, q, dq, self.a.act, self.w, self.Mw)
+        else:
+            self.plant.lock(q, dq, self.locked.copy())
+
+    def period(self, k: int, q, dq) -> None:
+        a, f, sub = self.a, self.form, self.sub
+        if f is not None:
+            actuated_period(f.code, f.handle, f.params, self.hold, k, self.m, self.h, q[k], dq[k], a.act, a.td_all,
+                            self.held, sub, q[k + 1], dq[k + 1], self.w, self.Mw)
+            return
+        locked = self.locked.copy() if self.locked.any() else None
+        sub[0], sub[1] = q[k], dq[k]
+        for j in range(self.m):
+            rows_step(self.hold, k * self.m + j, a.td_all, self.held, a.act)
+            if locked is None:
+                self.plant.step(sub[0], sub[1], self.zero, self.rows, self.h, sub[2], sub[3])
+            else:
+                self.plant.step(sub[0], sub[1], self.zero, self.rows, self.h, sub[2], sub[3], locked=locked)
+            sub[0], sub[1] = sub[2], sub[3]
+        q[k + 1], dq[k + 1] = sub[0], sub[1]

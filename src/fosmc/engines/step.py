@@ -15,7 +15,10 @@ One sample k, in order:
    (``actuator.rate_limit``): the law's command is logged as tau_cmd_k, the applied torque as
    tau_k;
 6. ``check_control``: the command within bounds and s_k finite; ``after_actuator``: the
-   estimator's record of the applied torque;
+   estimator's record of the applied torque; with faults or a lag (``LoopSettings.actuated``,
+   [`fosmc.faults`][fosmc.faults]), ``deliver``: the torque the actuator delivers at t_k into the log
+   tau_del (``faults_at``, at the start of the sample, has set the faults in effect and, when a
+   lock starts, stopped the joint: ``lock_impact``);
 7. the plant over the control period [t_k, t_k + h_c] with tau_k held, in ``m = h_c / h_p``
    integration steps of h_p (``plant_period``; ``plant_inputs`` gives each step's disturbance
    rows: the RK4 stage samples, or tau_d held over the step), then ``check_state`` on
@@ -41,9 +44,9 @@ from .._jit import (ESTIMATE_ARGS, PLANT_PERIOD_ARGS, RECORD_ARGS, at, call_esti
 from ..controllers.layout import IO_AT
 from ..models.base import TWO_LINK
 from ..models.two_link import two_link_rk4
-from ..plants.kernels import mass_bias, model_rk4
+from ..plants.kernels import held_rk4, lock_impact, mass_bias, model_rk4
 from ..references import PRECOMPUTED, reference_eval
-from .bundles import LINE_ENTRY, LP_JOINTS, LS_AT, Ids, LoopParam, PYTHON_NOMINAL
+from .bundles import ACT_AT, LINE_ENTRY, LP_JOINTS, LS_AT, Ids, LoopParam, PYTHON_NOMINAL
 from .estimate import estimate, record_acceleration
 
 SIGNAL_NAMES = ("tau", "s", "q", "dq")
@@ -278,6 +281,89 @@ def plant_period(code, mb, p, hold, k, m, h, q, dq, tau, td_all, held, sub, q_ou
     copy_row(sub[1], dq_out)
 
 
+@kernel(inline=True)
+def faults_at(kg, faults, act, n):
+    """The faults in effect at sample kg (rows of fosmc.faults.fault_table whose first sample is
+    <= kg, later rows replacing earlier ones) into act's gain, bias and locked; True when a lock
+    starts at kg (the joint must be stopped: lock_impact)."""
+    gain, bias, locked = at(ACT_AT.gain, n), at(ACT_AT.bias, n), at(ACT_AT.locked, n)
+    for i in range(n):
+        act[gain + i] = 1.0
+        act[bias + i] = 0.0
+        act[locked + i] = 0.0
+    starts = False
+    for r in range(faults.shape[0]):
+        first = int(faults[r, 2])
+        if first > kg:
+            break  # rows are sorted by first sample
+        kind, i = int(faults[r, 0]), int(faults[r, 1])
+        if kind == 0:
+            act[gain + i] = faults[r, 3]
+        elif kind == 1:
+            act[bias + i] = faults[r, 3]
+        else:
+            act[locked + i] = 1.0
+            starts = starts or first == kg
+    return starts
+
+
+@kernel(inline=True)
+def deliver(k, tau, tau_del, act):
+    """act's u <- tau[k] (the boxed torque, held over the period); without a lag the motor's
+    torque y is u at once; tau_del[k] <- gain y + bias, the torque delivered at t_k."""
+    n = tau.shape[1]
+    u, y, gain, bias, decay = (at(ACT_AT.u, n), at(ACT_AT.y, n), at(ACT_AT.gain, n), at(ACT_AT.bias, n),
+                               at(ACT_AT.decay, n))
+    for i in range(n):
+        act[u + i] = tau[k, i]
+        if act[decay + i] == 0.0:
+            act[y + i] = tau[k, i]
+        tau_del[k, i] = act[gain + i] * act[y + i] + act[bias + i]
+
+
+@kernel(inline=True)
+def stage_rows(td, act, n):
+    """act's rows <- td (tau_d at the three RK4 stages of one plant step) plus the delivered
+    torque there: the lag's exact solution y(t) = u + (y_0 - u) exp(-(t - t_0)/T) at the
+    stage times, times the gain, plus the bias; y advances to the step's end. Returns rows."""
+    u, y, gain, bias = at(ACT_AT.u, n), at(ACT_AT.y, n), at(ACT_AT.gain, n), at(ACT_AT.bias, n)
+    dh, df = at(ACT_AT.decay_half, n), at(ACT_AT.decay, n)
+    rows = view2(act, at(ACT_AT.rows, n), 3, n)
+    for i in range(n):
+        ui, y0, g, b = act[u + i], act[y + i], act[gain + i], act[bias + i]
+        ym = ui + (y0 - ui) * act[dh + i]
+        ye = ui + (y0 - ui) * act[df + i]
+        rows[0, i] = td[0, i] + (g * y0 + b)
+        rows[1, i] = td[1, i] + (g * ym + b)
+        rows[2, i] = td[2, i] + (g * ye + b)
+        act[y + i] = ye
+    return rows
+
+
+@kernel
+def actuated_period(code, mb, p, hold, k, m, h, q, dq, act, td_all, held, sub, q_out, dq_out, w, Mw):
+    """plant_period for a run with faults or a lag (the same arguments, ``act`` where
+    plant_period takes tau): m RK4 steps of any compiled model under the delivered torque
+    (stage_rows), the locked joints held (fosmc.plants.kernels.held_rk4)."""
+    n = q.shape[0]
+    locked = view1(act, at(ACT_AT.locked, n), n)
+    copy_row(q, sub[0])
+    copy_row(dq, sub[1])
+    for j in range(m):
+        rows = stage_rows(plant_inputs(hold, k * m + j, td_all, held), act, n)
+        held_rk4(code, mb, p, sub[0], sub[1], rows, locked, h, sub[2], sub[3], w, Mw)
+        copy_row(sub[2], sub[0])
+        copy_row(sub[3], sub[1])
+    copy_row(sub[0], q_out)
+    copy_row(sub[1], dq_out)
+
+
+@functools.cache
+def actuated_period_handle() -> int:
+    """actuated_period's handle (compiled on the first run with faults or a lag)."""
+    return handle(actuated_period, PLANT_PERIOD_ARGS)
+
+
 @functools.cache
 def plant_period_handle() -> int:
     """plant_period's handle for the compiled loop (compiled on the first call)."""
@@ -340,3 +426,28 @@ def inputs_step(hold, k, td_all, held):
         for r in range(3):
             for i in range(held.shape[1]):
                 held[r, i] = rows[r, i]
+
+
+@kernel
+def faults_step(k, faults, act, n):
+    """faults_at called from Python."""
+    return faults_at(k, faults, act, n)
+
+
+@kernel
+def deliver_step(k, tau, tau_del, act):
+    deliver(k, tau, tau_del, act)
+
+
+@kernel
+def rows_step(hold, k, td_all, held, act):
+    """stage_rows of plant step k (plant_inputs, then the delivered torque) for a Python plant:
+    it steps under act's rows with no held torque."""
+    stage_rows(plant_inputs(hold, k, td_all, held), act, held.shape[1])
+
+
+@kernel
+def impact_step(code, mb, p, q, dq, act, w, Mw):
+    """lock_impact for the joints act marks locked."""
+    n = q.shape[0]
+    lock_impact(code, mb, p, q, dq, view1(act, at(ACT_AT.locked, n), n), w, Mw)

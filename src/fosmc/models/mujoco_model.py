@@ -202,6 +202,23 @@ class MujocoModel:
         m.dof_frictionloss[:] += np.asarray(f.coulomb)
         return MujocoModel(m, source=self.source, friction=f, dynamics=self.dynamics, locked=self.locked)
 
+    def frame_positions(self, name: str, q: np.ndarray) -> np.ndarray:
+        """The world position of the MJCF body ``name`` at each row of ``q`` (K, n): (K, 3), m
+        (``metrics.frame``)."""
+        mj, m = self._mj, self._model
+        body = mj.mj_name2id(m, mj.mjtObj.mjOBJ_BODY, name)
+        if body < 0:
+            names = [mj.mj_id2name(m, mj.mjtObj.mjOBJ_BODY, b) for b in range(1, m.nbody)]
+            raise ConfigError(f"metrics.frame = {name!r}: {self.source or 'the MJCF'} has no such body; its bodies: "
+                              f"{', '.join(b for b in names if b)}")
+        d = mj.MjData(m)
+        out = np.empty((q.shape[0], 3))
+        for k in range(q.shape[0]):
+            d.qpos[:] = q[k]
+            mj.mj_kinematics(m, d)
+            out[k] = d.xpos[body]
+        return out
+
     def perturbed(self, u: Uncertainty) -> "MujocoModel":
         return self.with_links(u.true_links(self.links()), u.friction(self.n))
 

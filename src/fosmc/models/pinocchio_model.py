@@ -164,6 +164,22 @@ class PinocchioModel:
     def pin_model(self) -> Any:
         return self._model
 
+    def frame_positions(self, name: str, q: np.ndarray) -> np.ndarray:
+        """The world position of the URDF link or joint frame ``name`` at each row of ``q`` (K, n):
+        (K, 3), m (``metrics.frame``)."""
+        pin, m = self._pin, self._model
+        frames = [f.name for f in m.frames]
+        if name not in frames or name == "universe":
+            links = sorted({f.name for f in m.frames if f.type == pin.FrameType.BODY})
+            raise ConfigError(f"metrics.frame = {name!r}: {self.source or 'the URDF'} has no such frame; its links: "
+                              f"{', '.join(links)}")
+        fid, data = m.getFrameId(name), m.createData()
+        out = np.empty((q.shape[0], 3))
+        for k in range(q.shape[0]):
+            pin.framesForwardKinematics(m, data, self.configuration(q[k]))
+            out[k] = data.oMf[fid].translation
+        return out
+
     @property
     def gravity_vector(self) -> np.ndarray:
         return np.array(self._model.gravity.linear)

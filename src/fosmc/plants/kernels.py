@@ -99,3 +99,76 @@ def plant_step(code, mb, p, q, dq, tau, td, h, q_out, dq_out, w, Mw):
 def step_plant(code, mb, p, q, dq, tau, td, h, q_out, dq_out, w, Mw):
     """plant_step called from Python (the compiled plants' ``step``)."""
     plant_step(code, mb, p, q, dq, tau, td, h, q_out, dq_out, w, Mw)
+
+
+@kernel(inline=True)
+def hold_locked(M, r, locked):
+    """M, r of M x = r with each locked joint's row and column replaced by the identity's and
+    its r by 0: the solution is 0 for them and M_FF^-1 r_F for the others (exactly the reduced
+    system of the free joints)."""
+    n = r.shape[0]
+    for i in range(n):
+        if locked[i] != 0.0:
+            for j in range(n):
+                M[i, j] = 0.0
+                M[j, i] = 0.0
+            M[i, i] = 1.0
+            r[i] = 0.0
+
+
+@kernel
+def _held_accel(code, mb, p, q, v, force, locked, out, Mw, bw, rw):
+    """The acceleration under the generalized force ``force`` (tau + tau_d) with the locked
+    joints held (fosmc.faults)."""
+    n = q.shape[0]
+    mass_bias(code, mb, p, q, v, Mw, bw)
+    for i in range(n):
+        rw[i] = force[i] - bw[i]
+    hold_locked(Mw, rw, locked)
+    cholesky_solve(Mw, rw, out)
+
+
+@kernel(inline=True)
+def held_rk4(code, mb, p, q, dq, rows, locked, h, q_out, dq_out, w, Mw):
+    """RK4 step of any compiled model (code, mb, p) under the generalized force rows[0], rows[1],
+    rows[2] at t, t + h/2, t + h (no separate held torque), the locked joints held: their
+    velocity stays 0 and their position exactly what it was. w: (8, n) scratch rows."""
+    n = q.shape[0]
+    a1, a2, a3, a4, qs, vs, bw, rw = w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7]
+    _held_accel(code, mb, p, q, dq, rows[0], locked, a1, Mw, bw, rw)
+    for i in range(n):
+        qs[i] = q[i] + 0.5 * h * dq[i]
+        vs[i] = dq[i] + 0.5 * h * a1[i]
+    _held_accel(code, mb, p, qs, vs, rows[1], locked, a2, Mw, bw, rw)
+    for i in range(n):
+        q_out[i] = dq[i] + 0.5 * h * a1[i]
+        qs[i] = q[i] + 0.5 * h * vs[i]
+        vs[i] = dq[i] + 0.5 * h * a2[i]
+    _held_accel(code, mb, p, qs, vs, rows[1], locked, a3, Mw, bw, rw)
+    for i in range(n):
+        dq_out[i] = vs[i]
+        qs[i] = q[i] + h * vs[i]
+        vs[i] = dq[i] + h * a3[i]
+    _held_accel(code, mb, p, qs, vs, rows[2], locked, a4, Mw, bw, rw)
+    for i in range(n):
+        v2, v3, v4 = q_out[i], dq_out[i], vs[i]
+        q_out[i] = q[i] + h / 6.0 * (dq[i] + 2.0 * v2 + 2.0 * v3 + v4)
+        dq_out[i] = dq[i] + h / 6.0 * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i])
+
+
+@kernel
+def lock_impact(code, mb, p, q, dq, locked, w, Mw):
+    """dq <- the velocity after the joints ``locked`` stop (a plastic impact, fosmc.faults.impact):
+    0 for them, M_FF dq_F+ = (M dq)_F for the others. w: (8, n) scratch rows."""
+    n = q.shape[0]
+    bw, rw, out = w[6], w[7], w[0]
+    mass_bias(code, mb, p, q, dq, Mw, bw)
+    for i in range(n):
+        v = 0.0
+        for j in range(n):
+            v += Mw[i, j] * dq[j]
+        rw[i] = v
+    hold_locked(Mw, rw, locked)
+    cholesky_solve(Mw, rw, out)
+    for i in range(n):
+        dq[i] = out[i]

@@ -14,6 +14,7 @@ import functools
 
 import numpy as np
 
+from ..faults import impact, locked_acceleration
 from ..models.base import RigidBodyModel, compiled_form_of, forward_dynamics
 from .kernels import step_plant
 
@@ -32,8 +33,9 @@ class RK4Plant:
         fd = getattr(model, "forward_dynamics", None)
         self._fd = fd if fd is not None else functools.partial(forward_dynamics, model)
 
-    def step(self, q, dq, tau, td, h, q_out, dq_out) -> None:
-        fd = self._fd
+    def step(self, q, dq, tau, td, h, q_out, dq_out, locked=None) -> None:
+        """One RK4 step; ``locked`` (a 0/1 mask, fosmc.faults): those joints held."""
+        fd = self._fd if locked is None else functools.partial(self._held, locked)
         f = lambda qq, vv, d: (vv, fd(qq, vv, tau + d))  # noqa: E731
         k1q, k1v = f(q, dq, td[0])
         k2q, k2v = f(q + 0.5 * h * k1q, dq + 0.5 * h * k1v, td[1])
@@ -41,6 +43,20 @@ class RK4Plant:
         k4q, k4v = f(q + h * k3q, dq + h * k3v, td[2])
         q_out[:] = q + h / 6.0 * (k1q + 2 * k2q + 2 * k3q + k4q)
         dq_out[:] = dq + h / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
+
+    def _mass_bias(self, q, dq):
+        n = self.model.n
+        M, b = np.empty((n, n)), np.empty(n)
+        self.model.mass_and_bias(q, dq, M, b)
+        return M, b
+
+    def _held(self, locked, q, dq, force):
+        M, b = self._mass_bias(q, dq)
+        return locked_acceleration(M, force - b, locked)
+
+    def lock(self, q, dq, locked) -> None:
+        """dq <- the velocity after the joints ``locked`` stop (fosmc.faults.impact)."""
+        dq[:] = impact(self._mass_bias(q, dq)[0], dq, locked)
 
 
 class CompiledPlant:
