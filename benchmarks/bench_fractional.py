@@ -6,7 +6,9 @@ streaming checked against the reference before timing, JIT warmed, single thread
 
 from __future__ import annotations
 
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -27,6 +29,32 @@ def compiled_ns(op, x) -> float:
     out_i, out_d = np.empty_like(x), np.empty_like(x)
     t_min, _ = best_of(lambda: frac_apply(op.code, op.params, op.init_state(x.shape[1]), x, out_i, out_d), 3)
     return t_min / (x.shape[0] * x.shape[1]) * 1e9
+
+
+def window_errors(h: float = 1e-3, T: float = 10.0, beta: float = 0.9) -> list[dict]:
+    """gl-window's error against the exact RL operators on the operator tests' signals (1, t,
+    t^2, e^-t, sin t, sin 10t; tests/exact.py: closed forms and Mittag-Leffler values), the
+    largest error relative to max |exact| over t in [T/2, T], per window; ``None`` is gl-direct
+    (the whole memory)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    from exact import SIGNALS, check_indices, exact
+    from exact import signal as test_signal
+
+    t = np.arange(int(round(T / h)) + 1) * h
+    X = np.column_stack([test_signal(name, t) for name in SIGNALS])
+    rows = []
+    for kind, order, fn in (("D", beta, fr.derivative), ("I", 1 - beta, fr.integral)):
+        for memory in (0.01, 0.1, 1.0, 5.0, None):
+            kw = {"method": "gl-direct"} if memory is None else {"method": "gl-window", "memory": memory}
+            got = fn(X, order, h, **kw)
+            row = {"operator": kind, "beta": beta, "memory_s": memory}
+            for j, name in enumerate(SIGNALS):
+                idx = check_indices(t, name)
+                idx = idx[t[idx] >= T / 2]
+                ex = exact(name, kind, order, t[idx])
+                row[name] = float(np.max(np.abs(got[idx, j] - ex)) / np.max(np.abs(ex)))
+            rows.append(row)
+    return rows
 
 
 def main() -> None:
@@ -52,6 +80,13 @@ def main() -> None:
         t_fft, _ = best_of(lambda: fr.derivative(x, beta, h, method="gl-direct"), 3)
         rows.append({"method": "gl-direct (numpy FFT offline)", "N": n, "ns_per_step_channel": t_fft / n * 1e9})
         del ref_i
+    # the short memory: O(N) per step whatever the run's length
+    x = signal(20_001, h)
+    for memory in (0.01, 0.1, 1.0):
+        op = fr.design(beta, h, 2.0, method="gl-window", memory=memory)
+        rows.append({"method": f"gl-window ({memory:g} s)", "N": 20_001, "K": int(op.params[2]),
+                     "ns_per_step_channel": compiled_ns(op, x)})
+    windows = window_errors()
     # per-step cost from a Python loop (one call per sample)
     x = signal(20_001, h, 2)
     op = fr.design(beta, h, 2.0, method="soe")
@@ -78,7 +113,13 @@ def main() -> None:
         print(f"batch B={b['B']:5d}: {b['ns_per_run_step']:.1f} ns per run-step (2 joints)")
     ratio = gl_full["ns_per_step_channel"] / soe_20k["ns_per_step_channel"]
     print(f"full-memory GL / soe at N = 20,001: {ratio:.1f}x")
+    names = [k for k in windows[0] if k not in ("operator", "beta", "memory_s")]
+    print("gl-window against the exact operators (beta 0.9, h = 1e-3; largest error / max |exact| over t in [5, 10] s)")
+    print(f"  {'op':2s} {'window':>9s} " + " ".join(f"{name:>8s}" for name in names))
+    for w in windows:
+        print(f"  {w['operator']:2s} {w['memory_s'] or 'whole run':>9} " + " ".join(f"{w[k]:8.1e}" for k in names))
     write("fractional", {"beta": beta, "h": h, "rows": rows, "python_step_ns": python_step_ns, "batch": batch,
+                         "window_errors": windows,
                          "ratio_full_gl_vs_soe_N20001": ratio, "targets": {"soe_ns_per_step_channel": 40}})
 
 

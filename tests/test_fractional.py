@@ -10,6 +10,7 @@ import pytest
 from scipy.special import gamma
 
 import fosmc.fractional as fr
+from fosmc.errors import OptionError
 from exact import SIGNALS, check_indices, exact, signal
 
 T = 20.0
@@ -29,6 +30,9 @@ ORDER = {
 CONST = {"I": 25.0, "D": 20.0, "gl": 40.0}
 FLOOR = {"soe": 20 * TOL, "gl": 20 * TOL, "pi-direct": 1e-9, "gl-direct": 1e-9}
 EXACT_FOR = {"soe": {"one", "t"}, "pi-direct": {"one", "t"}}
+# the window of gl-window in the tests that run every method: 50 samples at h = 1e-3, so the ring
+# buffer wraps in every run
+MEMORY = {"gl-window": 0.05}
 
 
 @functools.lru_cache(maxsize=None)
@@ -36,8 +40,8 @@ def errors(method: str, beta: float, h: float) -> dict[tuple[str, str], float]:
     """Max error relative to max |exact| over t >= 10 ms, per (signal, operator)."""
     t = np.arange(int(round(T / h)) + 1) * h
     X = np.column_stack([signal(s, t) for s in SIGNALS])
-    I = fr.integral(X, 1 - beta, h, method=method)
-    D = fr.derivative(X, beta, h, method=method)
+    I = fr.integral(X, 1 - beta, h, method=method, memory=MEMORY.get(method))
+    D = fr.derivative(X, beta, h, method=method, memory=MEMORY.get(method))
     out = {}
     for j, s in enumerate(SIGNALS):
         idx = check_indices(t, s)
@@ -97,13 +101,15 @@ def _test_input(h: float, n: int, seed: int = 0) -> np.ndarray:
 def _streaming_and_offline(method: str):
     h, beta = 1e-3, 0.9
     x = _test_input(h, 3001)
-    op = fr.design(beta, h, (x.shape[0] - 1) * h, method=method)
+    op = fr.design(beta, h, (x.shape[0] - 1) * h, method=method, memory=MEMORY.get(method))
     state = op.init_state(3)
     I = np.empty_like(x)
     D = np.empty_like(x)
     for k in range(x.shape[0]):
         I[k], D[k] = op.step(state, x[k])
-    return I, D, fr.integral(x, 1 - beta, h, method=method), fr.derivative(x, beta, h, method=method)
+    memory = MEMORY.get(method)
+    return (I, D, fr.integral(x, 1 - beta, h, method=method, memory=memory),
+            fr.derivative(x, beta, h, method=method, memory=memory))
 
 
 _FRESH = """
@@ -152,8 +158,8 @@ def test_fast_method_equals_full_memory(fast, ref, beta):
 def test_gl_derivative_is_backward_difference_of_gl_integral(method):
     h, beta = 1e-3, 0.8
     x = _test_input(h, 5001)
-    I = fr.integral(x, 1 - beta, h, method=method)
-    D = fr.derivative(x, beta, h, method=method)
+    I = fr.integral(x, 1 - beta, h, method=method, memory=MEMORY.get(method))
+    D = fr.derivative(x, beta, h, method=method, memory=MEMORY.get(method))
     back = np.diff(np.vstack([np.zeros((1, 3)), I]), axis=0) / h
     np.testing.assert_allclose(D, back, rtol=1e-9, atol=1e-9 * np.abs(D).max())
 
@@ -161,7 +167,7 @@ def test_gl_derivative_is_backward_difference_of_gl_integral(method):
 @pytest.mark.parametrize("method", list(fr.METHODS))
 def test_step_zero_convention(method):
     h, beta = 1e-4, 0.99
-    op = fr.design(beta, h, 1.0, method=method)
+    op = fr.design(beta, h, 1.0, method=method, memory=MEMORY.get(method))
     f0 = np.array([2.0, -0.5])
     I0, D0 = op.step(op.init_state(2), f0)
     if method == "oustaloup":
@@ -176,7 +182,7 @@ def test_step_zero_convention(method):
 def test_channels_are_independent_bit_for_bit(method):
     h = 1e-3
     x = _test_input(h, 2001)
-    op = fr.design(0.7, h, 2.0, method=method)
+    op = fr.design(0.7, h, 2.0, method=method, memory=MEMORY.get(method))
     many = op.apply(x)
     for j in range(3):
         single = op.apply(x[:, j])
@@ -189,8 +195,9 @@ def test_linearity(method):
     h = 1e-3
     x = _test_input(h, 2001)
     a, b = x[:, 0], x[:, 2]
-    lhs = fr.derivative(2.0 * a - 3.0 * b, 0.6, h, method=method)
-    rhs = 2.0 * fr.derivative(a, 0.6, h, method=method) - 3.0 * fr.derivative(b, 0.6, h, method=method)
+    kw = {"method": method, "memory": MEMORY.get(method)}
+    lhs = fr.derivative(2.0 * a - 3.0 * b, 0.6, h, **kw)
+    rhs = 2.0 * fr.derivative(a, 0.6, h, **kw) - 3.0 * fr.derivative(b, 0.6, h, **kw)
     np.testing.assert_allclose(lhs, rhs, rtol=0, atol=1e-11 * np.abs(rhs).max())
 
 
@@ -270,3 +277,93 @@ def test_streaming_state_must_match_the_channels():
     op = fr.design(0.5, 1e-3, 1.0)
     with pytest.raises(ValueError, match=r"state must have shape \(3, \d+\) for 3 channels, got \(2, \d+\)"):
         op.step(op.init_state(2), np.ones(3))
+
+
+# --- gl-window: the short-memory Grunwald-Letnikov operator -----------------------------------------
+def _windowed_gl(x, order, h, N):
+    """h^-order sum_{j < N} w_j x_{n-j} written out (w: the coefficients of (1 - z)^order, from
+    their recurrence), every sample, in numpy."""
+    T = x.shape[0]
+    w = np.empty(N)
+    w[0] = 1.0
+    for j in range(1, N):
+        w[j] = w[j - 1] * (1.0 - (order + 1.0) / j)
+    out = np.zeros_like(x)
+    for n in range(T):
+        m = min(n + 1, N)
+        out[n] = h ** (-order) * (w[:m, None] * x[n::-1][:m]).sum(axis=0)
+    return out
+
+
+@pytest.mark.parametrize("memory", [0.001, 0.01, 0.137, 0.5])
+@pytest.mark.parametrize("beta", BETAS)
+def test_gl_window_is_the_windowed_sum(memory, beta):
+    h = 1e-3
+    x = _test_input(h, 1500)
+    N = max(round(memory / h), 1)
+    I = fr.integral(x, 1 - beta, h, method="gl-window", memory=memory)
+    D = fr.derivative(x, beta, h, method="gl-window", memory=memory)
+    np.testing.assert_allclose(I, _windowed_gl(x, beta - 1.0, h, N), rtol=1e-12, atol=1e-12 * np.abs(I).max())
+    np.testing.assert_allclose(D, _windowed_gl(x, beta, h, N), rtol=1e-12, atol=1e-12 * np.abs(D).max())
+
+
+def test_a_window_covering_the_run_is_gl_direct_bit_for_bit():
+    h, beta = 1e-3, 0.9
+    x = _test_input(h, 2001)
+    full = fr.design(beta, h, 2.0, method="gl-direct").apply(x)
+    for memory in (2.0, 2.001, 50.0):  # N = 2000 + 1 samples covers the run's 2001; more changes nothing
+        window = fr.design(beta, h, 2.0, method="gl-window", memory=memory + h).apply(x)
+        for a, b in zip(window, full):
+            np.testing.assert_array_equal(a, b)
+
+
+def test_the_window_error_falls_as_the_window_grows():
+    """Against the exact operators on the closed-form signals: the short memory's error shrinks
+    with the window, and a window as long as the run has gl-direct's (O(h)) error."""
+    h, beta = 1e-3, 0.9
+    t = np.arange(int(round(5.0 / h)) + 1) * h
+    X = np.column_stack([signal(s, t) for s in SIGNALS])
+    errs = []
+    for memory in (0.1, 0.5, 2.0, 5.0 + h):
+        D = fr.derivative(X, beta, h, method="gl-window", memory=memory)
+        e = 0.0
+        for j, s in enumerate(SIGNALS):
+            idx = check_indices(t, s)
+            ex = exact(s, "D", beta, t[idx])
+            e = max(e, float(np.max(np.abs(D[idx, j] - ex)) / np.max(np.abs(ex))))
+        errs.append(e)
+    assert errs == sorted(errs, reverse=True) and errs[0] > 10 * errs[-1]
+    full = fr.derivative(X, beta, h, method="gl-direct")
+    np.testing.assert_allclose(fr.derivative(X, beta, h, method="gl-window", memory=5.0 + h), full, rtol=0,
+                               atol=1e-12 * np.abs(full).max())
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [
+    ({"method": "gl-window"}, r"memory = None is required by fractional_method = 'gl-window'"),
+    ({"method": "gl-window", "memory": -1.0}, r"memory = -1.0 is out of range"),
+    ({"method": "soe", "memory": 0.5}, r"memory = 0.5 applies to fractional_method = 'gl-window' only"),
+])
+def test_the_window_is_required_and_checked(kwargs, match):
+    with pytest.raises(OptionError, match=match):
+        fr.design(0.9, 1e-3, 1.0, **kwargs)
+
+
+def test_a_run_with_a_window_covering_it_is_the_gl_direct_run():
+    from fosmc.build import build_scenario
+    from fosmc.config import load_config
+    from fosmc.errors import ConfigError
+    from fosmc.simulate import simulate
+
+    base = {"sim.t_final": 0.3}
+    direct = simulate(build_scenario(load_config("paper", {**base, "controller.fractional_method": "gl-direct"})))
+    window = simulate(build_scenario(load_config("paper", {**base, "controller.fractional_method": "gl-window",
+                                                           "controller.fractional_memory": 1.0})))
+    for name in ("q", "tau", "s", "xi"):
+        np.testing.assert_array_equal(getattr(window, name), getattr(direct, name), err_msg=name)
+    short = simulate(build_scenario(load_config("paper", {**base, "controller.fractional_method": "gl-window",
+                                                          "controller.fractional_memory": 0.05})))
+    assert not np.array_equal(short.tau, direct.tau)
+    with pytest.raises(ConfigError, match=r"controller.fractional_memory = None .*fractional_method = 'gl-window'"):
+        load_config("paper", {"controller.fractional_method": "gl-window"})
+    with pytest.raises(ConfigError, match=r"controller.fractional_memory = 0.5 .*unless fractional_method = 'gl-wi"):
+        load_config("paper", {"controller.fractional_memory": 0.5})

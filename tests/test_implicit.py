@@ -25,7 +25,7 @@ IMPLICIT = {"controller.discretization": "implicit"}
 # --- the pieces ---------------------------------------------------------------------------------
 @pytest.mark.parametrize("method", sorted(METHODS))
 def test_integral_weight_is_the_affine_coefficient_of_the_newest_sample(method):
-    op = design(0.99 if method != "oustaloup" else 0.7, 1e-3, 2.0, method=method)
+    op = design(0.99 if method != "oustaloup" else 0.7, 1e-3, 2.0, method=method, memory=0.02 if method == "gl-window" else None)
     w = op.integral_weight()
     rng = np.random.default_rng(1)
     state = op.init_state(3)
@@ -40,7 +40,7 @@ def test_integral_weight_is_the_affine_coefficient_of_the_newest_sample(method):
 
 @pytest.mark.parametrize("method", sorted(METHODS))
 def test_next_integral_is_the_next_step_with_the_sample_repeated(method):
-    op = design(0.9, 1e-3, 1.0, method=method)
+    op = design(0.9, 1e-3, 1.0, method=method, memory=0.02 if method == "gl-window" else None)
     rng = np.random.default_rng(2)
     state = op.init_state(2)
     scratch, out, tmp = np.zeros_like(state), np.zeros(2), np.zeros(2)

@@ -35,7 +35,7 @@ RUNTIME = "fosmc_controller.c"
 FILES = (RUNTIME, "fosmc_controller.h", "fosmc_layout.h", "fosmc_params.c", "config.toml", "export.json")
 # the fractional operators the runtime has: the streaming ones (the direct methods keep the
 # whole history, horizon / h samples per channel, and stop at their design horizon)
-C_METHODS = ("soe", "gl", "oustaloup")
+C_METHODS = ("soe", "gl", "oustaloup", "gl-window")  # fixed memory: no whole history
 NOMINAL_TWO_LINK, NOMINAL_TREE = 0, 1
 STEPS_WRAP = 1 << 30  # the step count wraps (keeping the delay line's phase) before a 32-bit long overflows
 STATUS = {"FOSMC_OK": 0, "FOSMC_NO_VELOCITY": 1, "FOSMC_NOT_FINITE": 2}
@@ -95,7 +95,7 @@ def _layout_constants(n: int) -> list[tuple[str, object]]:
     out += [("PROJECTION_ACCELERATION", implicit_blocks.ACCELERATION), ("PROJECTION_CLIP", implicit_blocks.CLIP)]
     out.extend((f"METHOD_{m.upper().replace('-', '_')}", c) for m, c in METHODS.items())
     out += [("SOE_HEADER", fk.SOE_HEADER), ("SOE_STATE_HEADER", fk.SOE_STATE_HEADER), ("GL_HEADER", fk.GL_HEADER),
-            ("OUS_HEADER", fk.OUS_HEADER)]
+            ("OUS_HEADER", fk.OUS_HEADER), ("DIRECT_HEADER", fk.DIRECT_HEADER)]
     out.extend((f"SW_{name.upper()}", i) for i, name in enumerate(options.SWITCHING))
     out.extend((f"EST_{name.upper()}", i) for i, name in enumerate(est.KINDS))
     out += [("INITIAL_Q_VARIANCE_FLOOR", est.INITIAL_Q_VARIANCE_FLOOR), ("INITIAL_DQ_VARIANCE", est.INITIAL_DQ_VARIANCE),

@@ -207,11 +207,31 @@ static void oustaloup_step(const real *p, real *st, long cols, long ch, const re
     }
 }
 
+/* gl-window: gl-direct's weights over the last N samples, newest first (sample m kept at 1 + m % N) */
+static void gl_window_step(const real *p, real *st, long cols, long ch, const real *x, real *oi, real *od)
+{
+    long N = (long)p[2], n = (long)st[0], now = n % N, count = n + 1 < N ? n + 1 : N, c, k;
+    real h_a = p[3], h_b = p[4];
+    for (c = 0; c < ch; c++) {
+        real *s = st + c * cols, acc_i = FR(0), acc_d = FR(0);
+        s[1 + now] = x[c];
+        for (k = 0; k < count; k++) {
+            long j = now - k < 0 ? now - k + N : now - k;
+            acc_i += p[DIRECT_HEADER + k] * s[1 + j];
+            acc_d += p[DIRECT_HEADER + N + k] * s[1 + j];
+        }
+        oi[c] = h_a * acc_i;
+        od[c] = h_b * acc_d;
+        s[0] = (real)(n + 1);
+    }
+}
+
 /* out_i <- I^(1-b) x, out_d <- D^b x for every channel (frac_step); the exporter admits only these methods */
 static void frac_step(long method, const real *p, real *st, long cols, long ch, const real *x, real *oi, real *od)
 {
     if (method == METHOD_SOE) soe_step(p, st, cols, ch, x, oi, od);
     else if (method == METHOD_GL) gl_step(p, st, cols, ch, x, oi, od);
+    else if (method == METHOD_GL_WINDOW) gl_window_step(p, st, cols, ch, x, oi, od);
     else oustaloup_step(p, st, cols, ch, x, oi, od);
 }
 

@@ -74,7 +74,7 @@ class FractionalSMC(Controller):
         check_implicit(self.options, self.discretization)
         o = self.options
         self.operator = design(order, self.control_dt, self.horizon + 2 * self.control_dt, method=o.fractional_method,
-                               tolerance=o.soe_tolerance)
+                               tolerance=o.soe_tolerance, memory=o.fractional_memory)
         self.torque_limit, self.rate_limit = actuator_limits(torque_limit, rate_limit, self.n)
 
     @property

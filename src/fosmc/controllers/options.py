@@ -17,7 +17,8 @@ class ControllerOptions:
     switching: ``sign`` (the paper), ``sat`` or ``tanh`` with ``boundary_layer`` width.
     fractional_method: see [`fosmc.fractional.operator`][fosmc.fractional.operator]. caputo: use the Caputo derivative
     in the control law (breaks D = dI/dt when the first sample is nonzero; the paper uses RL).
-    soe_tolerance: relative error of the sum-of-exponentials kernels.
+    soe_tolerance: relative error of the sum-of-exponentials kernels. fractional_memory: the
+    window (s) of ``fractional_method = "gl-window"`` (required by it, refused by the others).
     """
 
     switching: str = "sign"
@@ -25,6 +26,7 @@ class ControllerOptions:
     fractional_method: str = "soe"
     caputo: bool = False
     soe_tolerance: float = 1e-8
+    fractional_memory: float | None = None
 
     def __post_init__(self) -> None:
         if self.switching not in SWITCHING:
@@ -37,6 +39,9 @@ class ControllerOptions:
             raise OptionError("fractional_method", self.fractional_method, f"one of {sorted(METHODS)}")
         if not 0 < self.soe_tolerance < 1e-2:
             raise OptionError("soe_tolerance", self.soe_tolerance, "0 < soe_tolerance < 0.01")
+        from ..fractional.operator import check_memory
+
+        check_memory(self.fractional_method, self.fractional_memory)
 
     @property
     def switching_code(self) -> int:

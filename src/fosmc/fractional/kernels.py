@@ -7,14 +7,14 @@ documented next to each kernel; ``operator.py`` builds ``p``.
 
 Step-0 convention (every method but ``oustaloup``): ``D_0 = h^{-b} f_0``. ``I_0`` is 0 for the
 product-integration family (``soe``, ``pi-direct``: the integral over an empty interval) and
-``h^{1-b} f_0`` for the Grunwald-Letnikov family (``gl``, ``gl-direct``).
+``h^{1-b} f_0`` for the Grunwald-Letnikov family (``gl``, ``gl-direct``, ``gl-window``).
 """
 
 from __future__ import annotations
 
 from .._jit import kernel
 from ..errors import ShapeError
-from .methods import GL, GL_DIRECT, PI_DIRECT, SOE
+from .methods import GL, GL_DIRECT, GL_WINDOW, PI_DIRECT, SOE
 
 # soe: p = [b, h, K, cI0, cI1, cD0, ck, d0, w(K), E(K), A(K), B(K)]
 #      state[c] = [n, f_prev, f0, HI(K), HD(K)]
@@ -111,6 +111,34 @@ def _gl_direct_step(p, state, x, out_i, out_d):
         state[c, 0] = n + 1.0
 
 
+# gl-window: p = [b, h, N, h^(1-b), h^(-b), 0, wI(N), wD(N)] (gl-direct's, N the window);
+#            state[c] = [n, the last N samples, sample m at 1 + m % N]
+@kernel
+def _gl_window_step(p, state, x, out_i, out_d):
+    """gl-direct over the last N samples only (the short-memory principle): the same weights,
+    summed newest first in the same order, so a window longer than the run gives gl-direct's
+    numbers bit for bit."""
+    N, h_a, h_b = int(p[2]), p[3], p[4]
+    n = int(state[0, 0])
+    now = n % N
+    count = min(n + 1, N)
+    wi, wd = DIRECT_HEADER, DIRECT_HEADER + N
+    for c in range(x.shape[0]):
+        state[c, 1 + now] = x[c]
+        acc_i = 0.0
+        acc_d = 0.0
+        for k in range(count):
+            j = now - k
+            if j < 0:
+                j += N
+            f = state[c, 1 + j]
+            acc_i += p[wi + k] * f
+            acc_d += p[wd + k] * f
+        out_i[c] = h_a * acc_i
+        out_d[c] = h_b * acc_d
+        state[c, 0] = n + 1.0
+
+
 @kernel
 def _pi_direct_step(p, state, x, out_i, out_d):
     b, h, N, c_pre, c_k, d0 = p[0], p[1], int(p[2]), p[3], p[4], p[5]
@@ -170,6 +198,8 @@ def frac_step(code, p, state, x, out_i, out_d):
         _gl_direct_step(p, state, x, out_i, out_d)
     elif code == PI_DIRECT:
         _pi_direct_step(p, state, x, out_i, out_d)
+    elif code == GL_WINDOW:
+        _gl_window_step(p, state, x, out_i, out_d)
     else:
         _oustaloup_step(p, state, x, out_i, out_d)
 

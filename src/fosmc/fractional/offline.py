@@ -4,7 +4,8 @@
 ``(T, n)`` sampled at ``t_k = k dt`` (time-major) with zero history before ``t = 0``, and return
 an array of the same shape. ``soe``, ``gl`` and ``oustaloup`` run the streaming kernel over the
 array (so streaming and offline agree bit for bit); ``gl-direct`` and ``pi-direct`` evaluate the
-full-memory sums as one zero-padded FFT convolution.
+full-memory sums as one zero-padded FFT convolution; ``gl-window`` (with ``memory``, its window in
+s) runs its streaming kernel.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from .soe_design import gl_weights
 
 __all__ = ["integral", "derivative"]
 
-_GL_FAMILY = {"gl", "gl-direct"}
+_GL_FAMILY = {"gl", "gl-direct", "gl-window"}
 
 
 def _as_signal(x: np.ndarray) -> np.ndarray:
@@ -59,12 +60,13 @@ def _direct(method: str, b: float, dt: float, x2: np.ndarray) -> tuple[np.ndarra
     return out_i, out_d
 
 
-def _pair(x: np.ndarray, b: float, dt: float, method: str, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
+def _pair(x: np.ndarray, b: float, dt: float, method: str, tolerance: float,
+          memory: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     x2 = np.ascontiguousarray(x.reshape(x.shape[0], -1))
     if method in ("gl-direct", "pi-direct"):
         out_i, out_d = _direct(method, b, dt, x2)
     else:
-        op = design(b, dt, max(x2.shape[0] - 1, 1) * dt, method=method, tolerance=tolerance)
+        op = design(b, dt, max(x2.shape[0] - 1, 1) * dt, method=method, tolerance=tolerance, memory=memory)
         out_i, out_d = op.apply(x2)
     return out_i.reshape(x.shape), out_d.reshape(x.shape)
 
@@ -74,7 +76,8 @@ def _check_method(method: str) -> None:
         raise OptionError("method", method, f"one of {sorted(METHODS)}")
 
 
-def integral(x: np.ndarray, alpha: float, dt: float, *, method: str = "soe", tolerance: float = 1e-8) -> np.ndarray:
+def integral(x: np.ndarray, alpha: float, dt: float, *, method: str = "soe", tolerance: float = 1e-8,
+             memory: float | None = None) -> np.ndarray:
     """RL fractional integral I^alpha x (alpha >= 0; alpha = 0 is the identity).
 
     Orders above 1 are composed as I^alpha = I^m I^(alpha - m) with m = floor(alpha); the
@@ -91,7 +94,7 @@ def integral(x: np.ndarray, alpha: float, dt: float, *, method: str = "soe", tol
     frac = alpha - m
     y = x.copy()
     if frac > 1e-14:
-        y = _pair(y, 1.0 - frac, dt, method, tolerance)[0]
+        y = _pair(y, 1.0 - frac, dt, method, tolerance, memory)[0]
     for _ in range(m):
         if method in _GL_FAMILY:
             y = dt * np.cumsum(y, axis=0)
@@ -101,7 +104,8 @@ def integral(x: np.ndarray, alpha: float, dt: float, *, method: str = "soe", tol
 
 
 def derivative(
-    x: np.ndarray, beta: float, dt: float, *, method: str = "soe", caputo: bool = False, tolerance: float = 1e-8
+    x: np.ndarray, beta: float, dt: float, *, method: str = "soe", caputo: bool = False, tolerance: float = 1e-8,
+    memory: float | None = None,
 ) -> np.ndarray:
     """RL fractional derivative D^beta x, 0 <= beta < 1 (beta = 0 is the identity).
 
@@ -117,4 +121,4 @@ def derivative(
     b = check_order("beta", beta, low=0.0, high=1.0)
     if caputo:
         x = x - x[0]
-    return _pair(x, b, dt, method, tolerance)[1]
+    return _pair(x, b, dt, method, tolerance, memory)[1]

@@ -23,13 +23,18 @@ Methods (``method=``):
     holds exactly. Error O(h).
 ``gl-direct``, ``pi-direct``
     Full-memory references (O(n) work per step) of ``gl`` and ``soe``.
+``gl-window``
+    Short memory: ``gl-direct`` over the last N = round(memory / h) samples, the current one
+    included (``D_n = h^{-beta} sum_{j<N} w_j f_{n-j}``, ``I`` likewise with the weights of
+    order ``beta - 1``); O(N) work and memory per step whatever the run's length. A window at
+    least as long as the run is ``gl-direct`` bit for bit.
 ``oustaloup``
     Oustaloup filters (default N = 5 on [1e-3, 1e3] rad/s) for ``s^(beta-1)`` and ``s^beta``,
     Tustin-discretised. A band-limited fit: its error does not fall with h.
 
 Step 0: ``D_0 = h^{-beta} f_0`` for every method except ``oustaloup`` (whose ``D_0`` is the
 filter's feedthrough); ``I_0 = 0`` for ``soe``/``pi-direct`` and ``h^{1-beta} f_0`` for
-``gl``/``gl-direct``.
+``gl``/``gl-direct``/``gl-window``.
 """
 
 from __future__ import annotations
@@ -77,6 +82,7 @@ class FractionalOperator:
     state_size: int
     n_modes: int
     tolerance: float
+    memory: float | None = None  # gl-window: the window (s)
 
     def init_state(self, n_channels: int = 1) -> np.ndarray:
         """Zero history (all signals 0 before t = 0) for ``n_channels`` channels."""
@@ -167,9 +173,7 @@ def _n_direct(h: float, horizon: float) -> int:
 
 
 def _gl_direct_params(b: float, h: float, horizon: float, tol: float) -> tuple[np.ndarray, int, int]:
-    N = _n_direct(h, horizon)
-    p = np.concatenate([[b, h, N, h ** (1 - b), h ** (-b), 0.0], gl_weights(b - 1.0, N), gl_weights(b, N)])
-    return p, 1 + N, 0
+    return _gl_window_params(b, h, _n_direct(h, horizon))  # the same layout: a window as long as the run
 
 
 def pi_weights(b: float, N: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -187,6 +191,16 @@ def pi_weights(b: float, N: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     a0[1:] = (m[1:] - 1) ** (a + 1) - (m[1:] - 1 - a) * m[1:] ** a
     L = (m + 1) ** (1 - b) - m ** (1 - b)
     return A, a0, L
+
+
+def window_samples(memory: float, h: float) -> int:
+    """N = round(memory / h) samples (at least 1) of a gl-window operator."""
+    return max(int(round(memory / h)), 1)
+
+
+def _gl_window_params(b: float, h: float, N: int) -> tuple[np.ndarray, int, int]:
+    p = np.concatenate([[b, h, N, h ** (1 - b), h ** (-b), 0.0], gl_weights(b - 1.0, N), gl_weights(b, N)])
+    return p, 1 + N, 0
 
 
 def _pi_direct_params(b: float, h: float, horizon: float, tol: float) -> tuple[np.ndarray, int, int]:
@@ -221,25 +235,47 @@ _BUILDERS = {
 
 
 @functools.lru_cache(maxsize=64)
-def _cached(method: str, beta: float, dt: float, horizon: float, tolerance: float) -> FractionalOperator:
-    p, size, K = _BUILDERS[method](beta, dt, horizon, tolerance)
+def _cached(method: str, beta: float, dt: float, horizon: float, tolerance: float,
+            memory: float | None) -> FractionalOperator:
+    if method == "gl-window":
+        p, size, K = _gl_window_params(beta, dt, window_samples(memory, dt))
+    else:
+        p, size, K = _BUILDERS[method](beta, dt, horizon, tolerance)
     p.setflags(write=False)
-    return FractionalOperator(method, beta, dt, horizon, METHODS[method], p, size, K, tolerance)
+    return FractionalOperator(method, beta, dt, horizon, METHODS[method], p, size, K, tolerance, memory)
+
+
+def check_memory(method: str, memory, name: str = "fractional_memory") -> float | None:
+    """The window of a gl-window operator (s, > 0), required for it and refused for the others."""
+    if method != "gl-window":
+        if memory is not None:
+            raise OptionError(name, memory, "absent unless fractional_method = 'gl-window'",
+                              reason=f"applies to fractional_method = 'gl-window' only (the method is {method!r})")
+        return None
+    if memory is None:
+        raise OptionError(name, None, "a window > 0 (s), which fractional_method = 'gl-window' requires",
+                          reason="is required by fractional_method = 'gl-window' (its window, s)")
+    if isinstance(memory, bool) or not (isinstance(memory, (int, float)) and memory > 0 and math.isfinite(memory)):
+        raise OptionError(name, memory, "a finite window > 0 (s)")
+    return float(memory)
 
 
 def design(
-    beta: float, dt: float, horizon: float, *, method: str = "soe", tolerance: float = 1e-8
+    beta: float, dt: float, horizon: float, *, method: str = "soe", tolerance: float = 1e-8,
+    memory: float | None = None,
 ) -> FractionalOperator:
-    """Design the (I^{1-beta}, D^beta) pair for step ``dt`` and runs up to ``horizon`` seconds.
+    """Design the (I^{1-beta}, D^beta) pair for step ``dt`` and runs up to ``horizon`` seconds
+    (``memory``: the window of ``gl-window``, s).
 
-    Designs are cached per (method, beta, dt, horizon, tolerance).
+    Designs are cached per (method, beta, dt, horizon, tolerance, memory).
     """
     if method not in METHODS:
         raise OptionError("method", method, f"one of {sorted(METHODS)}")
+    memory = check_memory(method, memory, "memory")
     beta = check_order("beta", beta, low=0.0, high=1.0)
     dt = check_step(dt)
     horizon = float(horizon)
     if not (horizon > 0 and math.isfinite(horizon)):
         raise OptionError("horizon", horizon, "a finite number > 0")
     tolerance = check_order("tolerance", tolerance, low=0.0, high=1e-2)
-    return _cached(method, beta, dt, max(horizon, 2 * dt), tolerance)
+    return _cached(method, beta, dt, max(horizon, 2 * dt), tolerance, memory)
