@@ -60,14 +60,14 @@ FIGURE_SOURCES := $(shell find src/fosmc examples -type f \( -name '*.py' -o -na
 DOCS_PAPER_FIGS := fig3 fig4 fig5 fig6a fig6b fig7 fig8
 DOCS_IMAGES := $(foreach f,$(DOCS_PAPER_FIGS),docs/img/paper-$(f).png) docs/img/hardware-errors.png docs/img/hardware-torque.png \
 	docs/img/hardware-state-estimate.png docs/img/real-arm-map.png docs/img/pareto-hardware.png \
-	docs/img/leaderboard.png docs/img/arm3.gif
+	docs/img/leaderboard.png docs/img/arm3.gif docs/img/scara-faults.png
 
 $(FIGURES)/%/.done: $(FIGURE_SOURCES) | install
 	rm -rf $(FIGURES)/$*
 	$(MAKE) --no-print-directory figure-$*
 	touch $@
 
-.PHONY: figure-paper figure-hardware figure-claims figure-compare figure-arm3 docs-figures-check
+.PHONY: figure-paper figure-hardware figure-claims figure-compare figure-arm3 figure-scara docs-figures-check
 figure-paper:
 	$(BIN)/fosmc reproduce --out $(FIGURES)/paper
 figure-hardware:
@@ -79,8 +79,10 @@ figure-compare:
 figure-arm3:
 	$(BIN)/fosmc run examples/arm3/config.toml --out $(FIGURES)/arm3 --no-plots
 	$(BIN)/fosmc animate $(FIGURES)/arm3 --out $(FIGURES)/arm3/arm3.gif --fps 10
+figure-scara:
+	$(BIN)/python examples/scara-faults/run.py --out $(FIGURES)/scara --no-run-plots
 
-docs-figures: $(foreach s,paper hardware claims compare arm3,$(FIGURES)/$(s)/.done)
+docs-figures: $(foreach s,paper hardware claims compare arm3 scara,$(FIGURES)/$(s)/.done)
 	for f in $(DOCS_PAPER_FIGS); do cp $(FIGURES)/paper/$$f.png docs/img/paper-$$f.png; done
 	cp $(FIGURES)/hardware/errors.png docs/img/hardware-errors.png
 	cp $(FIGURES)/hardware/torque_1.png docs/img/hardware-torque.png
@@ -89,6 +91,7 @@ docs-figures: $(foreach s,paper hardware claims compare arm3,$(FIGURES)/$(s)/.do
 	cp $(FIGURES)/compare/pareto-hardware.png docs/img/pareto-hardware.png
 	cp $(FIGURES)/compare/leaderboard.png docs/img/leaderboard.png
 	cp $(FIGURES)/arm3/arm3.gif docs/img/arm3.gif
+	cp $(FIGURES)/scara/task_error.png docs/img/scara-faults.png
 
 # The committed figures are the ones the current code draws (run after make docs-figures).
 docs-figures-check: docs-figures

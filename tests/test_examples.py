@@ -11,6 +11,7 @@ from click.testing import CliRunner
 from extras import EXAMPLES, require
 from fosmc.cli import main
 from fosmc.config import load_config
+from fosmc.build import run
 from fosmc.errors import ConfigError
 from fosmc.result import Result
 
@@ -155,3 +156,40 @@ def test_the_pick_and_place_example_end_to_end(tmp_path):
     np.testing.assert_array_equal(back["tau"], r.tau)
     assert back["joint_names"] == list(r.info.joint_names)
     assert plot.plot(back, tmp_path / "pp.png").stat().st_size > 20_000
+
+
+def _scara_module():
+    spec = importlib.util.spec_from_file_location("scara_run", EXAMPLES / "scara-faults" / "run.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_the_scara_faults_example_end_to_end(tmp_path):
+    """examples/scara-faults: one command writes the table, the figure and the alarm times; the
+    faults show where they should (no alarm while healthy, the shoulder's alarm after 3 s, the
+    elbow's after its lock at 4 s, the locked elbow still)."""
+    require("pinocchio")
+    scara = _scara_module()
+    assert scara.main(["--out", str(tmp_path), "--t-final", "4.5", "--no-run-plots"]) == 0
+    alarms = json.loads((tmp_path / "detection.json").read_text())
+    for law in scara.LAWS:
+        assert alarms[f"{law}-healthy"] == [None, None, None]
+        assert 3.0 <= alarms[f"{law}-shoulder"][1] <= 3.1
+        assert alarms[f"{law}-shoulder"][2] is None
+        assert 4.0 <= alarms[f"{law}-shoulder+lock"][2] <= 4.1
+        locked = Result.load(tmp_path / "runs" / f"{law}-shoulder+lock")
+        assert np.max(np.abs(locked.dq[locked.t >= 4.0, 2])) <= 1e-12
+    table = (tmp_path / "table.md").read_text()
+    assert table.count("\n| ") == len(scara.LAWS) * len(scara.CASES)  # the rows below the header
+    assert (tmp_path / "task_error.png").stat().st_size > 30_000 and (tmp_path / "table.csv").exists()
+
+
+@pytest.mark.parametrize("law", ["ctc-pid", "afoifxtsm"])
+def test_the_scara_example_raises_no_alarm_over_ten_healthy_seconds(law):
+    """With the example's encoders and velocity noise, its thresholds hold over 10 s without a fault."""
+    require("pinocchio")
+    scara = _scara_module()
+    result = run(scara.config(law, t_final=10.0))
+    assert result.info.detection["alarm_time"] == [None, None, None]
+    assert np.all(np.abs(result.residual).max(axis=0) < 0.5 * np.array(result.info.detection["threshold"]))
