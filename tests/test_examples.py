@@ -185,7 +185,7 @@ def test_the_scara_faults_example_end_to_end(tmp_path):
     assert (tmp_path / "task_error.png").stat().st_size > 30_000 and (tmp_path / "table.csv").exists()
 
 
-@pytest.mark.parametrize("law", ["ctc-pid", "afoifxtsm"])
+@pytest.mark.parametrize("law", ["ctc-pid", "afoifxtsm", "pismc-0.7", "pismc-1"])
 def test_the_scara_example_raises_no_alarm_over_ten_healthy_seconds(law):
     """With the example's encoders and velocity noise, its thresholds hold over 10 s without a fault."""
     require("pinocchio")

@@ -8,7 +8,7 @@ import pytest
 from numba import njit
 
 from fosmc._jit import at
-from fosmc.controllers.blocks import io
+from fosmc.controllers.blocks import coriolis_matrix, io
 from fosmc.controllers.implicit import IMPLICIT_PARAMS, Discretization
 from fosmc.controllers.integral_surface import AblationGains, FixedTimeGains, SurfaceGains, SurfaceSlot
 from fosmc.controllers.layout import IO, IO_AT
@@ -30,9 +30,10 @@ def test_the_io_vector_is_the_one_the_kernels_were_written_for():
     # the hand-written offsets this layout replaced, for every joint count the tests use
     for n in range(1, 10):
         expected = {"q": 0, "dq": n, "qd": 2 * n, "dqd": 3 * n, "ddqd": 4 * n, "M0": 5 * n, "b0": 5 * n + n * n,
-                    "tau": 6 * n + n * n, "s": 7 * n + n * n, "e2": 8 * n + n * n, "xi": 9 * n + n * n}
+                    "tau": 6 * n + n * n, "s": 7 * n + n * n, "e2": 8 * n + n * n, "xi": 9 * n + n * n,
+                    "C0": 9 * n + n * n + 3}  # (added after xi: the earlier offsets unchanged)
         assert {name: IO.offset(name, n) for name in IO.names} == expected
-        assert IO.size(n) == 9 * n + n * n + 3
+        assert IO.size(n) == 9 * n + 2 * n * n + 3
 
 
 @njit(_nrt=False)
@@ -44,16 +45,17 @@ def _compiled_reads(X, n, out):
     out[3] = x.tau[n - 1]
     out[4] = x.xi[2]
     out[5] = at(IO_AT.e2, n)
+    out[6] = coriolis_matrix(X, n)[n - 1, 0]
 
 
 def test_compiled_offsets_and_views_equal_the_python_ones():
     for n in (2, 3, 6):
         X = np.arange(IO.size(n), dtype=float)
         v = IO.views(X, n)
-        out = np.empty(6)
+        out = np.empty(7)
         _compiled_reads(X, n, out)
         assert out.tolist() == [v["q"][0], v["M0"][n - 1, n - 1], v["b0"][0], v["tau"][n - 1], v["xi"][2],
-                                IO.offset("e2", n)]
+                                IO.offset("e2", n), v["C0"][n - 1, 0]]
 
 
 def test_pack_and_view_round_trip_and_refuse_wrong_sizes():

@@ -33,8 +33,13 @@ SHOULDER = [{"kind": "effectiveness", "joint": "shoulder", "time": 3.0, "factor"
             {"kind": "bias", "joint": "shoulder", "time": 3.0, "value": 1.0}]
 CASES = {"healthy": [], "shoulder": SHOULDER, "shoulder+lock": [*SHOULDER, {"kind": "lock", "joint": "elbow",
                                                                              "time": 4.0}]}
-# computed torque with PID is config.toml's law; AFoIFxTSM in its semi-implicit form (1 kHz)
-LAWS = {"ctc-pid": {}, "afoifxtsm": {"controller.kind": "afoifxtsm", "controller.discretization": "implicit"}}
+# computed torque with PID is config.toml's law; AFoIFxTSM in its semi-implicit form (1 kHz); the
+# passivity-based integral SMC with a fractional (lambda = 0.7) and an ordinary (lambda = 1) integral,
+# its damping and switching gains per joint (the rail carries 11 kg, the elbow 0.15 kg m^2)
+PISMC = {"controller.kind": "pismc", "controller.kd": [200.0, 10.0, 3.0],
+         "controller.switching_gain": [5.0, 0.5, 0.2]}
+LAWS = {"ctc-pid": {}, "afoifxtsm": {"controller.kind": "afoifxtsm", "controller.discretization": "implicit"},
+        "pismc-0.7": {**PISMC, "controller.order": 0.7}, "pismc-1": {**PISMC, "controller.order": 1.0}}
 
 
 def config(law: str, faults=(), t_final: float | None = None):

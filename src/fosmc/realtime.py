@@ -38,7 +38,7 @@ from ._jit import at, call_law, kernel, view1, view2
 from .controllers.layout import IO, IO_AT
 from .engines.bundles import PYTHON_NOMINAL, Ids, LoopParam, loop_params, loop_state
 from .engines.estimate import estimate, record_acceleration
-from .engines.step import saturate, step_ids, tau_prev
+from .engines.step import nominal_coriolis, saturate, step_ids, tau_prev
 from .errors import OptionError, ShapeError
 from .estimator import EstimatorSpec
 from .models.base import compiled_form_of
@@ -82,6 +82,7 @@ def rt_control(ids, P, L, W, X, R, p_nom, limit, lp, ls, t, tau, tau_cmd):
     if ids[Ids.NOMINAL_CODE] != PYTHON_NOMINAL:
         mass_bias(ids[Ids.NOMINAL_CODE], ids[Ids.NOMINAL], p_nom, view1(X, xq, n), view1(X, xdq, n),
                   view2(X, at(A.M0, n), n, n), view1(X, at(A.b0, n), n))
+        nominal_coriolis(ids[Ids.NOMINAL_CODE], ids[Ids.CORIOLIS], p_nom, X, n)
     law_state = at(RT_AT.law_state, n)
     call_law(ids[Ids.LAW], P, L, view1(W, law_state, W.shape[0] - law_state), X)
     xtau = at(A.tau, n)
@@ -138,7 +139,7 @@ class RealTimeController:
         ref_kind, rp = reference.packed()
         form = compiled_form_of(controller.nominal)
         self._nominal = None if form is not None else controller.nominal
-        self._ids = step_ids(ref_kind, form, controller.handle)
+        self._ids = step_ids(ref_kind, form, controller.handle, uses_coriolis=controller.uses_coriolis)
         self._P, self._L = controller.P, controller.L
         self._R = np.ascontiguousarray(rp, dtype=float)
         self._p_nom = np.zeros(1) if form is None else form.params
@@ -148,6 +149,7 @@ class RealTimeController:
         self._X = np.zeros(IO.size(n))
         self._xq, self._xdq = IO.view(self._X, "q", n), IO.view(self._X, "dq", n)
         self._M0, self._b0 = IO.view(self._X, "M0", n), IO.view(self._X, "b0", n)
+        self._C0 = IO.view(self._X, "C0", n) if controller.uses_coriolis else None
         self._tau = np.zeros(n)
         self._tau_cmd = np.zeros(n)
         self._no_dq = np.zeros(n)
@@ -201,6 +203,8 @@ class RealTimeController:
         else:  # the nominal model at the estimate, from Python, between the two halves
             rt_measure(self._W, self._X, self._lp, self._ls, q, dq)
             self._nominal.mass_and_bias(self._xq, self._xdq, self._M0, self._b0)
+            if self._C0 is not None:
+                self._C0[:] = self._nominal.coriolis_matrix(self._xq, self._xdq)
             rt_control(self._ids, self._P, self._L, self._W, self._X, self._R, self._p_nom, self._limit, self._lp,
                        self._ls, t, self._tau, self._tau_cmd)
         return self._tau

@@ -445,7 +445,7 @@ def _loop_bundles(sc: Scenario, hold: int, ref_kind: int, noisy: bool,
     (``shared``, fosmc.engines.compiled) when plant and nominal model are the two-link arm, the
     plant takes one step per period and the law reads the exact state (``lp``: the run's loop
     settings, LoopParam); otherwise it calls plant_period, compiled here on first use."""
-    from .engines.step import actuated_period_handle, estimator_handles, plant_period_handle
+    from .engines.step import actuated_period_handle, coriolis_handle, estimator_handles, plant_period_handle
 
     ctrl, spec, n = sc.controller, sc.spec, sc.controller.n
     plant, nominal = compiled_form_of(sc.plant), compiled_form_of(ctrl.nominal)
@@ -457,7 +457,8 @@ def _loop_bundles(sc: Scenario, hold: int, ref_kind: int, noisy: bool,
                             nominal_code=int(nominal.code), hold=int(hold), ref_kind=int(ref_kind),
                             boxed=bool(spec.actuator.acts), actuated=bool(spec.actuated), shared=shared,
                             law=ctrl.handle, plant_mass_bias=plant.handle, nominal_mass_bias=nominal.handle,
-                            plant_period=period, estimate=estimate, record=record)
+                            nominal_coriolis=coriolis_handle(nominal, ctrl.uses_coriolis), plant_period=period,
+                            estimate=estimate, record=record)
     return settings, Models(plant.params, nominal.params), scratch(n)
 
 

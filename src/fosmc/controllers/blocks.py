@@ -79,6 +79,14 @@ def io(X, n):
 
 
 @kernel(inline=True)
+def coriolis_matrix(X, n):
+    """X.C0, the nominal Coriolis matrix at the measured state, as an (n, n) view: filled by the
+    loops for a law that declares ``uses_coriolis`` (not part of ``io``, whose eleven views
+    registered laws unpack)."""
+    return view2(X, at(IO_AT.C0, n), n, n)
+
+
+@kernel(inline=True)
 def surface_errors(q, dq, qd, dqd, mu1, mu2, mu11, mu22, e1, de1, e2, dterm):
     """e1 = q - q_d, e1', e2 = e1' + mu1 e1^[mu11] + mu2 e1^[mu22] (9) and dterm, the mu-terms
     of e2': mu1 mu11 |e1|^(mu11-1) e1' + mu2 mu22 |e1|^(mu22-1) e1' = (...)/|e1|, 0 at e1 = 0

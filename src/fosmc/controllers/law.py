@@ -75,6 +75,9 @@ class Controller:
     # from the class itself only (own_attribute), so a subclass does not inherit its parent's
     # entries.
     compare_entries: ClassVar[Mapping[str, Mapping[str, Any]]] = {}
+    # the law reads X.C0, the nominal Coriolis matrix C0(q, dq) (a passivity-based law's C0 dq_r):
+    # every engine fills it for such a law, from the model's Coriolis kernel or coriolis_matrix
+    uses_coriolis: ClassVar[bool] = False
 
     def __init__(self, nominal, *, control_dt: float, horizon: float):
         if not (isinstance(control_dt, (int, float)) and control_dt > 0 and math.isfinite(control_dt)):
@@ -159,6 +162,8 @@ class Controller:
                 raise ShapeError(f"{name} must have shape ({n},) for a {n}-joint controller, got {a.shape}")
             x[name][:] = a
         self.nominal.mass_and_bias(x["q"], x["dq"], x["M0"], x["b0"])
+        if self.uses_coriolis:
+            x["C0"][:] = self.nominal.coriolis_matrix(x["q"], x["dq"])
         self.compiled(self.P, self.L, state.S, X)
         return StepOutput(x["tau"].copy(), x["s"].copy(), x["e2"].copy(), x["xi"].copy())
 

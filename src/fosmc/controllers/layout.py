@@ -105,9 +105,12 @@ IO = VectorLayout("X", (
     Slot("s", N, "written by the law: the sliding variable"),
     Slot("e2", N, "written by the law: e2 (NaN for laws without it)"),
     Slot("xi", fixed(3), "written by the law: the three robust-gain estimates used (zeros for laws without them)"),
+    Slot("C0", N2, "nominal Coriolis matrix C0(q, dq) at the measured state (row-major), filled for laws with "
+                   "uses_coriolis (passivity-based laws: C0 dq_r)", cols="n"),
 ))  # the input/output vector of one law step: what the loop writes, then what the law writes
 IO_AT = IO.at  # offsets for the kernels: at(IO_AT.tau, n)
-IOViews = namedtuple("IOViews", IO.names)  # what blocks.io returns: one view per slot
+# what blocks.io returns: one view per slot but C0 (blocks.coriolis_matrix), as registered laws unpack it
+IOViews = namedtuple("IOViews", [name for name in IO.names if name != "C0"])
 
 
 def io_size(n: int) -> int:

@@ -29,6 +29,7 @@ BUILTIN = {
     "ablation": "fosmc.controllers.integral_surface:AblationController",
     "fxtsm": "fosmc.controllers.integral_surface:FxTSM",
     "ctc": "fosmc.controllers.ctc:ComputedTorque",
+    "pismc": "fosmc.controllers.pismc:PISMC",
     "smc": "fosmc.controllers.smc:SlidingMode",
     "sta": "fosmc.controllers.sta:SuperTwisting",
     "ntsm": "fosmc.controllers.ntsm:TerminalSlidingMode",

@@ -30,7 +30,7 @@ from .bundles import Chain, Inputs, LawArrays, Logs, LoopParam, LoopSettings, Mo
 from ..plants.kernels import lock_impact
 from .bundles import ACT_AT
 from .step import (after_actuator, check_control, check_state, control, deliver, faults_at, log_estimate, measure,
-                   nominal, plant_inputs, reference, saturate, tau_prev)
+                   nominal, nominal_coriolis, plant_inputs, reference, saturate, tau_prev)
 
 
 @kernel
@@ -67,6 +67,7 @@ def closed_loop(span, settings, law, chain, models, inputs, logs, scratch, statu
             two_link_mass_bias_terms(p_nom, c2, s2, c1, c12, view1(X, xdq, n), view2(X, xM0, n, n), view1(X, xb0, n))
         else:
             nominal(c.nominal_code, c.nominal_mass_bias, p_nom, X, n)
+        nominal_coriolis(c.nominal_code, c.nominal_coriolis, p_nom, X, n)
         control(c.law, P, L, S, X, k, tau, s, e2, xi)
         if c.boxed:  # else tau_cmd is tau itself
             saturate(k, tau, tau_cmd, limit, lp[LoopParam.RATE], prev)

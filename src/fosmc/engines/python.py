@@ -30,10 +30,11 @@ def run(sc, arrays, hold: int, status: np.ndarray, progress=None) -> None:
     m, hp = run_spec.control_every, run_spec.plant_dt
     P, L, S, X = ctrl.P, ctrl.L, a.S, a.X
     form = compiled_form_of(ctrl.nominal)
-    ids = step_ids(a.ref_kind, form, ctrl.handle, a.lp)
+    ids = step_ids(a.ref_kind, form, ctrl.handle, a.lp, ctrl.uses_coriolis)
     p_nominal = np.zeros(1) if form is None else form.params
-    xq, xdq, xM0, xb0 = (IO.view(X, name, n) for name in ("q", "dq", "M0", "b0"))
+    xq, xdq, xM0, xb0, xC0 = (IO.view(X, name, n) for name in ("q", "dq", "M0", "b0", "C0"))
     python_nominal = ctrl.nominal.mass_and_bias if form is None else None
+    python_coriolis = ctrl.nominal.coriolis_matrix if form is None and ctrl.uses_coriolis else None
     step_plant = sc.plant.step
     held = np.empty((3, n))
     sub = np.empty((4, n))
@@ -52,6 +53,8 @@ def run(sc, arrays, hold: int, status: np.ndarray, progress=None) -> None:
             a.q_hat[k], a.dq_hat[k] = xq, xdq
         if python_nominal is not None:
             python_nominal(xq, xdq, xM0, xb0)
+            if python_coriolis is not None:
+                xC0[:] = python_coriolis(xq, xdq)
         if control_step(ids, P, L, S, X, k, a.tau, a.tau_cmd, limit, lp, ls, a.s, a.e2, a.xi, status):
             return
         if actuated:

@@ -44,9 +44,9 @@ from .._jit import (ESTIMATE_ARGS, PLANT_PERIOD_ARGS, RECORD_ARGS, at, call_esti
 from ..controllers.layout import IO_AT
 from ..models.base import TWO_LINK
 from ..models.two_link import two_link_rk4
-from ..plants.kernels import held_rk4, lock_impact, mass_bias, model_rk4
+from ..plants.kernels import coriolis, held_rk4, lock_impact, mass_bias, model_rk4
 from ..references import PRECOMPUTED, reference_eval
-from .bundles import ACT_AT, LINE_ENTRY, LP_JOINTS, LS_AT, Ids, LoopParam, PYTHON_NOMINAL
+from .bundles import ACT_AT, LINE_ENTRY, LP_JOINTS, LS_AT, NO_CORIOLIS, Ids, LoopParam, PYTHON_NOMINAL
 from .estimate import estimate, record_acceleration
 
 SIGNAL_NAMES = ("tau", "s", "q", "dq")
@@ -178,6 +178,15 @@ def nominal(code, handle, p, X, n):
     """M0 and b0 of the nominal model (compiled form code/handle/p) at the measured state in X."""
     mass_bias(code, handle, p, view1(X, at(IO_AT.q, n), n), view1(X, at(IO_AT.dq, n), n),
               view2(X, at(IO_AT.M0, n), n, n), view1(X, at(IO_AT.b0, n), n))
+
+
+@kernel(inline=True)
+def nominal_coriolis(code, handle, p, X, n):
+    """C0(q, dq) of the nominal model at the measured state in X into X.C0 (laws that read it:
+    ``uses_coriolis``; ``handle`` NO_CORIOLIS for the others, which skip it)."""
+    if handle != NO_CORIOLIS:
+        coriolis(code, handle, p, view1(X, at(IO_AT.q, n), n), view1(X, at(IO_AT.dq, n), n),
+                 view2(X, at(IO_AT.C0, n), n, n))
 
 
 @kernel(inline=True)
@@ -378,14 +387,24 @@ def estimator_handles(lp) -> tuple[int, int]:
 
 
 # --- the same steps called from Python, once per sample (the Python-driven engine) ----------
-def step_ids(ref_kind: int, nominal_form, law_handle, lp=None):
+def coriolis_handle(nominal_form, uses_coriolis: bool) -> int:
+    """Ids.CORIOLIS / LoopSettings.nominal_coriolis: the nominal model's Coriolis handle for a
+    law that reads C0 (compiled here on first use), NO_CORIOLIS otherwise or for a model
+    evaluated from Python (its caller fills C0)."""
+    if not uses_coriolis or nominal_form is None:
+        return NO_CORIOLIS
+    return nominal_form.coriolis_handle()
+
+
+def step_ids(ref_kind: int, nominal_form, law_handle, lp=None, uses_coriolis: bool = False):
     """The ``ids`` vector (layout Ids) of the steps below: the reference kind, the nominal
     model's compiled form (None: evaluated from Python, PYTHON_NOMINAL), the law's handle and,
-    for the loop settings ``lp`` (None: no estimator), the estimator's (estimator_handles)."""
+    for the loop settings ``lp`` (None: no estimator), the estimator's (estimator_handles), and
+    the nominal's Coriolis kernel for a law that reads C0."""
     est, rec = (0, 0) if lp is None else estimator_handles(lp)
     by_slot = {Ids.REF_KIND: ref_kind, Ids.NOMINAL_CODE: PYTHON_NOMINAL if nominal_form is None else nominal_form.code,
                Ids.NOMINAL: 0 if nominal_form is None else nominal_form.handle, Ids.LAW: law_handle,
-               Ids.ESTIMATE: est, Ids.RECORD: rec}
+               Ids.ESTIMATE: est, Ids.RECORD: rec, Ids.CORIOLIS: coriolis_handle(nominal_form, uses_coriolis)}
     return handle_array([by_slot[k] for k in Ids])
 
 
@@ -400,6 +419,7 @@ def sense_step(k, q, dq, noise_q, noise_dq, X, lp, ls, ids, rp, qd, dqd, ddqd, e
     reference(ids[Ids.REF_KIND], rp, k * lp[LoopParam.PERIOD], k, q, qd, dqd, ddqd, e1, X)
     if ids[Ids.NOMINAL_CODE] != PYTHON_NOMINAL:
         nominal(ids[Ids.NOMINAL_CODE], ids[Ids.NOMINAL], p_nominal, X, q.shape[1])
+        nominal_coriolis(ids[Ids.NOMINAL_CODE], ids[Ids.CORIOLIS], p_nominal, X, q.shape[1])
 
 
 @kernel

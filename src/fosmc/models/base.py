@@ -8,7 +8,7 @@ follow from them.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -22,11 +22,26 @@ MASS_BIAS_KERNEL = 1  # a mass_bias(p, q, dq, M, b) kernel called by address (fo
 @dataclass(frozen=True, eq=False)
 class CompiledForm:
     """What a model offers a compiled loop: ``code`` (TWO_LINK or MASS_BIAS_KERNEL), its packed
-    parameters and, for MASS_BIAS_KERNEL, the kernel's handle (`fosmc._jit.handle`)."""
+    parameters and, for MASS_BIAS_KERNEL, the kernel's handle (`fosmc._jit.handle`) and its
+    Coriolis kernel (``coriolis``, compiled by ``coriolis_handle`` when a law asks for C0; None:
+    none; TWO_LINK has it in closed form)."""
 
     code: int
     params: np.ndarray
     handle: int = 0
+    coriolis: Any = None
+
+    @property
+    def has_coriolis(self) -> bool:
+        return self.code == TWO_LINK or self.coriolis is not None
+
+    def coriolis_handle(self) -> int:
+        """The Coriolis kernel's handle (0 for TWO_LINK, inlined), compiled on the first call."""
+        if self.code == TWO_LINK:
+            return 0
+        from .._jit import CORIOLIS_ARGS, handle
+
+        return handle(self.coriolis, CORIOLIS_ARGS)
 
 
 @runtime_checkable

@@ -38,6 +38,7 @@ class CompiledModel:
     params: np.ndarray
     n: int
     joint_names: tuple[str, ...] = ()
+    coriolis: Callable | None = None  # a coriolis(p, q, dq, C) kernel: C exact and in the compiled loops
 
     def __post_init__(self) -> None:
         p = np.ascontiguousarray(self.params, dtype=float)
@@ -55,7 +56,7 @@ class CompiledModel:
     @functools.cached_property
     def compiled_form(self) -> CompiledForm:
         """The kernel compiled for the loops' argument types (on first use), called by address."""
-        return CompiledForm(MASS_BIAS_KERNEL, self.params, _handle(self.kernel))
+        return CompiledForm(MASS_BIAS_KERNEL, self.params, _handle(self.kernel), self.coriolis)
 
     def mass_and_bias(self, q, dq, M_out, b_out) -> None:
         self.kernel(self.params, q, dq, M_out, b_out)
@@ -75,7 +76,12 @@ class CompiledModel:
         return self._eval(q, dq)[1]
 
     def coriolis_matrix(self, q, dq, eps: float = 1e-6):
-        """C_ij = sum_k 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) dq_k, by central differences."""
+        """C(q, dq): the model's coriolis kernel where it has one, else
+        C_ij = sum_k 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) dq_k by central differences."""
+        if self.coriolis is not None:
+            C = np.empty((self.n, self.n))
+            self.coriolis(self.params, check_vector("q", q, self.n), check_vector("dq", dq, self.n), C)
+            return C
         q = np.asarray(q, float)
         dM = [(self.mass_matrix(q + e) - self.mass_matrix(q - e)) / (2 * eps) for e in np.eye(self.n) * eps]
         dM = np.array(dM)  # dM[k, i, j] = dM_ij / dq_k

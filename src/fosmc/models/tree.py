@@ -85,10 +85,10 @@ def pack(joints: list[TreeJoint], gravity, friction: Friction | None = None) -> 
 def tree_model(joints: list[TreeJoint], gravity, friction: Friction | None = None):
     """A [`CompiledModel`][fosmc.models.compiled.CompiledModel] of the tree."""
     from .compiled import CompiledModel
-    from .tree_kernels import tree_mass_bias
+    from .tree_kernels import tree_coriolis, tree_mass_bias
 
     return CompiledModel(tree_mass_bias, pack(joints, gravity, friction), len(joints),
-                         tuple(j.name for j in joints))
+                         tuple(j.name for j in joints), coriolis=tree_coriolis)
 
 
 _PIN_AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}

@@ -231,3 +231,136 @@ def tree_mass_bias(p, q, dq, M, b):
             v = bx * fx + by * fy + bz * fz if p[op + KIND] == PRISMATIC else bx * nx + by * ny + bz * nz
             M[k, j] = v
             M[j, k] = v
+
+
+# the Slotine-Li pass keeps the reference velocity W in the slots the composite inertia uses above
+_WOM, _WV = _CM, _CM + 3
+
+
+@kernel(inline=True)
+def _inertia_times(p, o, wx, wy, wz, ux, uy, uz):
+    """The body's spatial inertia times the motion (w, u): (Ibar w + h x u, m u - h x w)."""
+    m = p[o + MASS]
+    hx, hy, hz = _get3(p, o + FIRST)
+    ix, iy, iz = _mat(p, o + INERTIA, wx, wy, wz)
+    tx, ty, tz = _cross(hx, hy, hz, ux, uy, uz)
+    sx, sy, sz = _cross(hx, hy, hz, wx, wy, wz)
+    return ix + tx, iy + ty, iz + tz, m * ux - sx, m * uy - sy, m * uz - sz
+
+
+@kernel(inline=True)
+def _sl_pass(p, q, dq, wr, ar, gravity, tau, w):
+    """tau <- M(q) ar + C(q, dq) wr (+ G(q) when ``gravity``), without friction, in one
+    recursive pass with two velocities (Slotine-Li): body velocities V from dq, reference
+    velocities W from wr, accelerations A = J ar + dJ wr (the base: -g), body forces
+    F = I A + B(V) W with B(V) W = (V x* I W + W x* I V - I (V x W)) / 2, the C whose
+    dM/dt - 2 C is skew-symmetric (Christoffel's), as Pinocchio's computeCoriolisMatrix;
+    B(V) V = V x* I V gives back the recursive Newton-Euler algorithm."""
+    n = int(p[0])
+    gx, gy, gz = (p[1], p[2], p[3]) if gravity else (0.0, 0.0, 0.0)
+    for k in range(n):
+        o, wo = HEAD + k * STRIDE, k * _WS
+        par = int(p[o + PARENT])
+        _placement(p, o, q[k], w, wo)
+        if par < 0:
+            opx, opy, opz, vpx, vpy, vpz = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+            rpx, rpy, rpz, upx, upy, upz = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+            apx, apy, apz, cpx, cpy, cpz = 0.0, 0.0, 0.0, -gx, -gy, -gz
+        else:
+            po = par * _WS
+            opx, opy, opz = _get3(w, po + _OM)
+            vpx, vpy, vpz = _get3(w, po + _V)
+            rpx, rpy, rpz = _get3(w, po + _WOM)
+            upx, upy, upz = _get3(w, po + _WV)
+            apx, apy, apz = _get3(w, po + _AL)
+            cpx, cpy, cpz = _get3(w, po + _AC)
+        rx, ry, rz = _get3(w, wo + _R)
+        ax, ay, az = _get3(p, o + AXIS)
+        u, ur, a = dq[k], wr[k], ar[k]
+        # the parent's motions in the body's frame: (E^T omega, E^T (v + omega x r))
+        tx, ty, tz = _cross(opx, opy, opz, rx, ry, rz)
+        omx, omy, omz = _mat_t(w, wo + _E, opx, opy, opz)
+        vx, vy, vz = _mat_t(w, wo + _E, vpx + tx, vpy + ty, vpz + tz)
+        tx, ty, tz = _cross(rpx, rpy, rpz, rx, ry, rz)
+        wmx, wmy, wmz = _mat_t(w, wo + _E, rpx, rpy, rpz)
+        wvx, wvy, wvz = _mat_t(w, wo + _E, upx + tx, upy + ty, upz + tz)
+        tx, ty, tz = _cross(apx, apy, apz, rx, ry, rz)
+        alx, aly, alz = _mat_t(w, wo + _E, apx, apy, apz)
+        acx, acy, acz = _mat_t(w, wo + _E, cpx + tx, cpy + ty, cpz + tz)
+        if p[o + KIND] == PRISMATIC:  # S x = (0, a x); V x (S ur) = (0, omega x a ur)
+            vx, vy, vz = vx + ax * u, vy + ay * u, vz + az * u
+            wvx, wvy, wvz = wvx + ax * ur, wvy + ay * ur, wvz + az * ur
+            tx, ty, tz = _cross(omx, omy, omz, ax * ur, ay * ur, az * ur)
+            acx, acy, acz = acx + tx + ax * a, acy + ty + ay * a, acz + tz + az * a
+        else:  # S x = (a x, 0); V x (S ur) = (omega x a ur, v x a ur)
+            omx, omy, omz = omx + ax * u, omy + ay * u, omz + az * u
+            wmx, wmy, wmz = wmx + ax * ur, wmy + ay * ur, wmz + az * ur
+            tx, ty, tz = _cross(omx, omy, omz, ax * ur, ay * ur, az * ur)
+            alx, aly, alz = alx + tx + ax * a, aly + ty + ay * a, alz + tz + az * a
+            tx, ty, tz = _cross(vx, vy, vz, ax * ur, ay * ur, az * ur)
+            acx, acy, acz = acx + tx, acy + ty, acz + tz
+        _set3(w, wo + _OM, omx, omy, omz)
+        _set3(w, wo + _V, vx, vy, vz)
+        _set3(w, wo + _WOM, wmx, wmy, wmz)
+        _set3(w, wo + _WV, wvx, wvy, wvz)
+        _set3(w, wo + _AL, alx, aly, alz)
+        _set3(w, wo + _AC, acx, acy, acz)
+        # F = I A + (V x* (I W) + W x* (I V) - I (V x W)) / 2
+        nA, nAy, nAz, fA, fAy, fAz = _inertia_times(p, o, alx, aly, alz, acx, acy, acz)
+        nW, nWy, nWz, fW, fWy, fWz = _inertia_times(p, o, wmx, wmy, wmz, wvx, wvy, wvz)
+        nV, nVy, nVz, fV, fVy, fVz = _inertia_times(p, o, omx, omy, omz, vx, vy, vz)
+        # V x W = (omega x omega_w, omega x v_w + v x omega_w)
+        cx, cy, cz = _cross(omx, omy, omz, wmx, wmy, wmz)
+        dx, dy, dz = _cross(omx, omy, omz, wvx, wvy, wvz)
+        ex, ey, ez = _cross(vx, vy, vz, wmx, wmy, wmz)
+        nX, nXy, nXz, fX, fXy, fXz = _inertia_times(p, o, cx, cy, cz, dx + ex, dy + ey, dz + ez)
+        # motion x* force: (omega x n + v x f, omega x f)
+        t1 = _cross(omx, omy, omz, nW, nWy, nWz)
+        t2 = _cross(vx, vy, vz, fW, fWy, fWz)
+        t3 = _cross(wmx, wmy, wmz, nV, nVy, nVz)
+        t4 = _cross(wvx, wvy, wvz, fV, fVy, fVz)
+        t5 = _cross(omx, omy, omz, fW, fWy, fWz)
+        t6 = _cross(wmx, wmy, wmz, fV, fVy, fVz)
+        _set3(w, wo + _N, nA + 0.5 * (t1[0] + t2[0] + t3[0] + t4[0] - nX),
+              nAy + 0.5 * (t1[1] + t2[1] + t3[1] + t4[1] - nXy), nAz + 0.5 * (t1[2] + t2[2] + t3[2] + t4[2] - nXz))
+        _set3(w, wo + _F, fA + 0.5 * (t5[0] + t6[0] - fX), fAy + 0.5 * (t5[1] + t6[1] - fXy),
+              fAz + 0.5 * (t5[2] + t6[2] - fXz))
+    for k in range(n - 1, -1, -1):
+        o, wo = HEAD + k * STRIDE, k * _WS
+        par = int(p[o + PARENT])
+        ax, ay, az = _get3(p, o + AXIS)
+        nx, ny, nz = _get3(w, wo + _N)
+        fx, fy, fz = _get3(w, wo + _F)
+        along = ax * fx + ay * fy + az * fz if p[o + KIND] == PRISMATIC else ax * nx + ay * ny + az * nz
+        tau[k] = along + p[o + ARMATURE] * ar[k]
+        if par < 0:
+            continue
+        po = par * _WS
+        nx, ny, nz, fx, fy, fz = _force_to_parent(w, wo, nx, ny, nz, fx, fy, fz)
+        _set3(w, po + _N, w[po + _N] + nx, w[po + _N + 1] + ny, w[po + _N + 2] + nz)
+        _set3(w, po + _F, w[po + _F] + fx, w[po + _F + 1] + fy, w[po + _F + 2] + fz)
+
+
+@kernel
+def tree_passivity(p, q, dq, wr, ar, tau):
+    """tau <- M(q) ar + C(q, dq) wr + G(q) of the tree packed in p, in one Slotine-Li pass
+    (friction excluded)."""
+    _sl_pass(p, q, dq, wr, ar, True, tau, stack_vector(_SCRATCH))
+
+
+@kernel
+def tree_coriolis(p, q, dq, C):
+    """C(q, dq) of the tree packed in p, column by column: C e_j is the Slotine-Li pass with
+    wr = e_j, ar = 0 and no gravity (n passes)."""
+    n = int(p[0])
+    w = stack_vector(_SCRATCH)
+    unit, zero, col = stack_vector(MAX_JOINTS), stack_vector(MAX_JOINTS), stack_vector(MAX_JOINTS)
+    for i in range(n):
+        unit[i] = 0.0
+        zero[i] = 0.0
+    for j in range(n):
+        unit[j] = 1.0
+        _sl_pass(p, q, dq, unit, zero, False, col, w)
+        for i in range(n):
+            C[i, j] = col[i]
+        unit[j] = 0.0

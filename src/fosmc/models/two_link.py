@@ -67,6 +67,16 @@ def two_link_mass_bias_terms(p, c2, s2, c1, c12, dq, M, b):
 
 
 @kernel(inline=True)
+def two_link_coriolis(p, q, dq, C):
+    """C(q, dq) = [[-h dq2, -h (dq1 + dq2)], [h dq1, 0]], h = m2 l1 r2 sin q2 (Christoffel's)."""
+    h = p[1] * p[2] * p[4] * math.sin(q[1])
+    C[0, 0] = -h * dq[1]
+    C[0, 1] = -h * (dq[0] + dq[1])
+    C[1, 0] = h * dq[0]
+    C[1, 1] = 0.0
+
+
+@kernel(inline=True)
 def two_link_mass_bias(p, q, dq, M, b):
     """Fill M (2x2) and b = C dq + G for packed parameters p (see TwoLinkArm.packed)."""
     c2, s2, c1, c12 = two_link_terms(q[0], q[1])
