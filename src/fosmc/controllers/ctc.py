@@ -84,7 +84,9 @@ class ComputedTorque(ClassicLaw):
     source = "Spong, Hutchinson & Vidyasagar, *Robot Modeling and Control*, 2006, §8.3"
     search_space = {"ctc_kp": (100.0, 1e5, True), "ctc_kd": (5.0, 500.0, True), "ctc_ki": (1.0, 1e6, True)}
     tuned_by_default = ("ctc_kp", "ctc_kd")
-    compare_entries = {"computed torque": {}}
+    # PID starts from k_i = 2e4 and tunes it with the PD gains (compare.TUNED)
+    compare_entries = {"computed torque": {},
+                       "computed torque + PID": {"controller.ctc_ki": 2e4, "tuned": ("ctc_kp", "ctc_kd", "ctc_ki")}}
     gains_class = CTCGains
     key_prefix = "ctc_"
     kernel = staticmethod(ctc_step)

@@ -71,9 +71,9 @@ class Controller:
     # when none are named
     search_space: ClassVar[Mapping[str, tuple[float, float, bool]]] = {}
     tuned_by_default: ClassVar[tuple[str, ...]] = ()
-    # fosmc compare: leaderboard label -> controller overrides besides controller.kind. Read
-    # from the class itself only (own_attribute), so a subclass does not inherit its parent's
-    # entries.
+    # fosmc compare: leaderboard label -> controller overrides besides controller.kind (and,
+    # under "tuned", the gains the entry tunes when not tuned_by_default). Read from the class
+    # itself only (own_attribute), so a subclass does not inherit its parent's entries.
     compare_entries: ClassVar[Mapping[str, Mapping[str, Any]]] = {}
     # the law reads X.C0, the nominal Coriolis matrix C0(q, dq) (a passivity-based law's C0 dq_r):
     # every engine fills it for such a law, from the model's Coriolis kernel or coriolis_matrix

@@ -39,9 +39,9 @@ class ControllerOptions:
             raise OptionError("fractional_method", self.fractional_method, f"one of {sorted(METHODS)}")
         if not 0 < self.soe_tolerance < 1e-2:
             raise OptionError("soe_tolerance", self.soe_tolerance, "0 < soe_tolerance < 0.01")
-        from ..fractional.operator import check_memory
+        from ..fractional.methods import check_window
 
-        check_memory(self.fractional_method, self.fractional_memory)
+        check_window(self.fractional_method, self.fractional_memory)
 
     @property
     def switching_code(self) -> int:

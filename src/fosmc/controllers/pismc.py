@@ -104,13 +104,13 @@ class PISMCOptions:
 
     def __post_init__(self) -> None:
         from ..fractional.methods import METHODS
-        from ..fractional.operator import check_memory
+        from ..fractional.methods import check_window
 
         if self.fractional_method not in METHODS:
             raise OptionError("fractional_method", self.fractional_method, f"one of {sorted(METHODS)}")
         if not 0 < self.soe_tolerance < 1e-2:
             raise OptionError("soe_tolerance", self.soe_tolerance, "0 < soe_tolerance < 0.01")
-        check_memory(self.fractional_method, self.fractional_memory)
+        check_window(self.fractional_method, self.fractional_memory)
 
 
 class Codes(enum.IntEnum):
@@ -186,6 +186,7 @@ class PISMC(Controller):
     search_space = {"lambda1": (1.0, 100.0, True), "lambda2": (1.0, 1000.0, True), "kd": (1.0, 1000.0, True),
                     "switching_gain": (0.0, 50.0, False), "phi": (1e-3, 1.0, True), "order": (0.3, 1.0, False)}
     tuned_by_default = ("lambda1", "lambda2", "kd")
+    compare_entries = {"passivity-based SMC": {}, "passivity-based fractional SMC": {"controller.order": 0.7}}
     uses_coriolis = True
     reads_actuator = True  # it clips to the box itself, for its anti-windup
     adaptive = False

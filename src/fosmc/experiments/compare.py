@@ -51,19 +51,37 @@ from .text import number
 
 TUNING_TORQUE_LIMIT = 200.0
 DEFAULT_EFFORT_BUDGET = 1000.0  # N m/s: the chattering index a real-loop trial may reach
-def all_entries() -> dict[str, dict[str, Any]]:
-    """The leaderboard's entries, label -> controller overrides: every known law's
-    ``compare_entries`` (declared in its module), in registry order."""
+TUNED = "tuned"  # in an entry's declaration: the gains it tunes, when not its law's tuned_by_default
+
+
+def _declared() -> dict[str, tuple[str, dict[str, Any]]]:
+    """label -> (law kind, the entry's declaration) of every known law's ``compare_entries``."""
     from ..controllers import registry
     from ..controllers.law import own_attribute
 
-    out: dict[str, dict[str, Any]] = {}
+    out: dict[str, tuple[str, dict[str, Any]]] = {}
     for kind in registry.kinds():
-        for label, overrides in own_attribute(registry.get(kind), "compare_entries", {}).items():
+        for label, declared in own_attribute(registry.get(kind), "compare_entries", {}).items():
             if label in out:
                 raise ConfigError(f"compare: the entry {label!r} is declared by two laws")
-            out[label] = {"controller.kind": kind, **overrides}
+            out[label] = (kind, dict(declared))
     return out
+
+
+def all_entries() -> dict[str, dict[str, Any]]:
+    """The leaderboard's entries, label -> controller overrides: every known law's
+    ``compare_entries`` (declared in its module), in registry order."""
+    return {label: {"controller.kind": kind, **{k: v for k, v in d.items() if k != TUNED}}
+            for label, (kind, d) in _declared().items()}
+
+
+def tuned_gains(name: str) -> list[str]:
+    """The gains the entry ``name`` tunes: its declaration's ``tuned``, else its law's
+    ``tuned_by_default``."""
+    from ..tune import law_space
+
+    kind, declared = _declared()[name]
+    return list(declared.get(TUNED) or law_space(kind)[1])
 
 
 _MC = {"uncertainty.mass": 0.3, "uncertainty.inertia": 0.3, "uncertainty.payload_com": [1.0, 0.0, 0.0]}
@@ -162,14 +180,14 @@ def tune_entry(name: str, tuning: str, out: Path, budget: Budget, workers: int,
     import optuna
 
     from ..config import load_config
-    from ..tune import Objective, Robustness, law_space, tune
+    from ..tune import Objective, Robustness, tune
 
     where = TUNING[tuning]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConfigWarning)  # hardware's implicit keys, on explicit laws
         base = load_config(where.config, {**all_entries()[name], **_MC, **where.overrides, "sim.t_final": budget.t_tune,
                                           "name": f"compare-{_entry_slug(name)}-{tuning}"})
-    params = list(law_space(base.controller.kind)[1]) + (["governor_acceleration"] if _governed(name, tuning) else [])
+    params = tuned_gains(name) + (["governor_acceleration"] if _governed(name, tuning) else [])
     target = _tuning_dir(out, name, tuning)
     done = 0
     if (target / "tune.db").is_file():

@@ -48,7 +48,7 @@ from ..errors import OptionError, ShapeError
 from ..special import gamma
 
 from . import kernels
-from .methods import METHODS
+from .methods import METHODS, check_window  # noqa: F401  (check_window: re-exported)
 from .oustaloup import oustaloup_zpk, tustin_sections
 from .soe_design import gl_weights, gl_weights_soe, kernel_soe
 
@@ -245,21 +245,6 @@ def _cached(method: str, beta: float, dt: float, horizon: float, tolerance: floa
     return FractionalOperator(method, beta, dt, horizon, METHODS[method], p, size, K, tolerance, memory)
 
 
-def check_memory(method: str, memory, name: str = "fractional_memory") -> float | None:
-    """The window of a gl-window operator (s, > 0), required for it and refused for the others."""
-    if method != "gl-window":
-        if memory is not None:
-            raise OptionError(name, memory, "absent unless fractional_method = 'gl-window'",
-                              reason=f"applies to fractional_method = 'gl-window' only (the method is {method!r})")
-        return None
-    if memory is None:
-        raise OptionError(name, None, "a window > 0 (s), which fractional_method = 'gl-window' requires",
-                          reason="is required by fractional_method = 'gl-window' (its window, s)")
-    if isinstance(memory, bool) or not (isinstance(memory, (int, float)) and memory > 0 and math.isfinite(memory)):
-        raise OptionError(name, memory, "a finite window > 0 (s)")
-    return float(memory)
-
-
 def design(
     beta: float, dt: float, horizon: float, *, method: str = "soe", tolerance: float = 1e-8,
     memory: float | None = None,
@@ -271,7 +256,7 @@ def design(
     """
     if method not in METHODS:
         raise OptionError("method", method, f"one of {sorted(METHODS)}")
-    memory = check_memory(method, memory, "memory")
+    memory = check_window(method, memory, "memory")
     beta = check_order("beta", beta, low=0.0, high=1.0)
     dt = check_step(dt)
     horizon = float(horizon)
