@@ -257,3 +257,16 @@ def test_mujoco_refuses_a_lock_by_name():
                   **{"plant.kind": "mujoco", "plant.model": str(EXAMPLES / "arm3" / "arm3.xml"), "sim.t_final": 0.2})
     with pytest.raises(ConfigError, match=r"fault\[0\]\.kind = 'lock'.*MujocoPlant"):
         build_scenario(cfg)
+
+
+@pytest.mark.parametrize("engine", ["compiled", "python"])
+def test_a_lock_at_t0_stops_a_moving_joint_before_the_first_sample(engine):
+    cfg = _config(faults=[{"kind": "lock", "joint": 2, "time": 0.0}],
+                  **{"sim.t_final": 0.2, "sim.dt": 1e-3, "controller.kind": "ctc", "initial.dq0": [0.5, -1.0]})
+    sc = build_scenario(cfg)
+    r = simulate(sc, engine=engine)
+    assert r.dq[0, 1] == 0.0 and np.max(np.abs(r.dq[:, 1])) == 0.0
+    M = sc.plant.model.mass_matrix(np.array(cfg.initial.q0))
+    np.testing.assert_allclose(r.dq[0], impact(M, np.array([0.5, -1.0]), np.array([0.0, 1.0])), rtol=1e-13)
+    q, dq, _ = _replay(sc, r)
+    np.testing.assert_allclose(r.q, q, rtol=0, atol=1e-10)

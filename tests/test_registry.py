@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
+from extras import EXAMPLES, require
 from fosmc._lazy import lazy_module
 from fosmc.build import build_scenario, run
 from fosmc.config import load_config
@@ -181,3 +182,67 @@ def test_every_law_key_has_one_default():
     for kind in registry.kinds():
         for key, info in registry.law_keys(kind).keys.items():
             assert defaults.setdefault(key, info.default) == info.default, (kind, key)
+
+
+def toy_coriolis_step(P, L, S, X):
+    """toy_step, plus C0 (q'_d - q'): a registered law that reads the nominal Coriolis matrix."""
+    n = L[0]
+    q, dq, qd, dqd, ddqd, M0, b0, tau, s, e2, xi = K.io(X, n)
+    g = K.param(P, L, ToyParams.GAINS)
+    w = K.state(S, L, ToyState.W)
+    for i in range(n):
+        e, de = q[i] - qd[i], dq[i] - dqd[i]
+        s[i] = de + g[0] / g[1] * e
+        e2[i] = np.nan
+        w[i] = g[1] * de + g[0] * e - ddqd[i]
+    K.apply_mass(M0, b0, w, tau)
+    for k in range(3):
+        xi[k] = 0.0
+    C0 = K.coriolis_matrix(X, n)
+    for i in range(n):
+        for j in range(n):
+            tau[i] += C0[i, j] * (dqd[j] - dq[j])
+
+
+class ToyPassivity(ToyPD):
+    kind = "toy_passivity"
+    label = "toy PD with C0 feedforward"
+    kernel = staticmethod(toy_coriolis_step)
+    uses_coriolis = True
+
+
+@pytest.mark.parametrize("plant", ["two_link", "urdf"])
+def test_a_registered_law_reads_the_coriolis_matrix_in_every_engine(plant):
+    """uses_coriolis gives a registered law C0 (K.coriolis_matrix): compiled loop, Python-driven
+    engine (a Python-evaluated nominal model for the URDF) and RealTimeController agree, and the
+    term is the nominal model's C0 (q'_d - q')."""
+    registry.register(ToyPassivity)
+    try:
+        extra = {}
+        if plant == "urdf":
+            require("pinocchio")
+            arm = EXAMPLES / "arm3"
+            extra = {"plant.kind": "pinocchio", "plant.model": str(arm / "arm3.urdf"), "initial.q0": [0.2, -0.3, 0.8],
+                     "initial.dq0": [0.0, 0.0, 0.0], "reference.kind": "constant", "reference.value": [0.3, -0.2, 0.9],
+                     "disturbance.kind": "none"}
+        cfg = load_config("paper", {"controller.kind": "toy_passivity", "controller.kp": 225.0, "controller.kd": 30.0,
+                                    "sim.t_final": 0.2, **extra})
+        a = run(cfg, engine="compiled")
+        engine = run(cfg.with_overrides({"plant.dynamics": "engine"}) if plant == "urdf" else cfg, engine="python")
+        np.testing.assert_allclose(engine.tau, a.tau, rtol=0, atol=1e-9 * np.abs(a.tau).max())
+        sc = build_scenario(cfg)
+        nom = sc.controller.nominal
+        base = ToyPD(nom, sc.controller.gains, control_dt=sc.spec.control_dt, horizon=1.0)  # the same law without C0
+        for k in range(0, a.t.size, 37):
+            term = nom.coriolis_matrix(a.q[k], a.dq[k]) @ (a.dqd[k] - a.dq[k])
+            out = sc.controller.step(sc.controller.init_state(), a.q[k], a.dq[k], a.qd[k], a.dqd[k],
+                                     sc.reference.evaluate(np.array([a.t[k]]))[2][0])
+            pd = base.step(base.init_state(), a.q[k], a.dq[k], a.qd[k], a.dqd[k],
+                           sc.reference.evaluate(np.array([a.t[k]]))[2][0])
+            np.testing.assert_allclose(out.tau - pd.tau, term, rtol=1e-12, atol=1e-12)
+            np.testing.assert_allclose(out.tau, a.tau[k], rtol=1e-12, atol=1e-12)
+        rt = RealTimeController(sc.controller, sc.reference)
+        taus = np.array([rt.step(a.t[k], a.q[k].copy(), a.dq[k].copy()).copy() for k in range(a.t.size)])
+        np.testing.assert_array_equal(taus, a.tau)
+    finally:
+        registry.unregister(ToyPassivity.kind)

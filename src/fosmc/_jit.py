@@ -120,6 +120,8 @@ _MAT = types.Array(types.float64, 2, "C")
 MASS_BIAS_ARGS = (_RO_VEC, _VEC, _VEC, _MAT, _VEC)
 # a model's coriolis(p, q, dq, C) kernel: C(q, dq) (fosmc.models.compiled)
 CORIOLIS_ARGS = (_RO_VEC, _VEC, _VEC, _MAT)
+# fosmc.engines.step.actuate(kg, k, faults, act, tau, tau_del)
+ACTUATE_ARGS = (types.int64, types.int64, _MAT, _VEC, _MAT, _MAT)
 # the estimator's kernels (fosmc.engines.estimate): estimate(kg, n, X, lp, ls), record_acceleration(kg, tau, X, lp, ls)
 ESTIMATE_ARGS = (types.int64, types.int64, _VEC, _RO_VEC, _VEC)
 RECORD_ARGS = (types.int64, _VEC, _VEC, _RO_VEC, _VEC)
@@ -163,6 +165,9 @@ if JIT_DISABLED:
 
     def call_coriolis(h, p, q, dq, C):
         h(p, q, dq, C)
+
+    def call_actuate(h, kg, k, faults, act, tau, tau_del):
+        h(kg, k, faults, act, tau, tau_del)
 
     def call_plant_period(h, *args):
         h(*args)
@@ -224,6 +229,9 @@ else:
     def _call_coriolis(typingctx, h, p, q, dq, C):
         return _address_call(CORIOLIS_ARGS)(typingctx, h, p, q, dq, C)
 
+    def _call_actuate(typingctx, h, kg, k, faults, act, tau, tau_del):
+        return _address_call(ACTUATE_ARGS)(typingctx, h, kg, k, faults, act, tau, tau_del)
+
     def _call_plant_period(typingctx, h, code, mb, p, hold, k, m, step, q, dq, tau, td_all, held, sub, q_out, dq_out, w,
                            Mw):  # numba's intrinsics take no *args
         return _address_call(PLANT_PERIOD_ARGS)(typingctx, h, code, mb, p, hold, k, m, step, q, dq, tau, td_all, held,
@@ -241,6 +249,8 @@ else:
     call_mass_bias.__doc__ = "``call_mass_bias(handle, p, q, dq, M, b)``: run the model kernel at ``handle``."
     call_coriolis = intrinsic(_call_coriolis)
     call_coriolis.__doc__ = "``call_coriolis(handle, p, q, dq, C)``: run the model's Coriolis kernel at ``handle``."
+    call_actuate = intrinsic(_call_actuate)
+    call_actuate.__doc__ = "``call_actuate(handle, kg, k, faults, act, tau, tau_del)``: fosmc.engines.step.actuate."
     call_estimate = intrinsic(_call_estimate)
     call_estimate.__doc__ = "``call_estimate(handle, kg, n, X, lp, ls)``: fosmc.engines.estimate.estimate at ``handle``."
     call_record = intrinsic(_call_record)

@@ -118,6 +118,15 @@ def fault_table(faults, control_dt: float, n: int) -> np.ndarray:
     return np.ascontiguousarray(table[np.argsort(table[:, 2], kind="stable")])
 
 
+def lock_samples(faults, control_dt: float, n: int) -> np.ndarray:
+    """The first sample at which each of n joints locks (inf: never)."""
+    out = np.full(n, np.inf)
+    for f in faults:
+        if f.kind == "lock":
+            out[f.joint] = min(out[f.joint], f.first_sample(control_dt))
+    return out
+
+
 def lag_decays(lag: np.ndarray, plant_dt: float) -> tuple[np.ndarray, np.ndarray]:
     """exp(-h/(2T)) and exp(-h/T) per joint for a plant step h; (0, 0) where T = 0 (no lag)."""
     lag = np.asarray(lag, dtype=float)

@@ -82,7 +82,7 @@ def rt_control(ids, P, L, W, X, R, p_nom, limit, lp, ls, t, tau, tau_cmd):
     if ids[Ids.NOMINAL_CODE] != PYTHON_NOMINAL:
         mass_bias(ids[Ids.NOMINAL_CODE], ids[Ids.NOMINAL], p_nom, view1(X, xq, n), view1(X, xdq, n),
                   view2(X, at(A.M0, n), n, n), view1(X, at(A.b0, n), n))
-        nominal_coriolis(ids[Ids.NOMINAL_CODE], ids[Ids.CORIOLIS], p_nom, X, n)
+        nominal_coriolis(ids[Ids.CORIOLIS], p_nom, X, n)
     law_state = at(RT_AT.law_state, n)
     call_law(ids[Ids.LAW], P, L, view1(W, law_state, W.shape[0] - law_state), X)
     xtau = at(A.tau, n)

@@ -77,6 +77,11 @@ def _whole(v) -> bool:
     return isinstance(v, int) and not isinstance(v, bool)
 
 
+# what the loop reads as the actuator's vector and fault table when it reads neither (empty:
+# nothing can be written into them, so every run shares them)
+_NO_ACTUATOR, _NO_FAULTS = np.empty(0), np.empty((0, 4))
+
+
 @dataclass(frozen=True)
 class ActuatorSpec:
     """Between the law and the plant (``[actuator]``): the torque box |tau_i| <= torque_limit[i]
@@ -264,8 +269,8 @@ class RunSpec:
 
     def fault_table(self, n: int) -> np.ndarray:
         """The faults as the loop reads them (fosmc.faults.fault_table)."""
-        if not self.faults:  # every run asks: no import, no sort
-            return np.empty((0, 4))
+        if not self.faults:  # every run asks: no import, no sort, no allocation
+            return _NO_FAULTS
         from .faults import fault_table
 
         return fault_table(self.faults, self.control_dt, n)
@@ -274,10 +279,11 @@ class RunSpec:
         """The actuator's vector at the start of a run (fosmc.engines.bundles.actuator_state;
         empty when nothing reads it: no faults, no lag)."""
         if not self.actuated:
-            return np.empty(0)
+            return _NO_ACTUATOR
         from .engines.bundles import actuator_state
+        from .faults import lock_samples
 
-        return actuator_state(self.actuator.lags(n), self.plant_dt)
+        return actuator_state(self.actuator.lags(n), self.plant_dt, lock_samples(self.faults, self.control_dt, n))
 
     @property
     def control_every(self) -> int:

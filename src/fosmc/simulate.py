@@ -269,6 +269,8 @@ def _run_thinned(sc: Scenario, N: int, n: int, q0, dq0, hold: int, progress, inf
     buf["q"][0], buf["dq"][0] = q0, dq0
     chain = Chain(spec.actuator.limits(n), spec.loop_params(), spec.loop_state(n), spec.actuator_state(n),
                   spec.fault_table(n))
+    if spec.faults:
+        _stop_locked_at_start(sc, buf["q"][0], buf["dq"][0], chain.act)
     settings, models, work = _loop_bundles(sc, hold, inp.ref_kind, noise_q.shape[0] > 0, chain.lp)
     law = LawArrays(ctrl.P, ctrl.L, ctrl.init_state().S, np.zeros(io_size(n)))
     status = np.zeros(4, dtype=np.int64)
@@ -419,6 +421,9 @@ def _arrays(sc: Scenario, N: int, n: int, q0, dq0) -> LoopArrays:
         qd, dqd, ddqd = inp.ref
     q, dq = np.empty((N + 1, n)), np.empty((N + 1, n))
     q[0], dq[0] = q0, dq0
+    act = sc.spec.actuator_state(n)
+    if sc.spec.faults:
+        _stop_locked_at_start(sc, q[0], dq[0], act)
     # every row up to a stop is written by the loop (a result never shows the rows after it)
     empty = lambda cols: np.empty((N + 1, cols))  # noqa: E731
     tau = empty(n)
@@ -429,7 +434,25 @@ def _arrays(sc: Scenario, N: int, n: int, q0, dq0) -> LoopArrays:
     return LoopArrays(t, inp.ref_kind, inp.rp, qd, dqd, ddqd, empty(n), inp.td_all, inp.noise_q, inp.noise_dq, q, dq,
                       tau, tau_cmd, tau_del, empty(n), empty(n), empty(3), sc.controller.init_state().S,
                       np.zeros(io_size(n)), spec.actuator.limits(n), spec.loop_params(), spec.loop_state(n),
-                      np.empty((hat, n)), np.empty((hat, n)), spec.actuator_state(n), spec.fault_table(n))
+                      np.empty((hat, n)), np.empty((hat, n)), act, spec.fault_table(n))
+
+
+def _stop_locked_at_start(sc: Scenario, q0: np.ndarray, dq0: np.ndarray, act: np.ndarray) -> None:
+    """A joint that locks at t = 0 stops before the first sample (later locks stop at the end of
+    the period before theirs, in the loop)."""
+    from .engines.bundles import ACTUATOR
+
+    n = q0.shape[0]
+    starting = (ACTUATOR.view(act, "lock_at", n) == 0).astype(float)
+    if not starting.any():
+        return
+    form = compiled_form_of(sc.plant)
+    if form is None:
+        sc.plant.lock(q0, dq0, starting)
+        return
+    from .engines.step import impact_step
+
+    impact_step(form.code, form.handle, form.params, q0, dq0, starting, np.empty((8, n)), np.empty((n, n)))
 
 
 def read_logged(spec) -> bool:
@@ -445,19 +468,21 @@ def _loop_bundles(sc: Scenario, hold: int, ref_kind: int, noisy: bool,
     (``shared``, fosmc.engines.compiled) when plant and nominal model are the two-link arm, the
     plant takes one step per period and the law reads the exact state (``lp``: the run's loop
     settings, LoopParam); otherwise it calls plant_period, compiled here on first use."""
-    from .engines.step import actuated_period_handle, coriolis_handle, estimator_handles, plant_period_handle
+    from .engines import step
 
     ctrl, spec, n = sc.controller, sc.spec, sc.controller.n
     plant, nominal = compiled_form_of(sc.plant), compiled_form_of(ctrl.nominal)
-    estimate, record = estimator_handles(lp)
+    estimate, record = step.estimator_handles(lp)
+    actuated = spec.actuated
     shared = bool(plant.code == TWO_LINK and nominal.code == TWO_LINK and not noisy and spec.control_every == 1
-                  and lp[LoopParam.REAL_SENSOR] == 0.0 and lp[LoopParam.ESTIMATOR] == 0.0 and not spec.actuated)
-    period = 0 if shared else (actuated_period_handle() if spec.actuated else plant_period_handle())
+                  and lp[LoopParam.REAL_SENSOR] == 0.0 and lp[LoopParam.ESTIMATOR] == 0.0 and not actuated)
+    period = 0 if shared else (step.actuated_period_handle() if actuated else step.plant_period_handle())
+    coriolis = step.coriolis_handle(nominal, True) if ctrl.uses_coriolis else step.NO_CORIOLIS
     settings = LoopSettings(hp=float(spec.plant_dt), m=int(spec.control_every), plant_code=int(plant.code),
                             nominal_code=int(nominal.code), hold=int(hold), ref_kind=int(ref_kind),
-                            boxed=bool(spec.actuator.acts), actuated=bool(spec.actuated), shared=shared,
-                            law=ctrl.handle, plant_mass_bias=plant.handle, nominal_mass_bias=nominal.handle,
-                            nominal_coriolis=coriolis_handle(nominal, ctrl.uses_coriolis), plant_period=period,
+                            boxed=bool(spec.actuator.acts), actuate=step.actuate_handle() if actuated else 0,
+                            shared=shared, law=ctrl.handle, plant_mass_bias=plant.handle,
+                            nominal_mass_bias=nominal.handle, nominal_coriolis=coriolis, plant_period=period,
                             estimate=estimate, record=record)
     return settings, Models(plant.params, nominal.params), scratch(n)
 

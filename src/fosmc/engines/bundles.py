@@ -23,7 +23,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..slots import N, N2, REST, Size, Slot, VectorLayout
+from ..slots import N, N2, REST, Size, Slot, VectorLayout, fixed
 
 
 class LoopParam(enum.IntEnum):
@@ -87,6 +87,8 @@ ACTUATOR = VectorLayout("actuator", (
     Slot("gain", N, "the effectiveness in effect (1: healthy)"),
     Slot("bias", N, "the bias in effect (N m or N)"),
     Slot("locked", N, "1 for a locked joint"),
+    Slot("lock_at", N, "the sample at which each joint locks (inf: never)"),
+    Slot("sample", fixed(1), "the run's sample index the actuator is at (set by faults_at)"),
     Slot("decay_half", N, "exp(-h_p / 2T) of the lag over half a plant step (0: no lag)"),
     Slot("decay", N, "exp(-h_p / T) over a plant step (0: no lag)"),
     Slot("rows", Size(per_joint=3), "tau_d plus the delivered torque at the RK4 stages of one plant step", cols="n"),
@@ -122,14 +124,15 @@ def loop_params(control_dt: float, sensor, estimator, n: int, *, rate_limit: flo
     return lp
 
 
-def actuator_state(lag: np.ndarray, plant_dt: float) -> np.ndarray:
-    """The vector ``act`` (layout ``ACTUATOR``) at the start of a run: healthy, nothing locked,
-    the lag's decays for time constants ``lag`` (s per joint; 0: none)."""
+def actuator_state(lag: np.ndarray, plant_dt: float, lock_at: np.ndarray) -> np.ndarray:
+    """The vector ``act`` (layout ``ACTUATOR``) at the start of a run: healthy, nothing locked
+    yet, the lag's decays for time constants ``lag`` (s per joint; 0: none), each joint's lock
+    sample ``lock_at`` (inf: never; fosmc.faults.lock_samples)."""
     from ..faults import lag_decays
 
     n = len(lag)
     half, full = lag_decays(lag, plant_dt)
-    return ACTUATOR.pack(n, {"gain": np.ones(n), "decay_half": half, "decay": full})
+    return ACTUATOR.pack(n, {"gain": np.ones(n), "decay_half": half, "decay": full, "lock_at": lock_at})
 
 
 def loop_state(n: int, delay: int) -> np.ndarray:
@@ -148,7 +151,8 @@ class LoopSettings(NamedTuple):
     hold: int  # disturbance hold (engines.step.HOLD_STAGE, HOLD_STEP)
     ref_kind: int  # the compiled reference's kind, or PRECOMPUTED
     boxed: bool  # a torque box or a rate limit acts (Logs.tau_cmd is then its own array)
-    actuated: bool  # faults or a lag act (Chain.act, Chain.faults; plant_period is then actuated_period)
+    actuate: int  # with faults or a lag, fosmc.engines.step.actuate's handle (plant_period is then
+    # actuated_period); 0 without
     shared: bool  # the closed-form path (fosmc.engines.compiled): plant_period is not called
     law: int  # handles (fosmc._jit.handle): the law's kernel, ...
     plant_mass_bias: int  # ... the plant's mass_bias, ...
@@ -172,7 +176,7 @@ class Chain(NamedTuple):
     limit: np.ndarray  # (n,) the torque box (inf: none)
     lp: np.ndarray  # LoopParam
     ls: np.ndarray  # LOOP_STATE
-    act: np.ndarray  # ACTUATOR (unread unless LoopSettings.actuated)
+    act: np.ndarray  # ACTUATOR (unread unless LoopSettings.actuate)
     faults: np.ndarray  # (F, 4): fosmc.faults.fault_table ((0, 4) without faults)
 
 
@@ -203,7 +207,7 @@ class Logs(NamedTuple):
     e1: np.ndarray
     tau: np.ndarray
     tau_cmd: np.ndarray  # tau itself without a box
-    tau_del: np.ndarray  # the delivered torque at t_k (tau itself unless LoopSettings.actuated)
+    tau_del: np.ndarray  # the delivered torque at t_k (tau itself unless LoopSettings.actuate)
     s: np.ndarray
     e2: np.ndarray
     xi: np.ndarray

@@ -23,14 +23,12 @@ control period: a run that does not need it does not compile it.
 
 from __future__ import annotations
 
-from .._jit import at, call_plant_period, kernel, view1, view2
+from .._jit import at, call_actuate, call_plant_period, kernel, view1, view2
 from ..controllers.layout import IO_AT
 from ..models.two_link import two_link_mass_bias_terms, two_link_rk4_terms, two_link_terms
 from .bundles import Chain, Inputs, LawArrays, Logs, LoopParam, LoopSettings, Models, Scratch
-from ..plants.kernels import lock_impact
-from .bundles import ACT_AT
-from .step import (after_actuator, check_control, check_state, control, deliver, faults_at, log_estimate, measure,
-                   nominal, nominal_coriolis, plant_inputs, reference, saturate, tau_prev)
+from .step import (after_actuator, check_control, check_state, control, log_estimate, measure, nominal,
+                   nominal_coriolis, plant_inputs, reference, saturate, tau_prev)
 
 
 @kernel
@@ -51,14 +49,11 @@ def closed_loop(span, settings, law, chain, models, inputs, logs, scratch, statu
     n = q.shape[1]
     h, hp, m = lp[LoopParam.PERIOD], c.hp, c.m
     max_tau = lp[LoopParam.MAX_TAU]
-    shared, actuated = c.shared, c.actuated
+    shared, actuated = c.shared, c.actuate != 0
     prev = tau_prev(ls, n)
     xdq, xM0, xb0 = at(IO_AT.dq, n), at(IO_AT.M0, n), at(IO_AT.b0, n)
     c2 = s2 = c1 = c12 = 0.0
     for k in range(k_start, k_end):
-        if actuated and faults_at(k + k0, faults, act, n):
-            lock_impact(c.plant_code, c.plant_mass_bias, p_true, q[k], dq[k], view1(act, at(ACT_AT.locked, n), n),
-                        rk_w, rk_M)
         measure(k + k0, k, q, dq, noise_q, noise_dq, X, lp, ls, c.estimate)
         log_estimate(k, X, lg.q_hat, lg.dq_hat)
         reference(c.ref_kind, rp, (k + k0) * h, k, q, qd, dqd, ddqd, e1, X)
@@ -67,7 +62,7 @@ def closed_loop(span, settings, law, chain, models, inputs, logs, scratch, statu
             two_link_mass_bias_terms(p_nom, c2, s2, c1, c12, view1(X, xdq, n), view2(X, xM0, n, n), view1(X, xb0, n))
         else:
             nominal(c.nominal_code, c.nominal_mass_bias, p_nom, X, n)
-        nominal_coriolis(c.nominal_code, c.nominal_coriolis, p_nom, X, n)
+        nominal_coriolis(c.nominal_coriolis, p_nom, X, n)
         control(c.law, P, L, S, X, k, tau, s, e2, xi)
         if c.boxed:  # else tau_cmd is tau itself
             saturate(k, tau, tau_cmd, limit, lp[LoopParam.RATE], prev)
@@ -75,7 +70,7 @@ def closed_loop(span, settings, law, chain, models, inputs, logs, scratch, statu
             return
         after_actuator(k + k0, tau[k], X, lp, ls, c.record)
         if actuated:
-            deliver(k, tau, lg.tau_del, act)
+            call_actuate(c.actuate, k + k0, k, faults, act, tau, lg.tau_del)
         if k == N:
             break
         if shared:

@@ -8,7 +8,8 @@ plant's ``step``. On a plant that can also run compiled, both engines give the s
 With faults or an actuator lag ([`fosmc.faults`][fosmc.faults]) a plant with a compiled form runs the
 compiled loop's own period (``actuated_period``); a Python plant steps under the delivered
 torque of each plant step (``rows_step``), given as its disturbance rows with no held torque,
-and holds a locked joint itself (``step(..., locked=mask)``, ``lock(q, dq, mask)``).
+and holds a locked joint itself (``step(..., locked=mask)``, ``lock(q, dq, mask)`` for the stop
+at the end of the period before the lock).
 """
 
 from __future__ import annotations
@@ -18,8 +19,8 @@ import numpy as np
 from ..controllers.layout import IO
 from ..engines.bundles import ACTUATOR
 from ..models.base import compiled_form_of
-from .step import (actuated_period, control_step, deliver_step, faults_step, impact_step, inputs_step, rows_step,
-                   sense_step, state_step, step_ids)
+from .step import (actuate, actuated_period, control_step, inputs_step, lock_starts_step, rows_step, sense_step,
+                   state_step, step_ids)
 
 
 def run(sc, arrays, hold: int, status: np.ndarray, progress=None) -> None:
@@ -46,8 +47,6 @@ def run(sc, arrays, hold: int, status: np.ndarray, progress=None) -> None:
     if actuated:
         act = _Actuated(sc.plant, a, hold, m, h if m == 1 else hp)
     for k in range(N + 1):
-        if actuated and faults_step(k, a.faults, a.act, n):
-            act.stop(a.q[k], a.dq[k])
         sense_step(k, a.q, a.dq, a.noise_q, a.noise_dq, X, lp, ls, ids, a.rp, a.qd, a.dqd, a.ddqd, a.e1, p_nominal)
         if hat:  # what the law reads (the compiled loop's log_estimate)
             a.q_hat[k], a.dq_hat[k] = xq, xdq
@@ -58,7 +57,7 @@ def run(sc, arrays, hold: int, status: np.ndarray, progress=None) -> None:
         if control_step(ids, P, L, S, X, k, a.tau, a.tau_cmd, limit, lp, ls, a.s, a.e2, a.xi, status):
             return
         if actuated:
-            deliver_step(k, a.tau, a.tau_del, a.act)
+            actuate(k, k, a.faults, a.act, a.tau, a.tau_del)
         if k == N:
             break
         if actuated:
@@ -81,7 +80,7 @@ def run(sc, arrays, hold: int, status: np.ndarray, progress=None) -> None:
 
 
 class _Actuated:
-    """The plant side of a run with faults or a lag: one control period, and a lock's stop."""
+    """The plant side of a run with faults or a lag: one control period, a lock's stop included."""
 
     def __init__(self, plant, a, hold: int, m: int, h: float):
         self.plant, self.a, self.hold, self.m, self.h = plant, a, hold, m, h
@@ -91,14 +90,6 @@ class _Actuated:
         self.held, self.sub, self.zero = np.empty((3, n)), np.empty((4, n)), np.zeros(n)
         self.rows = ACTUATOR.view(a.act, "rows", n)
         self.locked = ACTUATOR.view(a.act, "locked", n)
-
-    def stop(self, q, dq) -> None:
-        """A lock starts: the locked joints stop (fosmc.faults.impact)."""
-        f = self.form
-        if f is not None:
-            impact_step(f.code, f.handle, f.params, q, dq, self.a.act, self.w, self.Mw)
-        else:
-            self.plant.lock(q, dq, self.locked.copy())
 
     def period(self, k: int, q, dq) -> None:
         a, f, sub = self.a, self.form, self.sub
@@ -116,3 +107,5 @@ class _Actuated:
                 self.plant.step(sub[0], sub[1], self.zero, self.rows, self.h, sub[2], sub[3], locked=locked)
             sub[0], sub[1] = sub[2], sub[3]
         q[k + 1], dq[k + 1] = sub[0], sub[1]
+        if lock_starts_step(a.act, q.shape[1]):  # a joint locks at the next sample: it stops now
+            self.plant.lock(q[k + 1], dq[k + 1], self.locked.copy())

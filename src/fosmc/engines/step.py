@@ -15,10 +15,9 @@ One sample k, in order:
    (``actuator.rate_limit``): the law's command is logged as tau_cmd_k, the applied torque as
    tau_k;
 6. ``check_control``: the command within bounds and s_k finite; ``after_actuator``: the
-   estimator's record of the applied torque; with faults or a lag (``LoopSettings.actuated``,
-   [`fosmc.faults`][fosmc.faults]), ``deliver``: the torque the actuator delivers at t_k into the log
-   tau_del (``faults_at``, at the start of the sample, has set the faults in effect and, when a
-   lock starts, stopped the joint: ``lock_impact``);
+   estimator's record of the applied torque; with faults or a lag ([`fosmc.faults`][fosmc.faults]),
+   ``actuate`` (called by address, ``LoopSettings.actuate``): the faults in effect, and the torque
+   the actuator delivers at t_k into the log tau_del;
 7. the plant over the control period [t_k, t_k + h_c] with tau_k held, in ``m = h_c / h_p``
    integration steps of h_p (``plant_period``; ``plant_inputs`` gives each step's disturbance
    rows: the RK4 stage samples, or tau_d held over the step), then ``check_state`` on
@@ -39,12 +38,12 @@ from __future__ import annotations
 import functools
 import math
 
-from .._jit import (ESTIMATE_ARGS, PLANT_PERIOD_ARGS, RECORD_ARGS, at, call_estimate, call_law, call_record, handle,
-                   handle_array, kernel, view1, view2)
+from .._jit import (ACTUATE_ARGS, ESTIMATE_ARGS, PLANT_PERIOD_ARGS, RECORD_ARGS, at, call_coriolis, call_estimate,
+                   call_law, call_record, handle, handle_array, kernel, view1, view2)
 from ..controllers.layout import IO_AT
 from ..models.base import TWO_LINK
 from ..models.two_link import two_link_rk4
-from ..plants.kernels import coriolis, held_rk4, lock_impact, mass_bias, model_rk4
+from ..plants.kernels import held_rk4, lock_impact, mass_bias, model_rk4
 from ..references import PRECOMPUTED, reference_eval
 from .bundles import ACT_AT, LINE_ENTRY, LP_JOINTS, LS_AT, NO_CORIOLIS, Ids, LoopParam, PYTHON_NOMINAL
 from .estimate import estimate, record_acceleration
@@ -181,12 +180,13 @@ def nominal(code, handle, p, X, n):
 
 
 @kernel(inline=True)
-def nominal_coriolis(code, handle, p, X, n):
-    """C0(q, dq) of the nominal model at the measured state in X into X.C0 (laws that read it:
-    ``uses_coriolis``; ``handle`` NO_CORIOLIS for the others, which skip it)."""
+def nominal_coriolis(handle, p, X, n):
+    """C0(q, dq) of the nominal model at the measured state in X into X.C0, by its Coriolis
+    kernel's address (laws that read it, ``uses_coriolis``; ``handle`` NO_CORIOLIS for the others,
+    which skip it: the loop compiles no Coriolis code for them)."""
     if handle != NO_CORIOLIS:
-        coriolis(code, handle, p, view1(X, at(IO_AT.q, n), n), view1(X, at(IO_AT.dq, n), n),
-                 view2(X, at(IO_AT.C0, n), n, n))
+        call_coriolis(handle, p, view1(X, at(IO_AT.q, n), n), view1(X, at(IO_AT.dq, n), n),
+                      view2(X, at(IO_AT.C0, n), n, n))
 
 
 @kernel(inline=True)
@@ -292,28 +292,24 @@ def plant_period(code, mb, p, hold, k, m, h, q, dq, tau, td_all, held, sub, q_ou
 
 @kernel(inline=True)
 def faults_at(kg, faults, act, n):
-    """The faults in effect at sample kg (rows of fosmc.faults.fault_table whose first sample is
-    <= kg, later rows replacing earlier ones) into act's gain, bias and locked; True when a lock
-    starts at kg (the joint must be stopped: lock_impact)."""
-    gain, bias, locked = at(ACT_AT.gain, n), at(ACT_AT.bias, n), at(ACT_AT.locked, n)
+    """The faults in effect at sample kg into act: the gain and bias of the rows of
+    fosmc.faults.fault_table whose first sample is <= kg (later rows replacing earlier ones), the
+    joints locked by then (act's lock_at), and kg itself. A lock's stop (the impact) is made by
+    the plant's period before it (actuated_period), or before the run for a lock at t = 0."""
+    gain, bias, locked, lock_at = at(ACT_AT.gain, n), at(ACT_AT.bias, n), at(ACT_AT.locked, n), at(ACT_AT.lock_at, n)
+    act[at(ACT_AT.sample, n)] = kg
     for i in range(n):
         act[gain + i] = 1.0
         act[bias + i] = 0.0
-        act[locked + i] = 0.0
-    starts = False
+        act[locked + i] = 1.0 if act[lock_at + i] <= kg else 0.0
     for r in range(faults.shape[0]):
-        first = int(faults[r, 2])
-        if first > kg:
+        if int(faults[r, 2]) > kg:
             break  # rows are sorted by first sample
         kind, i = int(faults[r, 0]), int(faults[r, 1])
         if kind == 0:
             act[gain + i] = faults[r, 3]
         elif kind == 1:
             act[bias + i] = faults[r, 3]
-        else:
-            act[locked + i] = 1.0
-            starts = starts or first == kg
-    return starts
 
 
 @kernel(inline=True)
@@ -350,10 +346,38 @@ def stage_rows(td, act, n):
 
 
 @kernel
+def actuate(kg, k, faults, act, tau, tau_del):
+    """The actuator at sample kg (row k of the logs), after the law and the box: the faults in
+    effect (faults_at), then the delivered torque (deliver). A kernel of its own, called by
+    address: a run without faults or a lag does not compile it."""
+    faults_at(kg, faults, act, tau.shape[1])
+    deliver(k, tau, tau_del, act)
+
+
+@functools.cache
+def actuate_handle() -> int:
+    return handle(actuate, ACTUATE_ARGS)
+
+
+@kernel(inline=True)
+def lock_starts(act, n):
+    """True when a joint locks at the sample after act's: locked <- the joints locked then."""
+    nxt = act[at(ACT_AT.sample, n)] + 1.0
+    locked, lock_at = at(ACT_AT.locked, n), at(ACT_AT.lock_at, n)
+    starts = False
+    for i in range(n):
+        if act[lock_at + i] == nxt:
+            act[locked + i] = 1.0
+            starts = True
+    return starts
+
+
+@kernel
 def actuated_period(code, mb, p, hold, k, m, h, q, dq, act, td_all, held, sub, q_out, dq_out, w, Mw):
     """plant_period for a run with faults or a lag (the same arguments, ``act`` where
     plant_period takes tau): m RK4 steps of any compiled model under the delivered torque
-    (stage_rows), the locked joints held (fosmc.plants.kernels.held_rk4)."""
+    (stage_rows), the locked joints held (fosmc.plants.kernels.held_rk4); when a joint locks at
+    the next sample, its stop (lock_impact) on the state at the period's end."""
     n = q.shape[0]
     locked = view1(act, at(ACT_AT.locked, n), n)
     copy_row(q, sub[0])
@@ -363,6 +387,8 @@ def actuated_period(code, mb, p, hold, k, m, h, q, dq, act, td_all, held, sub, q
         held_rk4(code, mb, p, sub[0], sub[1], rows, locked, h, sub[2], sub[3], w, Mw)
         copy_row(sub[2], sub[0])
         copy_row(sub[3], sub[1])
+    if lock_starts(act, n):
+        lock_impact(code, mb, p, sub[0], sub[1], locked, w, Mw)
     copy_row(sub[0], q_out)
     copy_row(sub[1], dq_out)
 
@@ -419,7 +445,7 @@ def sense_step(k, q, dq, noise_q, noise_dq, X, lp, ls, ids, rp, qd, dqd, ddqd, e
     reference(ids[Ids.REF_KIND], rp, k * lp[LoopParam.PERIOD], k, q, qd, dqd, ddqd, e1, X)
     if ids[Ids.NOMINAL_CODE] != PYTHON_NOMINAL:
         nominal(ids[Ids.NOMINAL_CODE], ids[Ids.NOMINAL], p_nominal, X, q.shape[1])
-        nominal_coriolis(ids[Ids.NOMINAL_CODE], ids[Ids.CORIOLIS], p_nominal, X, q.shape[1])
+        nominal_coriolis(ids[Ids.CORIOLIS], p_nominal, X, q.shape[1])
 
 
 @kernel
@@ -449,14 +475,9 @@ def inputs_step(hold, k, td_all, held):
 
 
 @kernel
-def faults_step(k, faults, act, n):
-    """faults_at called from Python."""
-    return faults_at(k, faults, act, n)
-
-
-@kernel
-def deliver_step(k, tau, tau_del, act):
-    deliver(k, tau, tau_del, act)
+def lock_starts_step(act, n):
+    """lock_starts called from Python (a Python plant, after its period)."""
+    return lock_starts(act, n)
 
 
 @kernel
@@ -467,7 +488,6 @@ def rows_step(hold, k, td_all, held, act):
 
 
 @kernel
-def impact_step(code, mb, p, q, dq, act, w, Mw):
-    """lock_impact for the joints act marks locked."""
-    n = q.shape[0]
-    lock_impact(code, mb, p, q, dq, view1(act, at(ACT_AT.locked, n), n), w, Mw)
+def impact_step(code, mb, p, q, dq, locked, w, Mw):
+    """lock_impact called from Python: the joints ``locked`` stop (a lock at t = 0)."""
+    lock_impact(code, mb, p, q, dq, locked, w, Mw)

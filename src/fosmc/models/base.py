@@ -24,7 +24,7 @@ class CompiledForm:
     """What a model offers a compiled loop: ``code`` (TWO_LINK or MASS_BIAS_KERNEL), its packed
     parameters and, for MASS_BIAS_KERNEL, the kernel's handle (`fosmc._jit.handle`) and its
     Coriolis kernel (``coriolis``, compiled by ``coriolis_handle`` when a law asks for C0; None:
-    none; TWO_LINK has it in closed form)."""
+    none; TWO_LINK has its closed form, fosmc.models.two_link.two_link_coriolis)."""
 
     code: int
     params: np.ndarray
@@ -36,11 +36,14 @@ class CompiledForm:
         return self.code == TWO_LINK or self.coriolis is not None
 
     def coriolis_handle(self) -> int:
-        """The Coriolis kernel's handle (0 for TWO_LINK, inlined), compiled on the first call."""
-        if self.code == TWO_LINK:
-            return 0
+        """The Coriolis kernel's handle, compiled on the first call (the loops call it by
+        address, so a run whose law does not read C0 compiles none)."""
         from .._jit import CORIOLIS_ARGS, handle
 
+        if self.code == TWO_LINK:
+            from .two_link import two_link_coriolis
+
+            return handle(two_link_coriolis, CORIOLIS_ARGS)
         return handle(self.coriolis, CORIOLIS_ARGS)
 
 

@@ -66,7 +66,7 @@ def two_link_mass_bias_terms(p, c2, s2, c1, c12, dq, M, b):
     b[1] += p[10] * dq[1] + _coulomb(p[12], dq[1], p[14])
 
 
-@kernel(inline=True)
+@kernel
 def two_link_coriolis(p, q, dq, C):
     """C(q, dq) = [[-h dq2, -h (dq1 + dq2)], [h dq1, 0]], h = m2 l1 r2 sin q2 (Christoffel's)."""
     h = p[1] * p[2] * p[4] * math.sin(q[1])

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._jit import call_coriolis, call_mass_bias, kernel
+from .._jit import call_mass_bias, kernel
 from ..models.base import TWO_LINK
-from ..models.two_link import two_link_coriolis, two_link_mass_bias, two_link_rk4
+from ..models.two_link import two_link_mass_bias, two_link_rk4
 
 
 @kernel(inline=True)
@@ -22,15 +22,6 @@ def mass_bias(code, h, p, q, dq, M, b):
         two_link_mass_bias(p, q, dq, M, b)
     else:
         call_mass_bias(h, p, q, dq, M, b)
-
-
-@kernel(inline=True)
-def coriolis(code, h, p, q, dq, C):
-    """C(q, dq) of a model in compiled form (code; h: its coriolis handle, CompiledForm.coriolis)."""
-    if code == TWO_LINK:
-        two_link_coriolis(p, q, dq, C)
-    else:
-        call_coriolis(h, p, q, dq, C)
 
 
 @kernel(inline=True)
