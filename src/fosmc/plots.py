@@ -249,7 +249,10 @@ def state_estimate(result: Result) -> Figure:
             _lean(ax)
     axes[0, 0].legend(fontsize=8)
     kind = ((result.info.config or {}).get("estimator") or {}).get("kind", "")
-    fig.suptitle(f"state estimate{f' ({kind})' if kind else ''}: the last {ZOOM:g} s, and the error over the run")
+    if kind in ("", "none"):  # logged for the momentum observer ([detection]): the sensor itself
+        fig.suptitle(f"what the law read (the sensor, no estimator): the last {ZOOM:g} s, and the error over the run")
+    else:
+        fig.suptitle(f"state estimate ({kind}): the last {ZOOM:g} s, and the error over the run")
     return fig
 
 
