@@ -53,12 +53,10 @@ class DetectionSpec:
             raise OptionError("detection.persistence", self.persistence, ">= 0 (s)")
 
     def per_joint(self, key: str, n: int) -> np.ndarray:
-        value = np.atleast_1d(np.asarray(getattr(self, key), dtype=float))
-        if value.size == 1:
-            return np.full(n, value[0])
-        if value.size != n:
-            raise OptionError(f"detection.{key}", value.tolist(), f"one value or {n} (one per joint)")
-        return value
+        """``gain`` or ``threshold`` as n per-joint values."""
+        from .scenario import per_joint
+
+        return per_joint(f"detection.{key}", getattr(self, key), n)
 
 
 def _positive(v) -> bool:

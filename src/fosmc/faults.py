@@ -138,10 +138,7 @@ def lag_decays(lag: np.ndarray, plant_dt: float) -> tuple[np.ndarray, np.ndarray
 def impact(M: np.ndarray, dq: np.ndarray, locked: np.ndarray) -> np.ndarray:
     """The velocity after the joints ``locked`` (a 0/1 mask) stop in a plastic impact: 0 for them,
     and for the others the solution of M_FF dq_F+ = (M dq)_F (their momentum kept)."""
-    free = locked == 0
-    out = np.zeros_like(dq)
-    out[free] = np.linalg.solve(M[np.ix_(free, free)], (M @ dq)[free])
-    return out
+    return locked_acceleration(M, M @ dq, locked)  # the same reduced system, for the momentum
 
 
 def locked_acceleration(M: np.ndarray, force: np.ndarray, locked: np.ndarray) -> np.ndarray:

@@ -41,6 +41,7 @@ import math
 from .._jit import (ACTUATE_ARGS, ESTIMATE_ARGS, PLANT_PERIOD_ARGS, RECORD_ARGS, at, call_coriolis, call_estimate,
                    call_law, call_record, handle, handle_array, kernel, view1, view2)
 from ..controllers.layout import IO_AT
+from ..faults import BIAS, EFFECTIVENESS
 from ..models.base import TWO_LINK
 from ..models.two_link import two_link_rk4
 from ..plants.kernels import held_rk4, lock_impact, mass_bias, model_rk4
@@ -306,9 +307,9 @@ def faults_at(kg, faults, act, n):
         if int(faults[r, 2]) > kg:
             break  # rows are sorted by first sample
         kind, i = int(faults[r, 0]), int(faults[r, 1])
-        if kind == 0:
+        if kind == EFFECTIVENESS:
             act[gain + i] = faults[r, 3]
-        elif kind == 1:
+        elif kind == BIAS:
             act[bias + i] = faults[r, 3]
 
 

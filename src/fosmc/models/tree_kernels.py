@@ -91,6 +91,25 @@ def _placement(p, o, qk, w, wo):
         w[wo + _R + i] = p[o + POS + i]
 
 
+@kernel(inline=True)
+def _to_body(w, wo, rx, ry, rz, ax, ay, az, bx, by, bz):
+    """A motion (a, b) of the parent's joint frame (angular part a, linear b at its origin) in the
+    body's joint frame at w[wo]: (E^T a, E^T (b + a x r))."""
+    tx, ty, tz = _cross(ax, ay, az, rx, ry, rz)
+    return _mat_t(w, wo + _E, ax, ay, az) + _mat_t(w, wo + _E, bx + tx, by + ty, bz + tz)
+
+
+@kernel(inline=True)
+def _inertia_times(p, o, wx, wy, wz, ux, uy, uz):
+    """The body's spatial inertia times the motion (w, u): (Ibar w + h x u, m u - h x w)."""
+    m = p[o + MASS]
+    hx, hy, hz = _get3(p, o + FIRST)
+    ix, iy, iz = _mat(p, o + INERTIA, wx, wy, wz)
+    tx, ty, tz = _cross(hx, hy, hz, ux, uy, uz)
+    sx, sy, sz = _cross(hx, hy, hz, wx, wy, wz)
+    return ix + tx, iy + ty, iz + tz, m * ux - sx, m * uy - sy, m * uz - sz
+
+
 @kernel
 def tree_mass_bias(p, q, dq, M, b):
     """M(q) and b = C(q, dq) dq + G(q) + friction(dq) of the tree packed in p (module docstring)."""
@@ -114,13 +133,8 @@ def tree_mass_bias(p, q, dq, M, b):
         rx, ry, rz = _get3(w, wo + _R)
         ax, ay, az = _get3(p, o + AXIS)
         u = dq[k]
-        # motion transform to the body: (E^T omega, E^T (v + omega x r))
-        tx, ty, tz = _cross(opx, opy, opz, rx, ry, rz)
-        omx, omy, omz = _mat_t(w, wo + _E, opx, opy, opz)
-        vx, vy, vz = _mat_t(w, wo + _E, vpx + tx, vpy + ty, vpz + tz)
-        tx, ty, tz = _cross(apx, apy, apz, rx, ry, rz)
-        alx, aly, alz = _mat_t(w, wo + _E, apx, apy, apz)
-        acx, acy, acz = _mat_t(w, wo + _E, cpx + tx, cpy + ty, cpz + tz)
+        omx, omy, omz, vx, vy, vz = _to_body(w, wo, rx, ry, rz, opx, opy, opz, vpx, vpy, vpz)
+        alx, aly, alz, acx, acy, acz = _to_body(w, wo, rx, ry, rz, apx, apy, apz, cpx, cpy, cpz)
         if p[o + KIND] == PRISMATIC:  # S dq = (0, a dq); V x (S dq) = (0, omega x a dq)
             vx, vy, vz = vx + ax * u, vy + ay * u, vz + az * u
             tx, ty, tz = _cross(omx, omy, omz, ax * u, ay * u, az * u)
@@ -136,25 +150,16 @@ def tree_mass_bias(p, q, dq, M, b):
         _set3(w, wo + _AL, alx, aly, alz)
         _set3(w, wo + _AC, acx, acy, acz)
         # F = I A + V x* (I V), I V = (Ibar omega + h x v, m v - h x omega)
-        m = p[o + MASS]
-        hx, hy, hz = _get3(p, o + FIRST)
-        ix, iy, iz = _mat(p, o + INERTIA, omx, omy, omz)
-        tx, ty, tz = _cross(hx, hy, hz, vx, vy, vz)
-        nIx, nIy, nIz = ix + tx, iy + ty, iz + tz
-        tx, ty, tz = _cross(hx, hy, hz, omx, omy, omz)
-        fIx, fIy, fIz = m * vx - tx, m * vy - ty, m * vz - tz
-        ix, iy, iz = _mat(p, o + INERTIA, alx, aly, alz)
-        tx, ty, tz = _cross(hx, hy, hz, acx, acy, acz)
-        nx, ny, nz = ix + tx, iy + ty, iz + tz
-        tx, ty, tz = _cross(hx, hy, hz, alx, aly, alz)
-        fx, fy, fz = m * acx - tx, m * acy - ty, m * acz - tz
+        nIx, nIy, nIz, fIx, fIy, fIz = _inertia_times(p, o, omx, omy, omz, vx, vy, vz)
+        nx, ny, nz, fx, fy, fz = _inertia_times(p, o, alx, aly, alz, acx, acy, acz)
         tx, ty, tz = _cross(omx, omy, omz, nIx, nIy, nIz)
         sx, sy, sz = _cross(vx, vy, vz, fIx, fIy, fIz)
         _set3(w, wo + _N, nx + tx + sx, ny + ty + sy, nz + tz + sz)
         tx, ty, tz = _cross(omx, omy, omz, fIx, fIy, fIz)
         _set3(w, wo + _F, fx + tx, fy + ty, fz + tz)
         # the composite inertia starts as the body's own
-        w[wo + _CM] = m
+        w[wo + _CM] = p[o + MASS]
+        hx, hy, hz = _get3(p, o + FIRST)
         _set3(w, wo + _CH, hx, hy, hz)
         for i in range(9):
             w[wo + _CI + i] = p[o + INERTIA + i]
@@ -238,17 +243,6 @@ _WOM, _WV = _CM, _CM + 3
 
 
 @kernel(inline=True)
-def _inertia_times(p, o, wx, wy, wz, ux, uy, uz):
-    """The body's spatial inertia times the motion (w, u): (Ibar w + h x u, m u - h x w)."""
-    m = p[o + MASS]
-    hx, hy, hz = _get3(p, o + FIRST)
-    ix, iy, iz = _mat(p, o + INERTIA, wx, wy, wz)
-    tx, ty, tz = _cross(hx, hy, hz, ux, uy, uz)
-    sx, sy, sz = _cross(hx, hy, hz, wx, wy, wz)
-    return ix + tx, iy + ty, iz + tz, m * ux - sx, m * uy - sy, m * uz - sz
-
-
-@kernel(inline=True)
 def _sl_pass(p, q, dq, wr, ar, gravity, tau, w):
     """tau <- M(q) ar + C(q, dq) wr (+ G(q) when ``gravity``), without friction, in one
     recursive pass with two velocities (Slotine-Li): body velocities V from dq, reference
@@ -277,16 +271,10 @@ def _sl_pass(p, q, dq, wr, ar, gravity, tau, w):
         rx, ry, rz = _get3(w, wo + _R)
         ax, ay, az = _get3(p, o + AXIS)
         u, ur, a = dq[k], wr[k], ar[k]
-        # the parent's motions in the body's frame: (E^T omega, E^T (v + omega x r))
-        tx, ty, tz = _cross(opx, opy, opz, rx, ry, rz)
-        omx, omy, omz = _mat_t(w, wo + _E, opx, opy, opz)
-        vx, vy, vz = _mat_t(w, wo + _E, vpx + tx, vpy + ty, vpz + tz)
-        tx, ty, tz = _cross(rpx, rpy, rpz, rx, ry, rz)
-        wmx, wmy, wmz = _mat_t(w, wo + _E, rpx, rpy, rpz)
-        wvx, wvy, wvz = _mat_t(w, wo + _E, upx + tx, upy + ty, upz + tz)
-        tx, ty, tz = _cross(apx, apy, apz, rx, ry, rz)
-        alx, aly, alz = _mat_t(w, wo + _E, apx, apy, apz)
-        acx, acy, acz = _mat_t(w, wo + _E, cpx + tx, cpy + ty, cpz + tz)
+        # the parent's motions in the body's frame
+        omx, omy, omz, vx, vy, vz = _to_body(w, wo, rx, ry, rz, opx, opy, opz, vpx, vpy, vpz)
+        wmx, wmy, wmz, wvx, wvy, wvz = _to_body(w, wo, rx, ry, rz, rpx, rpy, rpz, upx, upy, upz)
+        alx, aly, alz, acx, acy, acz = _to_body(w, wo, rx, ry, rz, apx, apy, apz, cpx, cpy, cpz)
         if p[o + KIND] == PRISMATIC:  # S x = (0, a x); V x (S ur) = (0, omega x a ur)
             vx, vy, vz = vx + ax * u, vy + ay * u, vz + az * u
             wvx, wvy, wvz = wvx + ax * ur, wvy + ay * ur, wvz + az * ur
